@@ -1,0 +1,40 @@
+# footfall: the two commands of the README are `make demo` and `make test`.
+# Both create .venv when it is missing and install the project into it.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+
+.PHONY: demo test bench figures venv clean help
+
+help:
+	@echo "make demo     set up .venv and run footfall on the default scenario"
+	@echo "make test     set up .venv and run the whole test suite"
+	@echo "make bench    run the benchmarks in bench/ and write docs/benchmarks.md"
+	@echo "make figures  regenerate docs/figures/"
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): $(PY) pyproject.toml
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/footfall plan config/terrains/flat.yaml --out out/plan.json
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+bench: $(STAMP)
+	@set -e; for f in bench/[a-z]*.py; do echo "== $$f"; $(PY) $$f; done
+
+figures: $(STAMP)
+	$(VENV)/bin/footfall figures --out docs/figures/
+
+clean:
+	rm -rf $(VENV) out build *.egg-info

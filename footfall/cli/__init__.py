@@ -1,0 +1,1 @@
+"""The ``footfall`` command line: one module per subcommand, imported only when used."""

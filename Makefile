@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: demo test bench figures venv clean help
+.PHONY: demo test bench figures venv clean help browser-deps
 
 help:
 	@echo "make demo     set up .venv and run footfall on the default scenario"
@@ -17,17 +17,25 @@ help:
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
-$(STAMP): $(PY) pyproject.toml
+$(STAMP): $(PY) pyproject.toml setup.py
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q -e '.[test,viz]'
 	touch $(STAMP)
+
+# The browser tests drive a real headless Chromium from Debian (no browser downloads).
+CHROMIUM := /usr/bin/chromium
+$(CHROMIUM):
+	@echo "installing Debian's chromium for the browser tests"
+	apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium fonts-dejavu-core >/dev/null
+
+browser-deps: $(CHROMIUM)
 
 venv: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/footfall plan config/terrains/flat.yaml --out out/plan.json
 
-test: $(STAMP)
+test: $(STAMP) $(CHROMIUM)
 	$(PY) -m pytest
 
 bench: $(STAMP)

@@ -17,6 +17,7 @@ from footfall.errors import FootfallError
 
 # name -> (module, one-line help).  Add a line here when adding a subcommand module.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "bag": ("footfall.cli.bag", "look inside a recording: info (topics, counts, rates), cat (decoded)"),
 }
 
 EXIT_BAD_INPUT = 2

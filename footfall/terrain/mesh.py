@@ -1,0 +1,211 @@
+"""Terrain meshes: a spec extruded along its path, heightmaps, and mesh files read by trimesh.
+
+World frame (docs/conventions.md): x forward at the start of the path, z up, metres.  Every
+function returns a ``trimesh.Trimesh`` whose top surface is the ground; ``raycast`` finds the
+profile along any path on it by casting rays down.
+"""
+
+from __future__ import annotations
+
+import logging
+import pathlib
+
+import numpy as np
+import trimesh
+
+from footfall.core.path import Path2D
+from footfall.core.profile import GroundProfile
+from footfall.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
+HEIGHTMAP_SUFFIXES = (".npy", ".png")
+# Sharper path corners than this are mitred as if they were this sharp, so the extruded
+# cross-sections stay finite (a 180 degree hairpin in one waypoint would need an infinite mitre).
+_MAX_MITRE_DEG = 150.0
+
+
+def _stations(profile: GroundProfile, path: Path2D) -> tuple[np.ndarray, np.ndarray]:
+    """Arc lengths and heights of the cross-sections: every profile vertex and every path corner.
+
+    Returns ``s`` (k,) non-decreasing and ``z`` (k,); a riser is two stations with equal s.
+    """
+    v = profile.vertices_sz
+    corners = path.corner_s_m()
+    corners = corners[(corners > v[0, 0]) & (corners < v[-1, 0])]
+    corners = corners[~np.isin(corners, v[:, 0])]
+    s = np.concatenate([v[:, 0], corners])
+    z = np.concatenate([v[:, 1], profile.height_at(corners)])
+    # Stable sort keeps the two vertices of a riser in walking order.
+    order = np.argsort(s, kind="stable")
+    return s[order], z[order]
+
+
+def _section_offsets(path: Path2D, s: np.ndarray) -> np.ndarray:
+    """Unit-width left-offset vectors (k, 2) at each station; mitred at path corners."""
+    heading = path.heading_at(s)
+    left = np.stack([-np.sin(heading), np.cos(heading)], axis=-1)
+    legs = np.diff(path.waypoints_xy, axis=0)
+    headings = np.arctan2(legs[:, 1], legs[:, 0])
+    for i, s_corner in enumerate(path.corner_s_m()):
+        at = np.isclose(s, s_corner, rtol=0.0, atol=1e-12)
+        if not at.any():
+            continue
+        h_in, h_out = headings[i], headings[i + 1]
+        turn = (h_out - h_in + np.pi) % (2 * np.pi) - np.pi
+        turn = float(np.clip(turn, -np.radians(_MAX_MITRE_DEG), np.radians(_MAX_MITRE_DEG)))
+        h_mid = h_in + turn / 2.0
+        # The mitre: both strips' edges meet on the bisector, 1 / cos(turn / 2) out.
+        left[at] = np.array([-np.sin(h_mid), np.cos(h_mid)]) / np.cos(turn / 2.0)
+    return left
+
+
+def extrude_profile(profile: GroundProfile, path: Path2D, *, width_m: float = 1.5,
+                    base_depth_m: float = 0.5) -> trimesh.Trimesh:
+    """A solid strip ``width_m`` wide whose top is ``profile`` laid along ``path``.
+
+    Cross-sections stand at every profile vertex and path corner (mitred there), so risers are
+    exactly vertical faces and the ground along the path's centre line is exactly the profile.
+    The strip has side walls and end caps down to ``base_depth_m`` below the lowest ground.
+    Beyond the path's ends the end legs extend.  On the inside of a corner sharper than the
+    strip's half width allows, the inner edge folds over itself; the centre line stays exact.
+    Returns a ``trimesh.Trimesh`` (metres, world frame, top faces' normals up).
+    """
+    if not (np.isfinite(width_m) and width_m > 0.0):
+        raise ValueError(f"width_m must be > 0, got {width_m!r}")
+    s, z = _stations(profile, path)
+    centre = path.point_at(s)                                   # (k, 2)
+    left = _section_offsets(path, s) * (width_m / 2.0)
+    k = len(s)
+    z_base = float(z.min()) - base_depth_m
+    top_l = np.column_stack([centre + left, z])
+    top_r = np.column_stack([centre - left, z])
+    bot_l = np.column_stack([centre + left, np.full(k, z_base)])
+    bot_r = np.column_stack([centre - left, np.full(k, z_base)])
+    vertices = np.concatenate([top_l, top_r, bot_l, bot_r])
+    TL, TR, BL, BR = 0, k, 2 * k, 3 * k
+    i = np.arange(k - 1)
+    j = i + 1
+    faces = [
+        # Top: ground and risers alike (a riser is a quad between two stations at one s).
+        np.column_stack([TL + i, TR + i, TR + j]), np.column_stack([TL + i, TR + j, TL + j]),
+    ]
+    run = np.nonzero(s[j] > s[i])[0]                           # skip risers: walls/bottom degenerate there
+    ri, rj = i[run], j[run]
+    faces += [
+        np.column_stack([BL + ri, BR + rj, BR + ri]), np.column_stack([BL + ri, BL + rj, BR + rj]),   # bottom
+        np.column_stack([TL + ri, TL + rj, BL + rj]), np.column_stack([TL + ri, BL + rj, BL + ri]),   # left wall
+        np.column_stack([TR + ri, BR + rj, TR + rj]), np.column_stack([TR + ri, BR + ri, BR + rj]),   # right wall
+        np.array([[TL, BL, BR], [TL, BR, TR]]),                                                       # start cap
+        np.array([[TL + k - 1, TR + k - 1, BR + k - 1], [TL + k - 1, BR + k - 1, BL + k - 1]]),      # end cap
+    ]
+    mesh = trimesh.Trimesh(vertices=vertices, faces=np.concatenate(faces), process=False)
+    log.debug("extruded %d stations into %d faces", k, len(mesh.faces))
+    return mesh
+
+
+def heightmap_to_mesh(heights_m: np.ndarray, *, cell_m: float,
+                      origin_xy_m: tuple[float, float] = (0.0, 0.0)) -> trimesh.Trimesh:
+    """A ground surface from a grid of heights.
+
+    ``heights_m``: (rows, cols) float, metres; row i lies at y = origin_y + i * cell_m and
+    column j at x = origin_x + j * cell_m (x forward, as the default path).  Each grid point is
+    a vertex; each cell two triangles, normals up.
+    """
+    h = np.asarray(heights_m, dtype=np.float64)
+    if h.ndim != 2 or h.shape[0] < 2 or h.shape[1] < 2:
+        raise ValueError(f"a heightmap must be a 2-D grid of at least 2 x 2, got shape {h.shape}")
+    if not np.isfinite(h).all():
+        raise ValueError("a heightmap must be finite everywhere")
+    if not (np.isfinite(cell_m) and cell_m > 0.0):
+        raise ValueError(f"cell_m must be > 0, got {cell_m!r}")
+    rows, cols = h.shape
+    yy, xx = np.meshgrid(np.arange(rows) * cell_m + origin_xy_m[1], np.arange(cols) * cell_m + origin_xy_m[0],
+                         indexing="ij")
+    vertices = np.column_stack([xx.ravel(), yy.ravel(), h.ravel()])
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()      # (i, j), (i, j+1)
+    c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()        # (i+1, j), (i+1, j+1)
+    faces = np.concatenate([np.column_stack([a, b, d]), np.column_stack([a, d, c])])
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+
+
+def load_heightmap(path: str | pathlib.Path, *, cell_m: float, height_scale_m: float,
+                   origin_xy_m: tuple[float, float] = (0.0, 0.0)) -> trimesh.Trimesh:
+    """A heightmap file as a mesh: ``.npy`` (2-D numbers) or a 16-bit grayscale ``.png``.
+
+    Height = stored value * ``height_scale_m`` (for a PNG, metres per grey level; for a float
+    ``.npy`` of metres use 1.0).  Grid layout as in ``heightmap_to_mesh``.  A missing or bad
+    file is a one-line ``ConfigError`` naming it.
+    """
+    p = pathlib.Path(path)
+    if not p.exists():
+        raise ConfigError(f"{p}: no such heightmap file")
+    for name, value in (("cell_m", cell_m), ("height_scale_m", height_scale_m)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            raise ConfigError(f"{p}: {name}: must be a positive number, got {value!r}")
+    suffix = p.suffix.lower()
+    try:
+        if suffix == ".npy":
+            grid = np.load(p, allow_pickle=False)
+            if grid.dtype.kind not in "iuf":
+                raise ValueError(f"expected numbers, got dtype {grid.dtype}")
+        elif suffix == ".png":
+            grid = _read_png16(p)
+        else:
+            raise ValueError(f"unknown heightmap format {suffix!r} (use {', '.join(HEIGHTMAP_SUFFIXES)})")
+        return heightmap_to_mesh(grid.astype(np.float64) * height_scale_m, cell_m=float(cell_m),
+                                 origin_xy_m=origin_xy_m)
+    except (ValueError, OSError) as exc:
+        raise ConfigError(f"{p}: cannot read heightmap: {exc}") from None
+
+
+def _read_png16(p: pathlib.Path) -> np.ndarray:
+    """A grayscale PNG as a (rows, cols) integer array (16-bit kept as is; 8-bit allowed)."""
+    from PIL import Image, UnidentifiedImageError   # Pillow comes with matplotlib
+
+    try:
+        with Image.open(p) as img:
+            if img.mode not in ("I;16", "I;16B", "I", "L"):
+                raise ValueError(f"expected a grayscale 16-bit PNG, got mode {img.mode}")
+            return np.array(img)
+    except UnidentifiedImageError:
+        raise ValueError("not a PNG image") from None
+
+
+def load_mesh(path: str | pathlib.Path) -> trimesh.Trimesh:
+    """A mesh file trimesh reads (OBJ, STL, PLY, GLB/glTF, OFF), scenes flattened to one mesh.
+
+    A missing, unreadable or empty file is a one-line ``ConfigError`` naming it.
+    """
+    p = pathlib.Path(path)
+    if not p.exists():
+        raise ConfigError(f"{p}: no such mesh file")
+    if p.suffix.lower() not in MESH_SUFFIXES:
+        raise ConfigError(f"{p}: unknown mesh format {p.suffix!r} (use {', '.join(MESH_SUFFIXES)})")
+    try:
+        loaded = trimesh.load(str(p), force="mesh")
+    except Exception as exc:   # trimesh raises many kinds for a bad file; all mean "cannot load"
+        raise ConfigError(f"{p}: cannot load mesh: {type(exc).__name__}: {exc}".splitlines()[0]) from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise ConfigError(f"{p}: cannot load mesh: no triangles in the file")
+    return loaded
+
+
+def load_terrain_mesh(path: str | pathlib.Path, *, width_m: float = 1.5, cell_m: float | None = None,
+                      height_scale_m: float = 1.0):
+    """Any terrain file as ``(mesh, spec)``: a spec YAML (extruded; spec returned), a heightmap
+    (needs ``cell_m``) or a mesh file (spec None).  For the terrain node and the CLI."""
+    from footfall.terrain.spec import load_terrain, resolve_terrain_path
+
+    p = pathlib.Path(path)
+    suffix = p.suffix.lower()
+    if suffix in (".yaml", ".yml") or (suffix == "" and not p.exists()):
+        spec = load_terrain(resolve_terrain_path(p))
+        return extrude_profile(spec.profile, spec.path, width_m=width_m), spec
+    if suffix in HEIGHTMAP_SUFFIXES:
+        if cell_m is None:
+            raise ConfigError(f"{p}: a heightmap needs cell_m (metres per grid cell)")
+        return load_heightmap(p, cell_m=cell_m, height_scale_m=height_scale_m), None
+    return load_mesh(p), None

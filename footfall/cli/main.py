@@ -17,7 +17,9 @@ from footfall.errors import FootfallError
 
 # name -> (module, one-line help).  Add a line here when adding a subcommand module.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "launch": ("footfall.cli.launch", "check a launch file and run its processes (broker, nodes, programs)"),
     "bag": ("footfall.cli.bag", "look inside a recording: info (topics, counts, rates), cat (decoded)"),
+    "view": ("footfall.cli.view", "open a walk (recording.mcap, or plan.json frames.json) in the browser viewer, or --static out.html"),
 }
 
 EXIT_BAD_INPUT = 2

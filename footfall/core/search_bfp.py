@@ -1,0 +1,184 @@
+"""The paper's footstep search (§4.2, Fig. 3 and Fig. 4): FIND_INIT, then best-first (BFP).
+
+A configuration q = (s_1, ..., s_n) is the sequence of the next n step lengths; we hold it as
+the landing positions it produces (integer micrometres), cut at the first landing that reaches
+the goal.  Step i's length is one of the options from its stance (search_space.StepTable: the K
+lattice lengths plus terrain-aware candidates); a neighbour moves one step to the adjacent
+option (the paper's +-1 level on one coordinate) and keeps the later step lengths, each snapped
+to the nearest option from its new stance (so every configuration lies in the exact
+optimiser's space and exact >= bfp holds by construction).
+
+Typos of Fig. 4 fixed as in reconstruction.md §3: the visited test is on q', and the search
+returns q when no legal neighbour is more efficient (ties count as no improvement: flat ground
+has plateaus of equal efficiency).
+
+FIND_INIT's breadth-first search is capped (``init_budget`` configurations); past the cap the
+question "is any configuration legal?" is answered exactly by the DP of search_exact, which also
+supplies the legal configuration nearest to q_init.  This bounds the work on infeasible ground
+(a wall: every one of the K^n configurations would otherwise be tried).
+"""
+
+from __future__ import annotations
+
+import bisect
+import heapq
+from dataclasses import dataclass
+
+from footfall.core.search_exact import Graph, build_graph, nearest_feasible
+from footfall.core.search_space import StepTable
+
+Config = tuple[int, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BfpResult:
+    """``landings_um`` of the chosen configuration (None when none is legal), its efficiency,
+    the configurations FIND_INIT and BFP visited, and the DP graph when the fallback ran."""
+
+    landings_um: Config | None
+    efficiency_m_kg_per_j: float
+    init_visited: int
+    bfp_expanded: int
+    fallback: bool
+    graph: Graph | None
+
+
+class _Space:
+    """Neighbour moves and evaluation of configurations from one (lift-off, stance)."""
+
+    def __init__(self, table: StepTable, lift_um: int, stance_um: int, horizon: int) -> None:
+        self.table, self.lift, self.stance, self.n = table, lift_um, stance_um, horizon
+
+    def snap(self, b_um: int, length_um: int) -> int | None:
+        opts = self.table.option_list(b_um)
+        if not opts:
+            return None
+        target = b_um + length_um
+        j = bisect.bisect_left(opts, target)
+        if j < len(opts) and opts[j] == target:
+            return target
+        below = opts[j - 1] if j > 0 else None
+        above = opts[j] if j < len(opts) else None
+        if below is None or (above is not None and above - target < target - below):
+            return above
+        return below
+
+    def extend(self, landings: list[int], lengths: list[int]) -> Config | None:
+        """Append steps of the given lengths (snapped) until n steps or the goal."""
+        for length in lengths:
+            if len(landings) == self.n or (landings and self.table.is_terminal(landings[-1])):
+                break
+            b = landings[-1] if landings else self.stance
+            c = self.snap(b, length)
+            if c is None:
+                return None
+            landings.append(c)
+        return tuple(landings)
+
+    def initial(self) -> Config | None:
+        return self.extend([], [self.table.initial_um] * self.n)
+
+    def neighbours(self, q: Config) -> list[Config]:
+        out = []
+        pos = (self.stance, *q)
+        for i in range(len(q)):
+            opts = self.table.option_list(pos[i])
+            j = bisect.bisect_left(opts, q[i])
+            old_lengths = [q[k] - pos[k] for k in range(i + 1, len(q))]
+            for j2 in (j - 1, j + 1):
+                if 0 <= j2 < len(opts):
+                    tail = old_lengths + [self.table.initial_um] * self.n
+                    nq = self.extend([*q[:i], opts[j2]], tail)
+                    if nq is not None:
+                        out.append(nq)
+        return out
+
+    def triples(self, q: Config) -> list[tuple[int, int, int]]:
+        p = (self.lift, self.stance, *q)
+        return [(p[k], p[k + 1], p[k + 2]) for k in range(len(q))]
+
+    def score(self, configs: list[Config]) -> list[float | None]:
+        """Efficiency sum(s)/sum(E) of each configuration, None when a step is illegal."""
+        all_triples = [t for q in configs for t in self.triples(q)]
+        looked = self.table.lookup(all_triples)
+        out: list[float | None] = []
+        k = 0
+        for q in configs:
+            res = looked[k:k + len(q)]
+            k += len(q)
+            if not all(r[0] for r in res):
+                out.append(None)
+            else:
+                out.append((q[-1] - self.stance) / 1e6 / sum(r[1] for r in res))
+        return out
+
+
+def find_init(space: _Space, *, budget: int) -> tuple[Config | None, float, int, Graph | None]:
+    """Fig. 3: breadth-first from q_init to the first legal configuration.
+
+    The queue is taken one ring (grid distance from q_init) at a time, each ring's legality in
+    one model call; the first legal configuration in queue order is the one Fig. 3 returns.
+    Returns (configuration or None, its efficiency, configurations visited, fallback graph).
+    """
+    q0 = space.initial()
+    if q0 is None:
+        return None, 0.0, 0, None
+    ring: list[Config] = [q0]
+    visited = {q0}
+    popped = 0
+    while ring and popped < budget:
+        ring = ring[:budget - popped]
+        popped += len(ring)
+        for q, eff in zip(ring, space.score(ring)):
+            if eff is not None:
+                return q, eff, popped, None
+        nxt: list[Config] = []
+        for q in ring:
+            for nq in space.neighbours(q):
+                if nq not in visited:
+                    visited.add(nq)
+                    nxt.append(nq)
+        ring = nxt
+    graph = build_graph(space.table, space.lift, space.stance, space.n)
+    if not graph.has_final:
+        return None, 0.0, popped, graph
+    q = tuple(nearest_feasible(graph, space.table.initial_um / 1e6))
+    return q, space.score([q])[0], popped, graph
+
+
+def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
+        init_budget: int = 64, max_expansions: int = 20_000) -> BfpResult:
+    """FIND_INIT then Fig. 4's best-first search to a local optimum of efficiency."""
+    space = _Space(table, lift_um, stance_um, horizon)
+    q0, eff0, visited_init, graph = find_init(space, budget=init_budget)
+    if q0 is None:
+        return BfpResult(landings_um=None, efficiency_m_kg_per_j=0.0, init_visited=visited_init,
+                         bfp_expanded=0, fallback=graph is not None, graph=graph)
+    counter = 0
+    open_heap = [(-eff0, counter, q0)]
+    visited = {q0}
+    best_q, best_eff = q0, eff0
+    expanded = 0
+    while open_heap and expanded < max_expansions:
+        neg_eff, _, q = heapq.heappop(open_heap)
+        eff = -neg_eff
+        expanded += 1
+        nbrs = space.neighbours(q)
+        improved = False
+        for nq, neff in zip(nbrs, space.score(nbrs)):
+            if neff is None or neff <= eff:
+                continue
+            improved = True
+            if nq not in visited:
+                visited.add(nq)
+                counter += 1
+                heapq.heappush(open_heap, (-neff, counter, nq))
+                if neff > best_eff:
+                    best_q, best_eff = nq, neff
+        if not improved:
+            # Fig. 4 returns q here; keep a better configuration seen earlier if there is one.
+            if eff >= best_eff:
+                best_q, best_eff = q, eff
+            break
+    return BfpResult(landings_um=best_q, efficiency_m_kg_per_j=best_eff, init_visited=visited_init,
+                     bfp_expanded=expanded, fallback=graph is not None, graph=graph)

@@ -1,0 +1,226 @@
+"""The exact horizon optimiser: the best of all K^n configurations, by DP over lattice positions.
+
+Beyond the paper (§4.2 says enumeration is too slow for real time): the legality and energy of a
+step depend only on the triple (lift-off, stance, landing), so a configuration is a path in a
+layered graph whose states are the last two placements (a, b).  Step i's states are the distinct
+pairs reachable in i steps: lattice positions collapse (0.30 + 0.35 = 0.35 + 0.30), so the graph
+has about 13 + 169 + 325 + 481 states for K = 13, n = 4 instead of 28,561 leaves.
+
+The objective Eff(q) = sum(s) / sum(E) is a ratio, not additive, so it is maximised by
+Dinkelbach's method: lambda = Eff(q_k); q_{k+1} = argmax sum(s - lambda E) (one additive DP);
+stop when the maximum is 0, at which point lambda is the optimal efficiency.  The set is finite
+and lambda strictly increases, so this ends exactly, in a handful of iterations.
+
+A configuration is final when it has n legal steps, or fewer whose last lands at the goal.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from footfall.core.search_space import StepTable, pair_keys
+
+
+@dataclass(frozen=True, slots=True)
+class Layer:
+    """The legal steps of one depth of the horizon.  All arrays (m,), one row per legal step.
+
+    ``src``: index of the source state in the previous layer; ``land_um``: landing position;
+    ``gain_m``: step length ``land - stance``; ``energy``: J/kg; ``terminal``: lands at or past
+    the goal; ``dest``: index of the next state (-1 when terminal).  ``order``/``starts`` group
+    the non-terminal rows by ``dest`` for segment maxima.
+    """
+
+    src: np.ndarray
+    land_um: np.ndarray
+    gain_m: np.ndarray
+    energy: np.ndarray
+    terminal: np.ndarray
+    dest: np.ndarray
+    order: np.ndarray
+    starts: np.ndarray
+    next_a_um: np.ndarray
+    next_b_um: np.ndarray
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Graph:
+    """The layered graph of one horizon call; ``layers[i]`` holds step i + 1.
+
+    ``depth``: the deepest step with a legal option (n or the goal when a final configuration
+    exists); ``first_reasons``: the model's reason codes of the illegal options of the first step.
+    """
+
+    layers: tuple[Layer, ...]
+    horizon: int
+    depth: int
+    has_final: bool
+    first_reasons: tuple[int, ...]
+
+
+def build_graph(table: StepTable, lift_um: int, stance_um: int, horizon: int) -> Graph:
+    """Evaluate every step reachable in ``horizon`` legal steps from (lift-off, stance).
+
+    One model call per depth (the missing triples of the whole depth in one batch).
+    """
+    a = np.array([lift_um], dtype=np.int64)
+    b = np.array([stance_um], dtype=np.int64)
+    layers: list[Layer] = []
+    first_reasons: tuple[int, ...] = ()
+    has_final = False
+    for depth in range(horizon):
+        entries = table.complete_entries(a, b)
+        counts = np.array([len(e.landing_um) for e in entries])
+        if depth == 0 and entries:
+            e = entries[0]
+            first_reasons = tuple(int(r) for r in e.reason[~e.legal])
+        src = np.repeat(np.arange(len(entries)), counts)
+        if len(src) == 0:
+            break
+        land = np.concatenate([e.landing_um for e in entries])
+        legal = np.concatenate([e.legal for e in entries])
+        energy = np.concatenate([e.energy for e in entries])
+        src, land, energy = src[legal], land[legal], energy[legal]
+        if len(src) == 0:
+            break
+        stance = b[src]
+        terminal = land >= table.goal_um
+        dest = np.full(len(src), -1, dtype=np.int64)
+        live = ~terminal
+        keys = pair_keys(stance[live], land[live])
+        uniq, inverse = np.unique(keys, return_inverse=True)
+        dest[live] = inverse
+        live_rows = np.flatnonzero(live)
+        order = live_rows[np.argsort(inverse, kind="stable")]
+        starts = np.searchsorted(dest[order], np.arange(len(uniq))) if len(uniq) else np.zeros(0, np.int64)
+        first_of = order[starts] if len(uniq) else np.zeros(0, np.int64)
+        layers.append(Layer(src=src, land_um=land, gain_m=(land - stance) / 1e6, energy=energy,
+                            terminal=terminal, dest=dest, order=order, starts=starts,
+                            next_a_um=stance[first_of], next_b_um=land[first_of]))
+        has_final = has_final or bool(terminal.any()) or depth == horizon - 1
+        a, b = layers[-1].next_a_um, layers[-1].next_b_um
+        if len(a) == 0:
+            break
+    return Graph(layers=tuple(layers), horizon=horizon, depth=len(layers),
+                 has_final=has_final and len(layers) > 0, first_reasons=first_reasons)
+
+
+def best_path(graph: Graph, weights: list[np.ndarray]) -> tuple[float, list[int]] | None:
+    """Max-sum final configuration for per-step weights (``weights[i]`` aligned with layer i).
+
+    Returns (value, row index per layer along the path), or None when nothing is final.
+    """
+    value = np.zeros(1)
+    back: list[np.ndarray] = []
+    best_v, best_at = -np.inf, None
+    last = graph.horizon - 1
+    for i, layer in enumerate(graph.layers):
+        ev = value[layer.src] + weights[i]
+        final = layer.terminal if i < last else np.ones(len(ev), dtype=bool)
+        if final.any():
+            j = int(np.flatnonzero(final)[np.argmax(ev[final])])
+            if ev[j] > best_v:
+                best_v, best_at = float(ev[j]), (i, j)
+        if i == last or len(layer.starts) == 0:
+            break
+        grouped = ev[layer.order]
+        seg_max = np.maximum.reduceat(grouped, layer.starts)
+        counts = np.diff(np.append(layer.starts, len(grouped)))
+        hit = np.flatnonzero(grouped == np.repeat(seg_max, counts))
+        group = np.searchsorted(layer.starts, hit, side="right") - 1
+        firsts = hit[np.concatenate([[True], group[1:] != group[:-1]])]
+        back.append(layer.order[firsts])
+        value = seg_max
+    if best_at is None:
+        return None
+    i, j = best_at
+    rows = [j]
+    for k in range(i, 0, -1):
+        j = int(back[k - 1][graph.layers[k].src[j]])
+        rows.append(j)
+    return best_v, rows[::-1]
+
+
+def path_totals(graph: Graph, rows: list[int]) -> tuple[float, float, list[int]]:
+    """(sum of step lengths m, sum of energies J/kg, landings um) along a path of rows."""
+    gain = sum(float(graph.layers[i].gain_m[r]) for i, r in enumerate(rows))
+    energy = sum(float(graph.layers[i].energy[r]) for i, r in enumerate(rows))
+    return gain, energy, [int(graph.layers[i].land_um[r]) for i, r in enumerate(rows)]
+
+
+def dinkelbach(graph: Graph, *, max_iterations: int = 64) -> tuple[float, list[int], int] | None:
+    """The most efficient final configuration: (efficiency, landings um, iterations) or None."""
+    lam = 0.0
+    best: tuple[float, list[int]] | None = None
+    for iteration in range(1, max_iterations + 1):
+        found = best_path(graph, [l.gain_m - lam * l.energy for l in graph.layers])
+        if found is None:
+            return None
+        value, rows = found
+        gain, energy, landings = path_totals(graph, rows)
+        ratio = gain / energy
+        # F(lambda) = max sum(s - lambda E) is 0 exactly at the optimum; stop when no path beats lambda.
+        if best is not None and (value <= 1e-12 * max(1.0, gain) or ratio <= best[0]):
+            return best[0], best[1], iteration
+        best = (ratio, landings)
+        lam = ratio
+    return best[0], best[1], max_iterations  # pragma: no cover - finite set ends long before
+
+
+def nearest_feasible(graph: Graph, initial_m: float) -> list[int] | None:
+    """The final configuration closest (sum |s_i - s_init|) to (s_init, ...): FIND_INIT's fallback."""
+    found = best_path(graph, [-np.abs(l.gain_m - initial_m) for l in graph.layers])
+    return None if found is None else path_totals(graph, found[1])[2]
+
+
+def enumerate_best(table: StepTable, lift_um: int, stance_um: int, horizon: int) -> tuple[float, list[int]] | None:
+    """Brute force over every configuration (for tests): (best efficiency, landings um) or None.
+
+    Expands the full tree of legal sequences, leaf by leaf, without merging states.
+    """
+    a = np.array([lift_um], dtype=np.int64)
+    b = np.array([stance_um], dtype=np.int64)
+    gain = np.zeros(1)
+    energy = np.zeros(1)
+    paths = np.zeros((1, 0), dtype=np.int64)
+    best: tuple[float, list[int]] | None = None
+
+    def offer(g: np.ndarray, e: np.ndarray, p: np.ndarray) -> None:
+        nonlocal best
+        if len(g):
+            ratio = g / e
+            j = int(np.argmax(ratio))
+            if best is None or ratio[j] > best[0]:
+                best = (float(ratio[j]), p[j].tolist())
+
+    for depth in range(horizon):
+        if len(a) == 0:
+            break
+        entries = table.complete_entries(a, b)
+        counts = np.array([len(e.landing_um) for e in entries])
+        row = np.repeat(np.arange(len(a)), counts)
+        if len(row) == 0:
+            break
+        land = np.concatenate([e.landing_um for e in entries])
+        legal = np.concatenate([e.legal for e in entries])
+        en = np.concatenate([e.energy for e in entries])
+        row, land, en = row[legal], land[legal], en[legal]
+        g = gain[row] + (land - b[row]) / 1e6
+        e = energy[row] + en
+        p = np.column_stack([paths[row], land])
+        terminal = land >= table.goal_um
+        if depth == horizon - 1:
+            offer(g, e, p)
+            break
+        offer(g[terminal], e[terminal], p[terminal])
+        live = ~terminal
+        a, b, gain, energy, paths = b[row][live], land[live], g[live], e[live], p[live]
+    return best
+
+
+def reason_counts(reasons: tuple[int, ...]) -> list[tuple[int, int]]:
+    """(reason code, count) pairs, most frequent first."""
+    return Counter(reasons).most_common()

@@ -1,0 +1,98 @@
+"""Whole-walk mode (``--planner exact --horizon all``): the minimum-energy walk, start to goal.
+
+Beyond the paper.  With the whole path fixed, sum(s) is the distance to the goal for every
+complete walk, so the best efficiency is the least total energy: a shortest path over the
+states (a, b) = (last two placements).  Every step moves forward (landing > stance), so the
+states form a DAG ordered by b; sweeping b in increasing order settles each state before it is
+expanded (all its predecessors have a smaller stance).  One model call per stance position.
+
+If no walk reaches the goal, the answer is the least-energy walk to the furthest reachable
+landing, so a caller can report how far the body gets.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+
+from footfall.core.search_space import StepTable
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class WholeResult:
+    """``landings_um``: the walk's landings (to the goal, or to the furthest reachable point);
+    ``complete``: the goal is reached; ``energy_j_per_kg``: total; ``reasons``: the model's reason
+    codes of the illegal options from the furthest stance (when incomplete)."""
+
+    landings_um: tuple[int, ...]
+    complete: bool
+    energy_j_per_kg: float
+    states: int
+    reasons: tuple[int, ...]
+
+
+def plan_whole(table: StepTable, lift_um: int, stance_um: int, *, max_states: int = 200_000) -> WholeResult:
+    """Least-energy sequence of legal steps from (lift-off, stance) to a landing at the goal."""
+    best: dict[tuple[int, int], tuple[float, int | None]] = {(lift_um, stance_um): (0.0, None)}
+    by_b: dict[int, list[int]] = {stance_um: [lift_um]}
+    heap = [stance_um]
+    final: tuple[float, tuple[int, int], int] | None = None
+    furthest: tuple[int, float, tuple[int, int]] = (stance_um, 0.0, (lift_um, stance_um))
+    furthest_reasons: tuple[int, ...] = ()
+    settled = 0
+    while heap and settled < max_states:
+        b = heapq.heappop(heap)
+        a_list = by_b.pop(b)
+        settled += len(a_list)
+        a_arr = np.array(a_list, dtype=np.int64)
+        entries = table.complete_entries(a_arr, np.full(len(a_arr), b, dtype=np.int64))
+        cost = np.array([best[(a, b)][0] for a in a_list])
+        counts = [len(e.landing_um) for e in entries]
+        src = np.repeat(np.arange(len(a_list)), counts)
+        if len(src) == 0:
+            continue
+        land = np.concatenate([e.landing_um for e in entries])
+        legal = np.concatenate([e.legal for e in entries])
+        energy = np.concatenate([e.energy for e in entries])
+        if b >= furthest[0] and not legal.any():
+            furthest_reasons = tuple(int(r) for e in entries for r in e.reason[~e.legal])
+        src, land, total = src[legal], land[legal], cost[src[legal]] + energy[legal]
+        if len(src) == 0:
+            continue
+        terminal = land >= table.goal_um
+        if terminal.any():
+            j = int(np.flatnonzero(terminal)[np.argmin(total[terminal])])
+            if final is None or total[j] < final[0]:
+                final = (float(total[j]), (a_list[int(src[j])], b), int(land[j]))
+        live = np.flatnonzero(~terminal)
+        if len(live) == 0:
+            continue
+        order = live[np.lexsort((total[live], land[live]))]     # by landing, then cost
+        first = order[np.concatenate([[True], land[order][1:] != land[order][:-1]])]
+        for j in first.tolist():
+            c, t, a = int(land[j]), float(total[j]), a_list[int(src[j])]
+            best[(b, c)] = (t, a)
+            if c not in by_b:
+                by_b[c] = []
+                heapq.heappush(heap, c)
+            by_b[c].append(b)
+            if c > furthest[0] or (c == furthest[0] and t < furthest[1]):
+                furthest = (c, t, (b, c))
+    if final is not None:
+        energy_total, state, last = final
+        landings = [last]
+        complete = True
+        reasons: tuple[int, ...] = ()
+    else:
+        _, energy_total, state = furthest
+        landings = []
+        complete = False
+        reasons = furthest_reasons
+    while state != (lift_um, stance_um):
+        a, b = state
+        landings.append(b)
+        state = (best[state][1], a)
+    return WholeResult(landings_um=tuple(reversed(landings)), complete=complete,
+                       energy_j_per_kg=energy_total, states=settled, reasons=reasons)

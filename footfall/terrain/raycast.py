@@ -25,8 +25,24 @@ log = logging.getLogger(__name__)
 
 
 def ground_heights(mesh: trimesh.Trimesh, xy: np.ndarray) -> np.ndarray:
-    """Height (m) of the highest surface of ``mesh`` above each point ``xy`` (k, 2); NaN = none."""
+    """Height (m) of the highest surface of ``mesh`` above each point ``xy`` (k, 2); NaN = none.
+
+    A ray exactly on a shared edge can slip between two triangles in floating point; misses
+    are cast again a micrometre aside before they count as no ground.
+    """
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    z = _cast_down(mesh, xy)
+    for nudge in ((1e-6, 1e-6), (-1e-6, -1e-6)):
+        miss = np.isnan(z)
+        if not miss.any():
+            break
+        z[miss] = _cast_down(mesh, xy[miss] + np.array(nudge))
+    return z
+
+
+def _cast_down(mesh: trimesh.Trimesh, xy: np.ndarray) -> np.ndarray:
+    if len(xy) == 0:
+        return np.zeros(0)
     z_top = float(mesh.bounds[1, 2]) + 1.0
     origins = np.column_stack([xy, np.full(len(xy), z_top)])
     directions = np.tile([0.0, 0.0, -1.0], (len(xy), 1))

@@ -146,7 +146,7 @@ def _footstep(model: object, index: int, foot: Foot, lift_um: int, stance_um: in
     a, b, c = (float(to_m(x)) for x in (lift_um, stance_um, landing_um))
     batch = model.evaluate_many(np.array([a]), np.array([b]), np.array([c]))
     return Footstep(index=index, foot=foot, s_m=c, z_m=float(batch.landing_z_m[0]),
-                    pitch_rad=float(batch.landing_pitch_rad[0]), length_m=c - b, rise_m=float(batch.rise_m[0]),
+                    pitch_rad=float(batch.landing_pitch_rad[0]), length_m=(landing_um - stance_um) / 1e6, rise_m=float(batch.rise_m[0]),
                     energy_j_per_kg=float(batch.energy_j_per_kg[0]), lift_off_s_m=a,
                     swing_control_points_sz=np.asarray(batch.control_points_sz[0], dtype=np.float64).copy())
 

@@ -17,6 +17,7 @@ from footfall.errors import FootfallError
 
 # name -> (module, one-line help).  Add a line here when adding a subcommand module.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "plan": ("footfall.cli.plan", "plan footsteps offline: terrain + path -> plan.json (no processes)"),
     "launch": ("footfall.cli.launch", "check a launch file and run its processes (broker, nodes, programs)"),
     "bag": ("footfall.cli.bag", "look inside a recording: info (topics, counts, rates), cat (decoded)"),
     "view": ("footfall.cli.view", "open a walk (recording.mcap, or plan.json frames.json) in the browser viewer, or --static out.html"),

@@ -135,3 +135,10 @@ def test_ground_heights_take_the_highest_surface():
     z = ground_heights(mesh, np.array([[0.0, 0.0], [0.8, 0.8], [3.0, 0.0]]))
     np.testing.assert_allclose(z[:2], [0.55, 0.05])
     assert np.isnan(z[2])
+
+
+def test_risers_at_and_after_a_right_angle_corner():
+    want = GroundProfile([[0, 0], [2, 0], [2, 0.17], [3, 0.17], [3, 0.34], [3.5, 0.34], [4.5, 0.2], [6, 0.2]])
+    path = Path2D(np.array([[0, 0], [2, 0], [2, 3], [0, 5]]))      # 90 deg left at s = 2 (on the riser)
+    mesh = extrude_profile(want, path, width_m=1.5)
+    assert_same_ground(profile_from_mesh(mesh, path, s_range_m=(0.0, 6.0)), want)

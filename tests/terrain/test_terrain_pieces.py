@@ -90,3 +90,37 @@ def test_random_pieces_respect_requested_ranges():
             assert p.run_m > 0.265                    # a tread is longer than the foot
         if isinstance(p, Slope):
             assert 5.0 <= abs(p.angle_deg) <= 6.0
+
+
+def test_expansion_conserves_runs_and_rises_for_random_piece_lists():
+    rng = np.random.default_rng(99)
+    for _ in range(300):
+        pieces = [Flat(run_m=float(rng.uniform(0.1, 2.0)))]
+        for _ in range(int(rng.integers(0, 8))):
+            kind = int(rng.integers(0, 5))
+            if kind == 0:
+                pieces.append(Stairs(count=int(rng.integers(1, 6)), rise_m=float(rng.uniform(-0.2, 0.2)) or 0.1,
+                                     run_m=float(rng.uniform(0.2, 0.4))))
+            elif kind == 1:
+                pieces.append(Slope(run_m=float(rng.uniform(0.1, 2.0)), angle_deg=float(rng.uniform(-30, 30))))
+            elif kind == 2:
+                pieces.append(Riser(rise_m=float(rng.choice([-1, 1]) * rng.uniform(0.01, 0.3))))
+            elif kind == 3:
+                pieces.append(Box(run_m=float(rng.uniform(0.05, 0.5)), height_m=float(rng.uniform(0.01, 0.2))))
+            else:
+                pieces.append(Gap(run_m=float(rng.uniform(0.05, 0.5)), depth_m=float(rng.uniform(0.01, 0.5))))
+        pieces.append(Flat(run_m=float(rng.uniform(0.1, 2.0))))
+        s0, z0 = float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1))
+        poly = pieces_to_polyline(pieces, start_s_m=s0, start_z_m=z0)
+        check_polyline(poly)
+        run = sum(p.count * p.run_m if isinstance(p, Stairs) else getattr(p, "run_m", 0.0) for p in pieces)
+        rise = sum(p.count * p.rise_m if isinstance(p, Stairs) else p.rise_m if isinstance(p, Riser)
+                   else p.run_m * math.tan(math.radians(p.angle_deg)) if isinstance(p, Slope) else 0.0
+                   for p in pieces)
+        assert poly[0].tolist() == [s0, z0]
+        assert poly[-1, 0] == pytest.approx(s0 + run, abs=1e-9)
+        assert poly[-1, 1] == pytest.approx(z0 + rise, abs=1e-9)
+        # Simplified: no repeated points, no two consecutive risers.
+        d = np.diff(poly, axis=0)
+        assert (np.abs(d).sum(axis=1) > 0).all()
+        assert not ((d[:-1, 0] == 0) & (d[1:, 0] == 0)).any()

@@ -149,3 +149,25 @@ def test_missing_file_and_unknown_scenario(tmp_path):
 def test_plain_mapping_errors_name_the_hint():
     with pytest.raises(ConfigError, match=r"^bus:x: profile.pieces\[0\].flat: must be > 0"):
         terrain_from_mapping({"name": "x", "profile": {"pieces": [{"flat": -1}]}}, name_hint="bus:x")
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("", "document: expected a mapping, got nothing"),
+    ("- 1\n- 2\n", "document: expected a mapping, got a list"),
+    ("name: x\nprofile: [1, 2]\n", "profile: expected a mapping"),
+    ("name: x\nprofile:\n  pieces: []\n", "profile.pieces: expected a non-empty list"),
+    ("name: x\nprofile:\n  pieces:\n    - {flat: 1, riser: 0.1}\n", "profile.pieces[0]: expected one of"),
+    ("name: x\nprofile:\n  pieces: [{flat: 1}]\npath: {waypoints: [[0, 0], [0, 0], [3, 0]]}\n",
+     "path.waypoints[1]: coincides with waypoint 0"),
+    ("name: x\nprofile: {polyline: [[0, 0], [1, 0]], start_z_m: 1}\n", "profile.start_z_m: only with `pieces`"),
+    ("name: x\nprofile:\n  polyline: [[0, 0], [1, 0], [1, 0.1], [1, 0.2], [2, 0]]\n", "three points share s"),
+    ("name: x\nprofile: {pieces: [{flat: 3}]}\nstart_s_m: 2\ngoal_s_m: 1\n", "goal_s_m: must be beyond start_s_m"),
+    ("name: x\nprofile: {pieces: [{flat: 3}]}\n\tbad: 1\n", "YAML syntax error"),
+])
+def test_more_malformed_specs_fail_on_one_line(tmp_path, text, fragment):
+    p = _write(tmp_path, text)
+    with pytest.raises(ConfigError) as info:
+        load_terrain(p)
+    message = str(info.value)
+    assert message.startswith(f"{p}:") and "\n" not in message
+    assert fragment in message, message

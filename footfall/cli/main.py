@@ -20,7 +20,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plan": ("footfall.cli.plan", "plan footsteps offline: terrain + path -> plan.json (no processes)"),
     "launch": ("footfall.cli.launch", "check a launch file and run its processes (broker, nodes, programs)"),
     "bag": ("footfall.cli.bag", "look inside a recording: info (topics, counts, rates), cat (decoded)"),
+    "record": ("footfall.cli.record", "record bus topics to an MCAP file (exact payload bytes)"),
+    "replay": ("footfall.cli.replay", "replay an MCAP recording onto the bus (rate, loop, --fast, --clock)"),
     "view": ("footfall.cli.view", "open a walk (recording.mcap, or plan.json frames.json) in the browser viewer, or --static out.html"),
+    "terrain": ("footfall.cli.terrain", "check a terrain (spec, heightmap, mesh): summary, --mesh-out, ray-cast --profile-out"),
 }
 
 EXIT_BAD_INPUT = 2

@@ -8,10 +8,10 @@ summarises.  The bus-facing parts are ``recorder`` (``footfall record``) and ``p
 
 from footfall.recording.info import BagInfo, TopicStats, read_info
 from footfall.recording.reader import BagChannel, BagMessage, BagScanner, iter_messages
-from footfall.recording.schemas import TopicSchema, schema_for_topic
+from footfall.recording.schemas import TopicSchema, schema_for, schema_for_type
 from footfall.recording.writer import BagWriter
 
 __all__ = [
     "BagChannel", "BagInfo", "BagMessage", "BagScanner", "BagWriter", "TopicSchema",
-    "TopicStats", "iter_messages", "read_info", "schema_for_topic",
+    "TopicStats", "iter_messages", "read_info", "schema_for", "schema_for_type",
 ]

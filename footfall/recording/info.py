@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
-from footfall.recording.reader import BagScanner
+from footfall.recording.reader import BagChannel, BagScanner
 
 
 @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
@@ -61,6 +61,10 @@ class BagInfo:
         return (self.end_ns - self.start_ns) / 1e9
 
 
+def _type_of(channel: BagChannel) -> str:
+    return channel.schema_name or channel.metadata.get("type", "")
+
+
 def read_info(path: str | os.PathLike) -> BagInfo:
     """Stream ``path`` and summarise it.  Raises ``ConfigError`` on a corrupted file."""
     scanner = BagScanner(path)
@@ -70,7 +74,7 @@ def read_info(path: str | os.PathLike) -> BagInfo:
         entry = counts.get(message.topic)
         if entry is None:
             counts[message.topic] = [1, len(message.payload), message.log_time_ns, message.log_time_ns]
-            types[message.topic] = message.channel.schema_name
+            types[message.topic] = _type_of(message.channel)
             continue
         entry[0] += 1
         entry[1] += len(message.payload)
@@ -81,7 +85,7 @@ def read_info(path: str | os.PathLike) -> BagInfo:
     for channel in state.channels.values():
         if channel.topic not in counts:
             counts[channel.topic] = [0, 0, 0, 0]
-            types[channel.topic] = channel.schema_name
+            types[channel.topic] = _type_of(channel)
     topics = tuple(
         TopicStats(topic=topic, type_name=types[topic], message_count=c[0], payload_bytes=c[1],
                    first_ns=c[2], last_ns=c[3])

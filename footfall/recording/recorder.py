@@ -76,8 +76,10 @@ class Recorder:
     """Moves raw messages from ``receive`` into ``writer`` until ``stop`` is set.
 
     ``receive(timeout_s)`` returns a list of raw messages (empty on timeout) and is called only
-    from the receiver thread.  ``peek(payload)`` returns ``(seq, stamp_ns, agent)`` of a
-    payload's header, or ``None`` when it has none.
+    from the receiver thread.  ``settle()``, called once on stop, returns when everything the
+    broker forwarded before the stop has arrived (a probe round trip); what arrived is then
+    drained, so a graceful stop loses nothing in flight.  ``peek(payload)`` returns ``(seq, stamp_ns, agent, type_name)``
+    of a payload's header, or ``None`` when it has none (it is then recorded all the same).
     """
 
     def __init__(
@@ -85,12 +87,14 @@ class Recorder:
         writer: BagWriter,
         receive: Callable[[float], list[RawMessage]],
         *,
-        peek: Callable[[bytes], tuple[int, int, str] | None] = lambda _p: None,
+        peek: Callable[[bytes], tuple[int, int, str, str] | None] = lambda _p: None,
+        settle: Callable[[], None] | None = None,
         backlog_warn: int = 50_000,
         stop: threading.Event | None = None,
     ) -> None:
         self.writer = writer
         self._receive = receive
+        self._settle = settle
         self._peek = peek
         self._backlog_warn = backlog_warn
         self.stop = stop or threading.Event()
@@ -106,31 +110,38 @@ class Recorder:
     def _receiver(self) -> None:
         try:
             while not self.stop.is_set():
-                batch = self._receive(0.05)
-                if not batch:
-                    continue
-                with self._lock:
-                    self._batches.append(batch)
-                    self._queued += len(batch)
-                    self.stats.received += len(batch)
-                self._wake.set()
+                self._queue(self._receive(0.05))
+            if self._settle is not None:
+                self._settle()
+            while self._queue(self._receive(0.0)):
+                pass
         except Exception as exc:  # noqa: BLE001 (re-raised in the writer thread)
             self._receiver_error = exc
         finally:
             self._receiver_done.set()
             self._wake.set()
 
+    def _queue(self, batch: list[RawMessage]) -> bool:
+        if not batch:
+            return False
+        with self._lock:
+            self._batches.append(batch)
+            self._queued += len(batch)
+            self.stats.received += len(batch)
+        self._wake.set()
+        return True
+
     def _write_batch(self, batch: list[RawMessage]) -> None:
         writer, peek, seq = self.writer, self._peek, self.seq
         for topic, payload, wall_ns in batch:
             header = peek(payload)
             if header is None:
-                stamp_ns, number = wall_ns, 0
+                stamp_ns, number, type_name = wall_ns, 0, ""
             else:
-                number, stamp_ns, agent = header
+                number, stamp_ns, agent, type_name = header
                 seq.see(topic, agent, number)
             writer.write(topic, payload, log_time_ns=wall_ns, publish_time_ns=stamp_ns,
-                         sequence=number)
+                         sequence=number, type_name=type_name)
             self.stats.payload_bytes += len(payload)
         self.stats.written += len(batch)
 

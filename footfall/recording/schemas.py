@@ -1,7 +1,9 @@
-"""Which schema a recorded topic carries: the message type's file from ``messages/``.
+"""Which schema a recorded channel carries: the message type's file from ``messages/``.
 
-The recording attaches the schema file's bytes to the topic's channel, so a recording made
-today still says, years later, what its payloads meant; and standard MCAP tools list the type.
+The type is the one the first payload on a topic names in its header (``header.type``), so a
+remapped or namespaced topic gets its schema too.  The recording attaches the schema file's
+bytes to the channel, so a recording made today still says, later, what its payloads meant
+(and which revision of the type wrote them); standard MCAP tools list the type name.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ _log = logging.getLogger(__name__)
 
 # The wire payload is MessagePack (SPEC §2); MCAP has no well-known name for it.
 MESSAGE_ENCODING = "msgpack"
+# messages/<Type>.json describes fields, types, units (footfall.msg writes them); it is not
+# JSON Schema proper, so it gets a name of its own.
+SCHEMA_ENCODING = "footfall-msg/json"
 MESSAGES_DIR = pathlib.Path(__file__).resolve().parents[2] / "messages"
 
 
@@ -25,62 +30,32 @@ class TopicSchema:
     name: str
     encoding: str
     data: bytes
-    version: int = 0
-    latched: bool = False
+    revision: int = 0
 
 
-def _schema_encoding(path: pathlib.Path) -> str:
-    return {".json": "jsonschema"}.get(path.suffix, f"footfall{path.suffix or '-schema'}")
-
-
-@functools.cache
-def _type_files() -> dict[str, pathlib.Path]:
-    """Message type name -> schema file, from ``messages/`` (one file per type)."""
-    if not MESSAGES_DIR.is_dir():
-        return {}
-    files: dict[str, pathlib.Path] = {}
-    for path in sorted(MESSAGES_DIR.iterdir()):
-        if path.is_file() and not path.name.startswith(("_", ".")):
-            files.setdefault(path.stem, path)
-    return files
-
-
-def _topic_type(topic: str) -> tuple[str, bool] | None:
-    """(type name, latched) of a registered topic, from the footfall.msg topic registry."""
+def _revision(type_name: str) -> int:
     try:
-        from footfall.msg import topic_info  # the bus's topic registry (docs/bus.md)
-    except ImportError:
-        return None
-    info = topic_info(topic)
-    if info is None:
-        return None
-    return info.type_name, bool(info.latched)
-
-
-@functools.cache
-def schema_for_topic(topic: str) -> TopicSchema | None:
-    """The schema of ``topic`` (None for an unregistered topic: it records with no schema)."""
-    found = _topic_type(topic)
-    if found is None:
-        return None
-    type_name, latched = found
-    path = _type_files().get(type_name)
-    if path is None:
-        for stem, candidate in _type_files().items():
-            if stem.replace("_", "").lower() == type_name.lower():
-                path = candidate
-                break
-    if path is None:
-        _log.warning("no schema file for %s (topic %s) in %s", type_name, topic, MESSAGES_DIR)
-        return TopicSchema(name=type_name, encoding="", data=b"", latched=latched)
-    data = path.read_bytes()
-    return TopicSchema(name=type_name, encoding=_schema_encoding(path), data=data,
-                       version=_schema_version(type_name), latched=latched)
-
-
-def _schema_version(type_name: str) -> int:
-    try:
-        from footfall.msg import SCHEMA_VERSION
+        from footfall.msg import TYPES_BY_NAME
     except ImportError:
         return 0
-    return int(SCHEMA_VERSION)
+    cls = TYPES_BY_NAME.get(type_name)
+    return int(getattr(cls, "REVISION", 0)) if cls is not None else 0
+
+
+@functools.cache
+def schema_for_type(type_name: str) -> TopicSchema | None:
+    """The schema of message type ``type_name`` (None when it has no file in messages/)."""
+    if not type_name or "/" in type_name or type_name.startswith("."):
+        return None
+    path = MESSAGES_DIR / f"{type_name}.json"
+    if not path.is_file():
+        _log.warning("no schema file %s for message type %s", path, type_name)
+        return None
+    return TopicSchema(name=type_name, encoding=SCHEMA_ENCODING, data=path.read_bytes(),
+                       revision=_revision(type_name))
+
+
+def schema_for(topic: str, type_name: str) -> TopicSchema | None:
+    """The ``BagWriter`` hook: a channel's schema from its first message's header type."""
+    del topic  # the header names the type; the topic table is not needed
+    return schema_for_type(type_name)

@@ -36,15 +36,16 @@ DEFAULT_CHUNK_SIZE_BYTES = 1 << 20
 class BagWriter:
     """An open MCAP recording.  Not thread-safe: one writer thread owns it.
 
-    ``schema_for(topic)`` returns the ``TopicSchema`` to attach to a new channel, or ``None``
-    for a topic with no known schema (the channel then has schema id 0, as MCAP allows).
+    ``schema_for(topic, type_name)`` returns the ``TopicSchema`` to attach to a new channel (the
+    type is the first message's header type), or ``None`` for no known schema (the channel then
+    has schema id 0, as MCAP allows).
     """
 
     def __init__(
         self,
         path: str | os.PathLike,
         *,
-        schema_for: Callable[[str], TopicSchema | None] | None = None,
+        schema_for: Callable[[str, str], TopicSchema | None] | None = None,
         flush_period_s: float = DEFAULT_FLUSH_PERIOD_S,
         chunk_size_bytes: int = DEFAULT_CHUNK_SIZE_BYTES,
         metadata: dict[str, str] | None = None,
@@ -65,7 +66,7 @@ class BagWriter:
         self._writer.start(profile=PROFILE, library=LIBRARY)
         if metadata:
             self._writer.add_metadata("footfall", dict(metadata))
-        self._schema_for = schema_for or (lambda _topic: None)
+        self._schema_for = schema_for or (lambda _topic, _type: None)
         self._channels: dict[str, int] = {}
         self._schemas: dict[tuple[str, bytes], int] = {}
         self._flush_period_ns = int(flush_period_s * 1e9)
@@ -78,11 +79,11 @@ class BagWriter:
         # a file that reads as an empty, unclosed recording.
         self._file.flush()
 
-    def _channel(self, topic: str) -> int:
+    def _channel(self, topic: str, type_name: str) -> int:
         channel_id = self._channels.get(topic)
         if channel_id is not None:
             return channel_id
-        schema = self._schema_for(topic)
+        schema = self._schema_for(topic, type_name)
         schema_id = 0
         meta: dict[str, str] = {}
         if schema is not None:
@@ -91,9 +92,9 @@ class BagWriter:
             if not schema_id:
                 schema_id = self._writer.register_schema(schema.name, schema.encoding, schema.data)
                 self._schemas[key] = schema_id
-            meta = {"type": schema.name, "version": str(schema.version)}
-            if schema.latched:
-                meta["latched"] = "true"
+            meta = {"type": schema.name, "revision": str(schema.revision)}
+        elif type_name:
+            meta = {"type": type_name}
         channel_id = self._writer.register_channel(topic, MESSAGE_ENCODING, schema_id, meta)
         self._channels[topic] = channel_id
         return channel_id
@@ -106,10 +107,14 @@ class BagWriter:
         log_time_ns: int,
         publish_time_ns: int,
         sequence: int = 0,
+        type_name: str = "",
     ) -> None:
-        """Append one message (exact ``payload`` bytes) to the chunk in progress."""
+        """Append one message (exact ``payload`` bytes) to the chunk in progress.
+
+        ``type_name`` (the header's type) picks the schema when this is the topic's first message.
+        """
         self._writer.add_message(
-            self._channel(topic), log_time=log_time_ns, data=payload,
+            self._channel(topic, type_name), log_time=log_time_ns, data=payload,
             publish_time=publish_time_ns, sequence=sequence & 0xFFFFFFFF,
         )
         self.message_count += 1

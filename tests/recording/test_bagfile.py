@@ -12,7 +12,7 @@ from mcap.reader import make_reader
 from footfall.errors import ConfigError
 from footfall.recording import BagWriter, TopicSchema, iter_messages, read_info
 
-SCHEMA = TopicSchema(name="Thing", encoding="jsonschema", data=b'{"type": "object"}', version=3)
+SCHEMA = TopicSchema(name="Thing", encoding="jsonschema", data=b'{"type": "object"}', revision=3)
 
 
 def _traffic(rng: np.random.Generator, n: int) -> list[tuple[str, bytes, int, int]]:
@@ -27,7 +27,7 @@ def _traffic(rng: np.random.Generator, n: int) -> list[tuple[str, bytes, int, in
 
 
 def _write(path, traffic, **kwargs) -> None:
-    with BagWriter(path, schema_for=lambda _t: SCHEMA, **kwargs) as writer:
+    with BagWriter(path, schema_for=lambda _t, _ty: SCHEMA, **kwargs) as writer:
         for topic, payload, log_ns, pub_ns in traffic:
             writer.write(topic, payload, log_time_ns=log_ns, publish_time_ns=pub_ns)
 
@@ -77,7 +77,7 @@ def test_unclosed_file_reads_up_to_the_last_flushed_chunk(tmp_path):
     rng = np.random.default_rng(9)
     traffic = _traffic(rng, 3000)
     path = tmp_path / "open.mcap"
-    writer = BagWriter(path, schema_for=lambda _t: SCHEMA)
+    writer = BagWriter(path, schema_for=lambda _t, _ty: SCHEMA)
     for topic, payload, log_ns, pub_ns in traffic[:2000]:
         writer.write(topic, payload, log_time_ns=log_ns, publish_time_ns=pub_ns)
     writer.flush()

@@ -1,7 +1,8 @@
 """Turn a recorded payload into plain data for ``footfall bag cat`` (text or JSON).
 
-With the message types of ``footfall.msg`` the payload decodes (and validates) as its type, old
-schema versions included; a topic footfall does not know is shown as its raw MessagePack.
+A payload whose header names a ``footfall.msg`` type decodes (and validates) as that type, older
+revisions included (fields are only ever added, with defaults); anything else is shown as its
+raw MessagePack.
 """
 
 from __future__ import annotations
@@ -21,12 +22,16 @@ from footfall.errors import MessageError
 MAX_PAYLOAD_BYTES = 256 << 20
 
 
-def _typed_decoder():
+def _known_type(payload: bytes) -> bool:
+    """True when the payload's header names a footfall message type."""
+    from footfall.bus.codec import peek_header
+    from footfall.msg import MESSAGE_TYPES
+
     try:
-        from footfall.msg import decode_topic  # the bus's decode entry (docs/bus.md)
-    except ImportError:
-        return None
-    return decode_topic
+        header = peek_header(payload)
+    except MessageError:
+        return False
+    return any(cls.WIRE_NAME == header.type for cls in MESSAGE_TYPES)
 
 
 def decode_payload(topic: str, payload: bytes) -> Any:
@@ -36,11 +41,11 @@ def decode_payload(topic: str, payload: bytes) -> Any:
     """
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise MessageError(f"{topic}: payload of {len(payload)} bytes exceeds the limit")
-    decoder = _typed_decoder()
-    if decoder is not None:
-        message = decoder(topic, payload)
-        if message is not None:
-            return to_plain(message)
+    if _known_type(payload):
+        from footfall.bus.codec import decode
+
+        # Validated as its type; fields an older revision did not have take their defaults.
+        return to_plain(decode(payload, topic=topic))
     try:
         raw = msgpack.unpackb(payload, raw=False, strict_map_key=False,
                               max_bin_len=MAX_PAYLOAD_BYTES, max_str_len=MAX_PAYLOAD_BYTES)

@@ -34,6 +34,9 @@ class PlannerConfig:
     max_step_m: float = 0.90
     initial_step_m: float = 0.60
     terrain_candidates: bool = True
+    # Terrain-aware candidates may be shorter than the lattice (stair treads 28 cm apart); the
+    # step model still rejects anything below its own minimum step.
+    candidate_min_step_m: float = 0.15
 
     def __post_init__(self) -> None:
         if self.kind not in ("bfp", "exact"):
@@ -44,6 +47,8 @@ class PlannerConfig:
             raise ValueError("planner.levels must be >= 2")
         if not 0.0 < self.min_step_m < self.max_step_m:
             raise ValueError("planner step range must satisfy 0 < min_step_m < max_step_m")
+        if not 0.0 < self.candidate_min_step_m <= self.max_step_m:
+            raise ValueError("planner.candidate_min_step_m must be in (0, max_step_m]")
 
     def step_levels_m(self) -> np.ndarray:
         """The K step lengths of the lattice, (levels,) float64, metres."""

@@ -9,7 +9,7 @@ can be dictionary keys without float-key misses (one cache per walk on one terra
 Landing options from a stance ``b`` (all sorted, deduplicated, integer micrometres):
 
 - the lattice ``b + levels`` (K step lengths, ``PlannerConfig.step_levels_m``);
-- the step model's terrain-aware candidates within ``[b + min_step, b + max_step]`` (a tread
+- the step model's terrain-aware candidates within ``[b + candidate_min_step, b + max_step]`` (a tread
   barely longer than the foot leaves a window the lattice can miss; issue 2), but only on the
   supported stretches that no lattice landing from ``b`` hits: on open ground the lattice
   already covers the stretch and extra options would only multiply the states;
@@ -81,6 +81,7 @@ class StepTable:
         self.config = config
         self.levels_um = to_um(levels)
         self.min_um = int(self.levels_um[0])
+        self.candidate_min_um = int(to_um(config.candidate_min_step_m))
         self.max_um = int(self.levels_um[-1])
         if self.max_um >= 1 << _PAIR_SHIFT:
             raise ValueError("planner.max_step_m must be below 2 m")
@@ -122,7 +123,7 @@ class StepTable:
             lattice = b_um + self.levels_um
             parts = [lattice]
             if len(self.candidates_um):
-                lo = np.searchsorted(self.candidates_um, b_um + self.min_um, side="left")
+                lo = np.searchsorted(self.candidates_um, b_um + self.candidate_min_um, side="left")
                 hi = np.searchsorted(self.candidates_um, b_um + self.max_um, side="right")
                 hit = self._run_of(lattice)
                 missed = ~np.isin(self._candidate_run[lo:hi], hit[hit >= 0])

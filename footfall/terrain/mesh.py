@@ -32,11 +32,16 @@ def _stations(profile: GroundProfile, path: Path2D) -> tuple[np.ndarray, np.ndar
     Returns ``s`` (k,) non-decreasing and ``z`` (k,); a riser is two stations with equal s.
     """
     v = profile.vertices_sz
+    # The strip covers the profile and the whole path: a path longer than its profile (a curve
+    # whose legs add up to a little more) continues at the end height, so any path along the
+    # strip can be ray cast to its end.
+    ends = np.array([s_ for s_ in (0.0, path.length_m) if not v[0, 0] <= s_ <= v[-1, 0]])
     corners = path.corner_s_m()
-    corners = corners[(corners > v[0, 0]) & (corners < v[-1, 0])]
-    corners = corners[~np.isin(corners, v[:, 0])]
-    s = np.concatenate([v[:, 0], corners])
-    z = np.concatenate([v[:, 1], profile.height_at(corners)])
+    corners = corners[(corners > min(v[0, 0], 0.0)) & (corners < max(v[-1, 0], path.length_m))]
+    extra = np.concatenate([ends, corners])
+    extra = extra[~np.isin(extra, v[:, 0])]
+    s = np.concatenate([v[:, 0], extra])
+    z = np.concatenate([v[:, 1], profile.height_at(extra)])
     # Stable sort keeps the two vertices of a riser in walking order.
     order = np.argsort(s, kind="stable")
     return s[order], z[order]
@@ -68,8 +73,9 @@ def extrude_profile(profile: GroundProfile, path: Path2D, *, width_m: float = 1.
     Cross-sections stand at every profile vertex and path corner (mitred there), so risers are
     exactly vertical faces and the ground along the path's centre line is exactly the profile.
     The strip has side walls and end caps down to ``base_depth_m`` below the lowest ground.
-    Beyond the path's ends the end legs extend.  On the inside of a corner sharper than the
-    strip's half width allows, the inner edge folds over itself; the centre line stays exact.
+    It spans the profile and the whole path (the end heights continue where one is longer).
+    On the inside of a corner sharper than the strip's half width allows, the inner edge folds
+    over itself (docs/terrain.md says when the centre line stays exact).
     Returns a ``trimesh.Trimesh`` (metres, world frame, top faces' normals up).
     """
     if not (np.isfinite(width_m) and width_m > 0.0):

@@ -77,6 +77,13 @@ def test_extrude_then_raycast_reproduces_every_scenario(name):
     mesh = extrude_profile(spec.profile, spec.path, width_m=1.5)
     got = profile_from_mesh(mesh, spec.path, s_range_m=(spec.profile.s_min_m, spec.profile.s_max_m))
     assert_same_ground(got, spec.profile)
+    # Along the whole path (curved paths are a little longer than their profiles): the strip
+    # goes on at the end height, so the terrain node can cast any path along the strip to its end.
+    whole = profile_from_mesh(mesh, spec.path)
+    assert whole.s_max_m == pytest.approx(max(spec.path.length_m, spec.profile.s_max_m))
+    s = np.linspace(0.0, whole.s_max_m, 2001)
+    away = np.all(np.abs(s[:, None] - spec.profile.risers()[:, 0][None, :]) > RISER_S_TOL_M, axis=1)
+    np.testing.assert_allclose(whole.height_at(s[away]), spec.profile.height_at(s[away]), atol=HEIGHT_TOL_M)
 
 
 def test_round_trip_on_random_terrains():

@@ -27,6 +27,7 @@ import numpy as np
 
 from footfall.core import keyframes as kf
 from footfall.core.body import Body
+from footfall.core.clearance import GroundQuery
 from footfall.core.energy import EnergyParams, step_energy_j_per_kg
 from footfall.core.ik import leg_ik
 from footfall.core.profile import GroundProfile
@@ -132,7 +133,7 @@ class StepResult:
 class StepModel:
     """Support, legality and energy of steps on one profile for one body (pure, immutable)."""
 
-    __slots__ = ("profile", "body", "energy", "step", "_sv", "_zv", "_risers_s")
+    __slots__ = ("profile", "body", "energy", "step", "_sv", "_zv", "_risers_s", "_ground")
 
     def __init__(self, profile: GroundProfile, body: Body, *, energy: EnergyParams = EnergyParams(),
                  step: StepParams = StepParams()) -> None:
@@ -143,6 +144,7 @@ class StepModel:
         self._sv = profile.vertices_sz[:, 0]
         self._zv = profile.vertices_sz[:, 1]
         self._risers_s = profile.risers()[:, 0].copy()
+        self._ground = GroundQuery(profile.vertices_sz)
 
     # -- support -----------------------------------------------------------------------------
     def support(self, s_m: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -269,7 +271,7 @@ class StepModel:
         if go.size:
             pitches = np.stack([pitch3[0, todo[go]], pitch3[2, todo[go]]], axis=-1)
             swing = adjust_swing(p0[go], p3[go], pelvis[go][:, :3], pitches, k1_s_m=p1[go, 0],
-                                 profile_sz=self.profile.vertices_sz,
+                                 ground=self._ground,
                                  body=body, params=sp.swing)
             free = swing.collision_free
             sub = code[go]

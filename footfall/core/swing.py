@@ -7,13 +7,13 @@ summit, each colliding half moves its control point a fixed distance from M towa
 intersection points (up and outward), the other half's point rising by the same height when
 only one half collides, until the swing is clear or a control point leaves the legal region.
 
-What is checked at every sample ``t`` (and between samples, see ``swing_clearance_m``):
+What is checked at every sample ``t`` (and between samples, see ``swing_collides``):
 
 * the sole: the heel-to-toe segment ``ankle_height_m`` below the ankle, pitched by the foot
   pitch, which goes linearly in t from the lift-off ground slope to the landing ground slope;
 * the shank: knee to ankle, the knee from two-link IK with the hip on the piecewise-linear
   pelvis path through K0, K1 and K2 of footfall/core/keyframes.py, driven by the ankle's
-  horizontal progress (``swing_hip_sz``: the hip is at K1 when the ankle passes the stance ankle).
+  arc-length progress (``swing_hip_sz``: the hip is at K1 when the ankle passes the stance ankle).
 
 The gait generator plays the ankle along exactly these control points with this foot pitch
 law; ``swing_pose_sz`` gives the poses this module checked so both sides agree.
@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footfall.core.body import Body
+from footfall.core.clearance import GroundQuery
 from footfall.core.ik import leg_ik
 
 
@@ -36,18 +37,26 @@ class SwingParams:
     """Bezier adjustment settings (reconstruction §5).  Lengths in metres."""
 
     lift_m: float = 0.06             # start control points this far above the midpoint M
+    start_above_ground: bool = True  # ... and at least this far (+ ankle height) above the ground between
     spread_fraction: float = 0.10    # ... and this fraction of |P3 - P0| either side of it
     move_m: float = 0.03             # distance a control point moves per adjustment
-    clearance_m: float = 0.01        # margin the sole and shank keep from the ground (and sideways)
+    clearance_m: float = 0.01        # vertical margin the sole and shank keep above the ground
+    side_clearance_m: float = 0.005  # horizontal margin from a riser face: below the 7.5 mm a 28 cm
+                                     # tread leaves either side of a centred 26.5 cm foot
     ramp_fraction: float = 0.12      # the margin ramps in over this much of t after lift-off/before landing
-    samples: int = 24                # interior samples of t checked (between them: swept paths)
+    samples: int = 16                # interior samples of t checked (between them: swept paths)
     region_s_m: float = 0.20         # legal region: P0.s - this .. P3.s + this ...
     region_height_m: float = 0.50    # ... and at most max(z0, z3) + this high
+    max_tilt_rad: float = math.radians(60.0)   # a move leans at most this far from vertical
     max_iterations: int = 40         # hard bound on adjustments (the region bounds them anyway)
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
+            if field.name == "start_above_ground":
+                if not isinstance(value, bool):
+                    raise ValueError(f"swing.{field.name} must be true or false, got {value!r}")
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"swing.{field.name} must be a finite number, got {value!r}")
         for name in ("lift_m", "move_m", "ramp_fraction", "region_height_m"):
@@ -57,8 +66,9 @@ class SwingParams:
             raise ValueError(f"swing.samples must be an integer >= 4, got {self.samples!r}")
         if not isinstance(self.max_iterations, int) or self.max_iterations < 0:
             raise ValueError(f"swing.max_iterations must be an integer >= 0, got {self.max_iterations!r}")
-        if self.clearance_m < 0 or self.spread_fraction < 0 or self.region_s_m < 0:
-            raise ValueError("swing.clearance_m, spread_fraction and region_s_m must be >= 0")
+        for name in ("clearance_m", "side_clearance_m", "spread_fraction", "region_s_m"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"swing.{name} must be >= 0, got {getattr(self, name)!r}")
 
     def sample_t(self) -> np.ndarray:
         """(samples,) interior Bezier parameters; the end points are the checked placements."""
@@ -96,24 +106,34 @@ def initial_control_points_sz(p0_sz: np.ndarray, p3_sz: np.ndarray, *, spread_fr
 
 
 def swing_hip_sz(hip_knots_sz: np.ndarray, ankle_sz: np.ndarray, k1_s_m: np.ndarray) -> np.ndarray:
-    """Hip along the swing, driven by the swing ankle's progress (n, T, 2).
+    """Hip along the swing, driven by the swing ankle's arc-length progress: (n, T, 2).
 
-    ``hip_knots_sz`` (n, 3, 2): pelvis at K0, K1, K2.  The ankle's progress
-    ``u = (s - s0) / (s3 - s0)`` (clipped to [0, 1]) moves the hip linearly from K0 to K1 while
-    the ankle goes from lift-off to ``k1_s_m`` (n,), the stance ankle, which it passes at K1 by
-    definition, then from K1 to K2 until the landing.
+    ``hip_knots_sz`` (n, 3, 2): pelvis at K0, K1, K2; ``ankle_sz`` (n, T, 2): the ankle path
+    from lift-off (first) to landing (last); ``k1_s_m`` (n,): the stance ankle's s.  The hip
+    moves linearly from K0 to K1 while the ankle travels from lift-off to where it first passes
+    ``k1_s_m`` (K1 by definition), then from K1 to K2.  Arc length (not s) drives it so that an
+    ankle lifting straight up out of a tread lifts the pelvis too (stairs, §5.1).
     """
-    s0 = ankle_sz[:, :1, 0]
-    s3 = ankle_sz[:, -1:, 0]
-    k1 = k1_s_m[:, None]
+    seg = np.linalg.norm(np.diff(ankle_sz, axis=1), axis=-1)
+    arc = np.concatenate([np.zeros((len(ankle_sz), 1)), np.cumsum(seg, axis=1)], axis=1)
+    total = np.maximum(arc[:, -1:], 1e-12)
+    progress = arc / total                                               # (n, T), 0 .. 1
     s = ankle_sz[..., 0]
-    first = s <= k1
-    w1 = np.clip((s - s0) / np.where(k1 - s0 > 1e-9, k1 - s0, 1.0), 0.0, 1.0)
-    w2 = np.clip((s - k1) / np.where(s3 - k1 > 1e-9, s3 - k1, 1.0), 0.0, 1.0)
+    k1 = k1_s_m[:, None]
+    passed = s >= k1 - 1e-12
+    first = np.argmax(passed, axis=1)                                    # first sample past K1
+    rows = np.arange(len(s))
+    prev = np.maximum(first - 1, 0)
+    s_a, s_b = s[rows, prev], s[rows, first]
+    w = np.clip((k1[:, 0] - s_a) / np.where(s_b - s_a > 1e-12, s_b - s_a, 1.0), 0.0, 1.0)
+    p1 = np.where(first > 0, progress[rows, prev] + w * (progress[rows, first] - progress[rows, prev]), 0.0)
+    p1 = np.where(passed.any(axis=1), p1, 1.0)[:, None]
+    w1 = np.clip(progress / np.where(p1 > 1e-12, p1, 1.0), 0.0, 1.0)
+    w2 = np.clip((progress - p1) / np.where(1.0 - p1 > 1e-12, 1.0 - p1, 1.0), 0.0, 1.0)
     a = hip_knots_sz[:, None, 0]
     b = hip_knots_sz[:, None, 1]
     c = hip_knots_sz[:, None, 2]
-    return np.where(first[..., None], a + w1[..., None] * (b - a), b + w2[..., None] * (c - b))
+    return np.where((progress <= p1)[..., None], a + w1[..., None] * (b - a), b + w2[..., None] * (c - b))
 
 
 def swing_pose_sz(control_points_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch_rad: np.ndarray,
@@ -148,81 +168,30 @@ def sole_points_sz(ankle_sz: np.ndarray, pitch_rad: np.ndarray, *, body: Body):
     return heel, toe
 
 
-def segment_clearance_m(profile_sz: np.ndarray, a_sz: np.ndarray, b_sz: np.ndarray,
-                        dilation_m: np.ndarray) -> np.ndarray:
-    """Vertical clearance of segments a-b (..., 2) above the ground, dilated sideways by ``dilation_m``.
-
-    The clearance is ``min over s of (segment z - max ground z within dilation_m of s)``: exact
-    for the polyline ground (the minimum of a linear minus a piecewise-linear function is at an
-    end or a vertex), negative when the segment dips into the solid.  A vertical segment counts
-    its lower end.  ``profile_sz``: (m, 2) vertices.  Returns shape ``a_sz.shape[:-1]``.
-    """
-    sv, zv = profile_sz[:, 0], profile_sz[:, 1]
-    a_s, a_z, b_s, b_z = a_sz[..., 0], a_sz[..., 1], b_sz[..., 0], b_sz[..., 1]
-    lo, hi = np.minimum(a_s, b_s), np.maximum(a_s, b_s)
-    ds = b_s - a_s
-    steep = np.abs(ds) < 1e-12
-    slope = np.where(steep, 0.0, (b_z - a_z) / np.where(steep, 1.0, ds))
-    z_low = np.minimum(a_z, b_z)
-
-    def seg_z(s: np.ndarray) -> np.ndarray:
-        return np.where(steep, z_low, a_z + (s - a_s) * slope)
-
-    d = np.broadcast_to(dilation_m, lo.shape)
-    clearance = np.minimum(
-        seg_z(lo) - _height_at(sv, zv, lo - d),
-        seg_z(hi) - _height_at(sv, zv, hi + d))
-    clearance = np.minimum(clearance, np.minimum(seg_z(lo) - _height_at(sv, zv, lo),
-                                                 seg_z(hi) - _height_at(sv, zv, hi)))
-    i0 = np.searchsorted(sv, lo - d, side="left")
-    i1 = np.searchsorted(sv, hi + d, side="right")
-    count = i1 - i0
-    k = int(count.max()) if count.size else 0
-    if k > 0:
-        idx = i0[..., None] + np.arange(k)
-        inside = idx < i1[..., None]
-        idx = np.minimum(idx, len(sv) - 1)
-        vs, vz = sv[idx], zv[idx]
-        probe = np.clip(vs, lo[..., None], hi[..., None])
-        zs = np.where(steep[..., None], z_low[..., None], a_z[..., None] + (probe - a_s[..., None]) * slope[..., None])
-        gap = np.where(inside, zs - vz, np.inf)
-        clearance = np.minimum(clearance, gap.min(axis=-1))
-    return clearance
-
-
-def _height_at(sv: np.ndarray, zv: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Ground height at s (right-continuous at risers, flat beyond the ends).  Same shape as s.
-
-    Probes that fall exactly on a vertex also meet it in the vertex gather of
-    ``segment_clearance_m``, which sees both ends of a riser.
-    """
-    i = np.clip(np.searchsorted(sv, s, side="right") - 1, 0, len(sv) - 2)
-    s0, s1, z0, z1 = sv[i], sv[i + 1], zv[i], zv[i + 1]
-    width = s1 - s0
-    t = np.clip((s - s0) / np.where(width > 0.0, width, 1.0), 0.0, 1.0)
-    return np.where(width > 0.0, z0 + t * (z1 - z0), z1)
-
-
-def swing_clearance_m(poses, *, profile_sz: np.ndarray, dilation_m: np.ndarray) -> np.ndarray:
-    """Worst clearance at each sample (n, T): sole, shank, and the heel/toe paths to the next sample.
+def swing_collides(poses, *, ground: GroundQuery, margin_m: np.ndarray, dilation_m: np.ndarray) -> np.ndarray:
+    """Which samples (n, T) collide: sole, shank, or the heel/toe paths on to the next sample.
 
     The heel and toe paths close the swept sole between samples: ground inside the swept
     quadrilateral would have to cross one of its four edges (the ground is solid below).
+    ``margin_m``, ``dilation_m``: (T,) vertical margin and sideways dilation at each sample.
     """
     ankle, heel, toe, knee, _hip = poses
-    sole = segment_clearance_m(profile_sz, heel, toe, dilation_m)
-    shank = segment_clearance_m(profile_sz, knee, ankle, dilation_m)
-    worst = np.minimum(sole, shank)
-    d_next = np.minimum(dilation_m[..., :-1], dilation_m[..., 1:])
-    heel_path = segment_clearance_m(profile_sz, heel[:, :-1], heel[:, 1:], d_next)
-    toe_path = segment_clearance_m(profile_sz, toe[:, :-1], toe[:, 1:], d_next)
-    path = np.minimum(heel_path, toe_path)
-    worst[:, :-1] = np.minimum(worst[:, :-1], path)
-    return worst
+    n, n_t = ankle.shape[:2]
+    a = np.concatenate([heel, knee, heel[:, :-1], toe[:, :-1]], axis=1)
+    b = np.concatenate([toe, ankle, heel[:, 1:], toe[:, 1:]], axis=1)
+    m_next = np.minimum(margin_m[:-1], margin_m[1:])
+    d_next = np.minimum(dilation_m[:-1], dilation_m[1:])
+    margin = np.concatenate([margin_m, margin_m, m_next, m_next])
+    dilation = np.concatenate([dilation_m, dilation_m, d_next, d_next])
+    clear = ground.segments_clear(a, b, margin_m=margin[None, :], dilation_m=dilation[None, :])
+    bad = ~(clear[:, :n_t] & clear[:, n_t:2 * n_t])
+    path_bad = ~(clear[:, 2 * n_t:3 * n_t - 1] & clear[:, 3 * n_t - 1:])
+    bad[:, :-1] |= path_bad
+    return bad
 
 
 def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch_rad: np.ndarray, *,
-                 k1_s_m: np.ndarray, profile_sz: np.ndarray, body: Body, params: SwingParams) -> SwingResult:
+                 k1_s_m: np.ndarray, ground: GroundQuery, body: Body, params: SwingParams) -> SwingResult:
     """Paper §5.2 for n swings at once: lift-off/landing ankles (n, 2), pelvis knots (n, 3, 2), pitches (n, 2).
 
     ``k1_s_m`` (n,): the stance ankle's s, where the swing ankle passes at K1.
@@ -236,7 +205,13 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     n_t = len(t)
     ramp = np.clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
     margin = params.clearance_m * ramp                                   # (T,)
+    side = params.side_clearance_m * ramp
     cp = initial_control_points_sz(p0_sz, p3_sz, spread_fraction=params.spread_fraction, lift_m=params.lift_m)
+    if params.start_above_ground:
+        # "slightly above" read relative to the ground in between: on stairs the midpoint lies
+        # inside the flight, and starting there only costs iterations of the same moves
+        top = ground.max_over(np.minimum(p0_sz[:, 0], p3_sz[:, 0]), np.maximum(p0_sz[:, 0], p3_sz[:, 0]))
+        cp[:, 1:3, 1] = np.maximum(cp[:, 1:3, 1], (top + body.ankle_height_m + params.lift_m)[:, None])
     mid = 0.5 * (p0_sz + p3_sz)
     s_lo = np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - params.region_s_m
     s_hi = np.maximum(p0_sz[:, 0], p3_sz[:, 0]) + params.region_s_m
@@ -247,14 +222,12 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     knee_rad = np.full((n, n_t), np.nan)
     reachable = np.zeros((n, n_t), dtype=bool)
     active = np.arange(n)
-    up = np.array([0.0, 1.0])
     for it in range(params.max_iterations + 1):
         if active.size == 0:
             break
         poses, angles = swing_pose_sz(cp[active], hip_knots_sz[active], pitch_rad[active], k1_s_m[active], t,
                                       body=body)
-        dilation = np.broadcast_to(margin, (active.size, n_t))
-        bad = swing_clearance_m(poses, profile_sz=profile_sz, dilation_m=dilation) < margin
+        bad = swing_collides(poses, ground=ground, margin_m=margin, dilation_m=side)
         clean = ~bad.any(axis=1)
         done = active[clean]
         free[done] = True
@@ -271,9 +244,7 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         for half in (bad & left, bad & ~left):
             hits = half.sum(axis=1)
             target = (ankle * half[..., None]).sum(axis=1) / np.maximum(hits, 1)[:, None]
-            direction = _unit(target - mid[active])
-            # biased upward: an intersection below M (a toe scuff near an end) must still lift
-            direction = _unit(direction + up)
+            direction = _tilt_limited(_unit(target - mid[active]), params.max_tilt_rad)
             step.append((hits > 0, params.move_m * direction))
         (hit_l, move_l), (hit_r, move_r) = step
         rise_l = np.where(hit_l, move_l[:, 1], 0.0)
@@ -289,6 +260,17 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         active = active[inside]
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
+
+
+def _tilt_limited(direction: np.ndarray, max_tilt_rad: float) -> np.ndarray:
+    """Unit directions (m, 2) leaned at most ``max_tilt_rad`` from straight up, keeping their side.
+
+    An intersection below M (a toe near a riser face just after lift-off) would otherwise pull
+    a control point down or sideways; the paper's moves go "upward and outward".
+    """
+    tilt = np.minimum(np.abs(np.arctan2(direction[:, 0], direction[:, 1])), max_tilt_rad)
+    side = np.where(direction[:, 0] < 0, -1.0, 1.0)
+    return np.stack([side * np.sin(tilt), np.cos(tilt)], axis=-1)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -17,6 +17,9 @@ from footfall.errors import FootfallError
 
 # name -> (module, one-line help).  Add a line here when adding a subcommand module.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "broker": ("footfall.cli.broker", "run the bus broker (XSUB/XPUB forwarder, last-value cache for latched topics)"),
+    "run": ("footfall.cli.run", "run one node (footfall.nodes module or module:Class) on the bus"),
+    "topic": ("footfall.cli.topic", "inspect the bus: topic list | echo TOPIC | hz TOPIC | pub TOPIC TYPE JSON"),
     "plan": ("footfall.cli.plan", "plan footsteps offline: terrain + path -> plan.json (no processes)"),
     "launch": ("footfall.cli.launch", "check a launch file and run its processes (broker, nodes, programs)"),
     "bag": ("footfall.cli.bag", "look inside a recording: info (topics, counts, rates), cat (decoded)"),

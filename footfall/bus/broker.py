@@ -1,0 +1,218 @@
+"""The broker: an XSUB/XPUB forwarder with a last-value cache for latched topics (SPEC §1).
+
+Publishers connect to the XSUB side, subscribers to the XPUB side; every node knows one address
+and there is no discovery.  Latched topics (the header's ``latched`` flag, set by publishers from
+the topic table) keep their last message per (topic, agent); when a subscription notice arrives
+(XPUB verbose), every cached message the new subscription matches is sent at once, marked as a
+replay (topic frame ``topic\\0L``), so a late joiner gets the terrain, profile, plan, model and
+skeleton without anyone sleeping.  XPUB cannot address one subscriber, so existing subscribers
+of the same topic see the replay too; receivers drop a replay identical to what they already hold
+(footfall.bus.client.ReplayFilter).
+
+The broker does not validate payloads (receivers do); it only peeks at headers of latched topics
+to learn the agent.  Counters go out on ``broker/stats`` every ``stats_period_s`` and at once to a
+new subscriber of that topic.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from footfall.bus.codec import encode, peek_header
+from footfall.bus.transport import REPLAY_SUFFIX, TERMINATOR, BrokerSockets, topic_frame
+from footfall.errors import MessageError
+from footfall.msg import BrokerStatsMsg, Header
+
+log = logging.getLogger(__name__)
+
+STATS_TOPIC = "broker/stats"
+MAX_CACHE_ENTRIES = 100_000
+_DRAIN = 2000       # messages forwarded per poll before looking at notices again
+
+
+@dataclass(slots=True)
+class _Topic:
+    name: str
+    messages: int = 0
+    bytes: int = 0
+    type: str = ""
+    latched: bool | None = None          # unknown until a readable header arrives
+    cache: dict[str, bytes] = field(default_factory=dict)
+    last_count: int = 0
+    rate_hz: float = 0.0
+
+
+class Broker:
+    """Bind both sides and forward until ``stop()``.
+
+    ``pub_bind``/``sub_bind`` are ZeroMQ endpoints (``tcp://127.0.0.1:*`` = a random port);
+    ``pub_addr``/``sub_addr`` are the endpoints actually bound, for clients to connect to.
+    """
+
+    def __init__(self, *, pub_bind: str, sub_bind: str, stats_period_s: float = 1.0,
+                 max_cache_entries: int = MAX_CACHE_ENTRIES) -> None:
+        self._sockets = BrokerSockets(pub_bind=pub_bind, sub_bind=sub_bind)
+        self.pub_addr = self._sockets.pub_addr
+        self.sub_addr = self._sockets.sub_addr
+        self.stats_period_s = stats_period_s
+        self.max_cache_entries = max_cache_entries
+        self._topics: dict[bytes, _Topic] = {}
+        self._cache_entries = 0
+        self.malformed = 0
+        self.cache_full = 0
+        self._stats_seq = 0
+        self._started = time.monotonic()
+        self._stop = threading.Event()
+
+    # ------------------------------------------------------------------ loop
+
+    def stop(self) -> None:
+        """Ask ``run`` to return (thread- and signal-safe)."""
+        self._stop.set()
+
+    def run(self, *, poll_s: float = 0.05) -> None:
+        """Forward until ``stop()``; closes the sockets on the way out."""
+        next_stats = time.monotonic() + self.stats_period_s
+        try:
+            while not self._stop.is_set():
+                timeout = min(poll_s, max(0.0, next_stats - time.monotonic()))
+                traffic, notices = self._sockets.poll(timeout)
+                if notices:
+                    self._handle_notices()
+                if traffic:
+                    self._forward()
+                now = time.monotonic()
+                if now >= next_stats:
+                    self._update_rates(now - next_stats + self.stats_period_s)
+                    self._send_stats()
+                    next_stats += self.stats_period_s
+                    if next_stats < now:   # a long stall: skip, do not burst
+                        next_stats = now + self.stats_period_s
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self._sockets.close()
+
+    # ------------------------------------------------------------------ traffic
+
+    def _forward(self) -> None:
+        sockets, topics = self._sockets, self._topics
+        for _ in range(_DRAIN):
+            frames = sockets.recv_traffic()
+            if frames is None:
+                return
+            if len(frames) != 2:
+                self.malformed += 1
+                continue
+            frame, payload = frames
+            t = topics.get(frame)
+            if t is None:
+                if frame[:1] == b"_":          # private (readiness probes): forward, do not track
+                    sockets.forward(frames)
+                    continue
+                t = self._new_topic(frame)
+                if t is None:
+                    self.malformed += 1
+                    continue
+            t.messages += 1
+            t.bytes += len(payload)
+            if t.latched is None or t.latched:
+                self._observe(t, payload)
+            sockets.forward(frames)
+
+    def _new_topic(self, frame: bytes) -> _Topic | None:
+        if not frame.endswith(TERMINATOR) or len(frame) < 2 or TERMINATOR in frame[:-1]:
+            return None
+        try:
+            name = frame[:-1].decode("ascii")
+        except UnicodeDecodeError:
+            return None
+        t = _Topic(name=name)
+        self._topics[frame] = t
+        return t
+
+    def _observe(self, t: _Topic, payload: bytes) -> None:
+        """Learn a topic's type and latched flag from its first readable header; cache latched."""
+        try:
+            header = peek_header(payload)
+        except MessageError:
+            return
+        if t.latched is None:
+            t.latched, t.type = header.latched, header.type
+            log.debug("topic %s: %s, %s", t.name, t.type, "latched" if t.latched else "stream")
+        if not t.latched or not header.latched:
+            return
+        if header.agent not in t.cache:
+            if self._cache_entries >= self.max_cache_entries:
+                self.cache_full += 1
+                return
+            self._cache_entries += 1
+        t.cache[header.agent] = payload
+
+    # ------------------------------------------------------------------ subscriptions
+
+    def _handle_notices(self) -> None:
+        while True:
+            notice = self._sockets.recv_notice()
+            if notice is None:
+                return
+            if notice[:1] != b"\x01":
+                continue   # an unsubscription
+            prefix = notice[1:]
+            self._replay(prefix)
+            if prefix and topic_frame(STATS_TOPIC).startswith(prefix):
+                self._send_stats()
+
+    def _replay(self, prefix: bytes) -> None:
+        """Send every cached message whose topic frame the new subscription matches."""
+        for frame, t in self._topics.items():
+            if t.cache and frame.startswith(prefix):
+                replay_frame = frame[:-1] + REPLAY_SUFFIX
+                for payload in list(t.cache.values()):
+                    self._sockets.forward((replay_frame, payload))
+
+    # ------------------------------------------------------------------ stats
+
+    def _update_rates(self, period_s: float) -> None:
+        for t in self._topics.values():
+            t.rate_hz = (t.messages - t.last_count) / period_s if period_s > 0 else 0.0
+            t.last_count = t.messages
+
+    def stats(self) -> BrokerStatsMsg:
+        """The counters as a message (also what ``broker/stats`` carries)."""
+        ts = sorted(self._topics.values(), key=lambda t: t.name)
+        return BrokerStatsMsg(
+            topics=tuple(t.name for t in ts), types=tuple(t.type for t in ts),
+            messages=np.array([t.messages for t in ts], dtype="<u8"),
+            bytes=np.array([t.bytes for t in ts], dtype="<u8"),
+            rate_hz=np.array([t.rate_hz for t in ts], dtype="<f8"),
+            latched=np.array([1 if t.latched else 0 for t in ts], dtype="|u1"),
+            cached=np.array([len(t.cache) for t in ts], dtype="<u4"),
+            malformed=self.malformed, uptime_s=time.monotonic() - self._started,
+        )
+
+    def _send_stats(self) -> None:
+        header = Header(seq=self._stats_seq, stamp_ns=time.time_ns(), wall_ns=time.time_ns(),
+                        frame_id="", agent="")
+        self._stats_seq += 1
+        self._sockets.forward((topic_frame(STATS_TOPIC), encode(self.stats(), header=header)))
+
+
+def serve(*, pub_bind: str, sub_bind: str, on_ready: Callable[[Broker], None] | None = None,
+          stop_event: threading.Event | None = None, stats_period_s: float = 1.0) -> int:
+    """Run a broker in this thread until ``stop_event`` (or the broker's own stop) is set."""
+    broker = Broker(pub_bind=pub_bind, sub_bind=sub_bind, stats_period_s=stats_period_s)
+    if stop_event is not None:
+        broker._stop = stop_event
+    log.info("broker: publishers connect to %s, subscribers to %s", broker.pub_addr, broker.sub_addr)
+    if on_ready is not None:
+        on_ready(broker)
+    broker.run()
+    return 0

@@ -1,0 +1,46 @@
+"""Test nodes for tests/bus (run in-process through the Runner, or as `footfall run tests.bus.echo_node:EchoNode`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from footfall.bus import Node, on, timer
+from footfall.msg import ClockMsg, GroundProfileMsg, JointFrameMsg
+
+
+class EchoNode(Node):
+    """Echoes every valid ClockMsg on echo/in to echo/out (times `factor`), counts profiles."""
+
+    subscribes = {"echo/in": ClockMsg, "terrain/profile": GroundProfileMsg,
+                  "gait/frames": JointFrameMsg}
+    publishes = {"echo/out": ClockMsg, "echo/ticks": ClockMsg}
+
+    @dataclass(frozen=True, slots=True, kw_only=True)
+    class Params:
+        factor: int = 1
+        tick_period_s: float = 0.0
+
+    def setup(self) -> None:
+        self.profiles = 0
+        self.frames = 0
+
+    def on_in(self, msg: ClockMsg, topic: str) -> None:
+        self.publish("echo/out", ClockMsg(stamp_ns=msg.stamp_ns * self.params.factor),
+                     agent=msg.header.agent)
+
+    @on("terrain/profile")
+    def profile(self, msg: GroundProfileMsg, topic: str) -> None:
+        self.profiles += 1
+        self.publish("echo/out", ClockMsg(stamp_ns=len(msg.vertices_sz)), agent=msg.header.agent)
+
+    def on_frames(self, msg: JointFrameMsg, topic: str) -> None:
+        self.frames += 1
+        if msg.step_index == 999:
+            raise RuntimeError("step 999 is cursed")   # exercises handler-error reporting
+
+    @timer("tick_period_s")
+    def tick(self) -> None:
+        self.publish("echo/ticks", ClockMsg(stamp_ns=self.timers["tick"].ticks))
+
+
+NODE = EchoNode

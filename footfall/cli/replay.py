@@ -11,6 +11,7 @@ import signal
 import sys
 import threading
 
+from footfall.errors import ConfigError
 from footfall.recording import busio
 from footfall.recording.info import read_info
 from footfall.recording.player import Controls, ReplayOptions, parse_remap, play
@@ -32,15 +33,25 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="publish topic OLD as NEW (repeatable)")
     parser.add_argument("--fast", action="store_true",
                         help="as fast as the subscribers take it, nothing dropped (no schedule)")
+    parser.add_argument("--paused", action="store_true",
+                        help="start paused (space resumes, s steps; needs a terminal)")
     parser.add_argument("--clock", nargs="?", type=float, const=DEFAULT_CLOCK_HZ, default=None,
                         metavar="HZ", help=f"publish sim time on 'clock' (default {DEFAULT_CLOCK_HZ:g} Hz)")
     busio.add_broker_arguments(parser)
 
 
+def _terminal_fd() -> int | None:
+    try:
+        fd = sys.stdin.fileno() if sys.stdin is not None else -1
+    except (OSError, ValueError):
+        return None
+    return fd if fd >= 0 and os.isatty(fd) else None
+
+
 def _controls(stop: threading.Event) -> contextlib.AbstractContextManager[Controls]:
     """Keyboard controls when stdin is a terminal, else plain (stop-only) controls."""
-    fd = sys.stdin.fileno() if sys.stdin is not None else -1
-    if fd >= 0 and os.isatty(fd):
+    fd = _terminal_fd()
+    if fd is not None:
         from footfall.recording.keyboard import TerminalControls
 
         return TerminalControls(fd, stop=stop)
@@ -53,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         topics=frozenset(args.topics) if args.topics else None, remap=parse_remap(args.remap),
         fast=args.fast, clock_hz=args.clock,
     )
+    if args.paused and _terminal_fd() is None:
+        raise ConfigError("--paused needs a terminal on stdin (space resumes, s steps)")
     info = read_info(args.file)  # a damaged file fails here, before anything connects
     if not info.closed_cleanly:
         _log.warning("%s was not closed cleanly; replaying what was flushed (%s messages)",
@@ -71,8 +84,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         publisher.wait_connected(timeout_s=10.0)
         clock = busio.ClockPublisher(publisher)
-        busio.signal_ready()
         with _controls(stop) as controls:
+            # Ready once connected and the keyboard is live (keys typed earlier would be lost).
+            controls.paused = args.paused
+            busio.signal_ready()
             stats = play(args.file, options, publish=publisher.publish,
                          publish_clock=clock.publish if options.clock_hz else None,
                          controls=controls)

@@ -4,13 +4,16 @@ readiness and exit codes."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 
+import numpy as np
 from recproc import bus_args, footfall, publisher, read_line
 
+from footfall.bus.client import Bus
 from footfall.bus.codec import peek_header
-from footfall.recording import iter_messages, read_info
+from footfall.recording import BagWriter, iter_messages, read_info
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
@@ -102,3 +105,46 @@ def test_bad_command_lines_are_clear(tmp_path):
         assert proc.returncode == 2, (args, proc.stderr)
         assert "Traceback" not in proc.stderr and needle in proc.stderr, (args, proc.stderr)
         assert len(proc.stderr.strip().splitlines()) == 1, (args, proc.stderr)
+
+
+def test_keyboard_step_and_resume_on_a_terminal(tmp_path, procs, broker):
+    rng = np.random.default_rng(12)
+    src = tmp_path / "keys.mcap"
+    payloads = [rng.bytes(40) for _ in range(50)]
+    with BagWriter(src) as writer:
+        for i, payload in enumerate(payloads):
+            writer.write("keys/topic", payload, log_time_ns=1_000_000_000 + i * 20_000_000,
+                         publish_time_ns=0)
+    master, slave = os.openpty()
+    try:
+        with Bus(pub_addr=broker[0], sub_addr=broker[1]) as bus:
+            bus.subscribe("keys/topic")
+            bus.wait_ready(20.0)
+            replay = procs(footfall("replay", str(src), "--paused", *bus_args(broker)), stdin=slave)
+            replay.wait_ready()
+            os.write(master, b"sss")
+            got = []
+            while len(got) < 3:
+                raw = bus.recv_raw(20.0)
+                assert raw is not None, "a step did not send"
+                got.append(raw.payload)
+            assert got == payloads[:3]
+            # Paused: nothing more comes until resumed (a bounded wait for an absence).
+            assert bus.recv_raw(0.3) is None
+            os.write(master, b" ")
+            while len(got) < len(payloads):
+                raw = bus.recv_raw(20.0)
+                assert raw is not None, "resume did not continue"
+                got.append(raw.payload)
+            assert got == payloads
+            code, _out, err = replay.wait(60.0)
+            assert code == 0, err
+            assert "paused" in err and "resumed" in err
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_paused_without_a_terminal_is_an_error(tmp_path):
+    proc = _run("replay", str(tmp_path / "x.mcap"), "--paused")
+    assert proc.returncode == 2 and "terminal" in proc.stderr

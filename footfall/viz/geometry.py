@@ -21,9 +21,9 @@ _BONES = tuple((_P[a], _P[b]) for a, b in (
     ("r_hip", "r_knee"), ("r_knee", "r_ankle"), ("r_ankle", "r_heel"), ("r_ankle", "r_toe"),
 ))
 _SOLES = ((_P["l_heel"], _P["l_toe"]), (_P["r_heel"], _P["r_toe"]))
-LEFT_RGB = np.array([52, 120, 246], dtype=np.uint8)
-RIGHT_RGB = np.array([240, 120, 30], dtype=np.uint8)
-PELVIS_RGB = np.array([40, 40, 40], dtype=np.uint8)
+LEFT_RGB = np.array([0, 70, 255], dtype=np.uint8)
+RIGHT_RGB = np.array([255, 80, 0], dtype=np.uint8)
+PELVIS_RGB = np.array([20, 20, 20], dtype=np.uint8)
 # The figure is lower-body only (H-Anim LOA 1); a short trunk stub keeps it readable from afar.
 TRUNK_M = 0.35
 

@@ -106,7 +106,7 @@ class Panel:
         if event.client is None:
             return
         with self.viewer._lock:
-            oldest, newest = self.viewer._window()
+            oldest, newest = self.viewer.window()
             if oldest is not None:
                 frac = float(self.scrub.value) / 100.0
                 self.viewer.playback.scrub(int(oldest + frac * (newest - oldest)))
@@ -142,7 +142,7 @@ class Panel:
         with v._lock:
             agents = tuple(v.agents)
             state = v.agents.get(v.selected or "")
-            oldest, newest = v._window()
+            oldest, newest = v.window()
             pose = None
             if state is not None and len(state.track):
                 pose = state.track.pose(state.track.index_at(view_ns))

@@ -19,10 +19,10 @@ from footfall.viz.walk import StepsView
 
 log = logging.getLogger(__name__)
 
-TERRAIN_RGB = (196, 186, 160)
+TERRAIN_RGB = (150, 135, 110)
 PATH_RGB = (200, 30, 60)
 SWING_RGB = (20, 160, 90)
-LEG_THICKNESS_M = 0.035
+LEG_THICKNESS_M = 0.045
 SOLE_THICKNESS_M = 0.03
 MARKER_LIFT_M = 0.004     # above the ground, so markers do not z-fight the terrain
 SWING_SAMPLES = 16
@@ -40,6 +40,10 @@ class SceneLayer:
         self.server = server
         self.scene = server.scene
         self.scene.set_up_direction("+z")
+        # viser's default environment light washes flat colours out to near white; at half
+        # intensity the energy colours of the footsteps stay readable.
+        self.scene.configure_environment_map("warehouse", environment_intensity=0.45)
+        self.scene.configure_fog(20.0, 80.0, enabled=False)
         self._terrain: viser.MeshHandle | None = None
         self._terrain_vf: tuple[np.ndarray, np.ndarray] | None = None
         self._legs: dict[str, viser.LineSegmentsHandle] = {}
@@ -64,6 +68,12 @@ class SceneLayer:
             "/terrain", v, f, color=TERRAIN_RGB, flat_shading=True, side="double",
             cast_shadow=False)
         self._terrain.on_click(self._clicked)
+        # A metre grid just under the lowest ground gives scale and a floor to orbit over.
+        lo, hi = v.min(axis=0), v.max(axis=0)
+        size = float(np.ceil(max(hi[0] - lo[0], hi[1] - lo[1]) + 4.0))
+        self.scene.add_grid("/grid", width=size, height=size, cell_size=0.5, section_size=1.0,
+                            position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] - 0.01),
+                            shadow_opacity=0.0)
 
     @property
     def terrain(self) -> tuple[np.ndarray, np.ndarray] | None:

@@ -54,6 +54,11 @@ def walk_html(walk: WalkData, *, fps: float = DEFAULT_FPS, dark_mode: bool = Fal
             span = np.ptp([walk.poses[i].positions_m[0] for i in keep], axis=0)
             layer.frame_view(centre - (0, 0, 0.5), distance_m=max(2.5, 0.9 * float(span.max())))
         serializer = server.get_scene_serializer()
+        if keep:
+            # The player does not reset the scene when it loops: restate the first pose at t = 0
+            # so a loop starts from the first frame, not from the last one.
+            layer.set_pose(walk.agent, walk.poses[keep[0]].positions_m)
+            layer.set_swings(walk.agent, walk.steps, walk.poses[keep[0]].step_index)
         prev_ns = walk.poses[keep[0]].stamp_ns if keep else 0
         shown_step = walk.poses[keep[0]].step_index if keep else -1
         for i in keep[1:]:

@@ -15,7 +15,7 @@ import numpy as np
 from footfall.viz.geometry import POINTS
 
 N_JOINTS = 7
-PHASES: tuple[str, ...] = ("T1", "T2", "T3")
+PHASES: tuple[str, ...] = ("stand", "T1", "T2", "T3")
 SUPPORTS: tuple[str, ...] = ("left", "right", "double")
 Mode = Literal["live", "playing", "paused"]
 

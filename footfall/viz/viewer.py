@@ -72,6 +72,7 @@ class Viewer:
         self.updates_sent = 0
         self.late_ticks = 0
         self._lock = threading.Lock()
+        self._frames_cv = threading.Condition(self._lock)
         self._terrain: tuple[np.ndarray, np.ndarray] | None = None
         self._terrain_dirty = False
         self._stop = threading.Event()
@@ -109,6 +110,7 @@ class Viewer:
             state.track.append(pose)
             state.frames_received += 1
             state.lag_ms = wall_lag_ms
+            self._frames_cv.notify_all()
 
     def set_steps(self, agent: str, steps: StepsView) -> None:
         with self._lock:
@@ -120,11 +122,20 @@ class Viewer:
             state = self._agent(agent)
             state.path_xyz_m, state.path_dirty = np.asarray(path_xyz_m, dtype=np.float64), True
 
+    def _count(self, agent: str | None) -> int:
+        if agent is not None:
+            return self.agents[agent].frames_received if agent in self.agents else 0
+        return sum(a.frames_received for a in self.agents.values())
+
     def frames_received(self, agent: str | None = None) -> int:
         with self._lock:
-            if agent is not None:
-                return self.agents[agent].frames_received if agent in self.agents else 0
-            return sum(a.frames_received for a in self.agents.values())
+            return self._count(agent)
+
+    def wait_for_frames(self, count: int, *, agent: str | None = None,
+                        timeout_s: float = 10.0) -> bool:
+        """Block until ``count`` frames (of ``agent``, or in all) have arrived; False on timeout."""
+        with self._frames_cv:
+            return self._frames_cv.wait_for(lambda: self._count(agent) >= count, timeout=timeout_s)
 
     # requests (viser threads) -------------------------------------------------------------
     def _terrain_clicked(self, hit_xyz: np.ndarray, _client_id: int) -> None:
@@ -190,7 +201,7 @@ class Viewer:
                 delay = 0.0
             self._stop.wait(delay)
 
-    def _window(self) -> tuple[int | None, int | None]:
+    def window(self) -> tuple[int | None, int | None]:
         olds = [a.track.oldest_ns for a in self.agents.values() if len(a.track)]
         news = [a.track.newest_ns for a in self.agents.values() if len(a.track)]
         return (min(olds), max(news)) if olds else (None, None)
@@ -198,7 +209,7 @@ class Viewer:
     def tick(self, wall_dt_s: float) -> None:
         """Draw what changed since the last tick (at most one pose per agent)."""
         with self._lock:
-            oldest, newest = self._window()
+            oldest, newest = self.window()
             view_ns = self.playback.advance(wall_dt_s, oldest_ns=oldest, newest_ns=newest)
             terrain = self._terrain if self._terrain_dirty else None
             self._terrain_dirty = False

@@ -1,0 +1,83 @@
+"""``footfall view``: open a walk in the browser viewer, or write it as one self-contained page.
+
+    footfall view recording.mcap                       # serve it at http://127.0.0.1:8080/
+    footfall view --static out.html recording.mcap     # a page that opens with no server
+    footfall view --static out.html plan.json frames.json
+"""
+
+from __future__ import annotations
+
+import pathlib
+import signal
+import threading
+
+from footfall.errors import ConfigError
+
+
+def configure(parser) -> None:
+    parser.add_argument("inputs", nargs="+", metavar="FILE",
+                        help="recording.mcap, or plan.json frames.json")
+    parser.add_argument("--static", metavar="OUT.html", type=pathlib.Path,
+                        help="write a self-contained page instead of serving")
+    parser.add_argument("--agent", help="which agent (default: the first with frames)")
+    parser.add_argument("--fps", type=float, default=30.0, help="frame rate of a static page")
+    parser.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
+    parser.add_argument("--port", type=int, default=8080, help="HTTP/websocket port (0 = any)")
+
+
+def _check_inputs(inputs: list[str]) -> list[pathlib.Path]:
+    paths = [pathlib.Path(p) for p in inputs]
+    for p in paths:
+        if not p.is_file():
+            raise ConfigError(f"{p}: no such file")
+    kinds = [p.suffix.lower() for p in paths]
+    if kinds == [".mcap"] or kinds == [".json", ".json"]:
+        return paths
+    raise ConfigError("give one recording.mcap, or plan.json and frames.json (in that order)")
+
+
+def run(args) -> int:
+    paths = _check_inputs(args.inputs)
+    if not args.fps > 0:
+        raise ConfigError(f"--fps must be > 0, got {args.fps}")
+    if args.static is not None:
+        from footfall.viz.files import walk_from_files, walk_from_recording
+        from footfall.viz.static import write_walk_html
+        walk = (walk_from_recording(paths[0], agent=args.agent) if len(paths) == 1
+                else walk_from_files(*paths))
+        out = write_walk_html(walk, args.static, fps=args.fps)
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {len(walk.poses)} frames, "
+              f"{len(walk.steps)} steps): open it in a browser, no server needed")
+        return 0
+    return _serve(paths, args)
+
+
+def _serve(paths: list[pathlib.Path], args) -> int:
+    from footfall.viz.files import feed_recording, walk_from_files
+    from footfall.viz.viewer import Viewer
+    viewer = Viewer(host=args.host, port=args.port)
+    try:
+        if len(paths) == 1:
+            feed_recording(paths[0], viewer)
+        else:
+            walk = walk_from_files(*paths)
+            viewer.set_terrain(walk.terrain_vertices_m, walk.terrain_faces)
+            viewer.set_path(walk.agent, walk.path_xyz_m)
+            viewer.set_steps(walk.agent, walk.steps)
+            for pose in walk.poses:
+                viewer.add_pose(walk.agent, pose)
+        if args.agent:
+            viewer.selected = args.agent
+        # Start at the beginning of the walk, playing: the recording is all there to scrub.
+        oldest, _ = viewer.window()
+        if oldest is not None:
+            viewer.playback.scrub(oldest)
+            viewer.playback.play()
+        viewer.start()
+        print(f"footfall view: http://{args.host}:{viewer.port}/ (Ctrl-C to stop)", flush=True)
+        stop = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        stop.wait()
+    finally:
+        viewer.close()
+    return 0

@@ -1,0 +1,73 @@
+"""`footfall view --static`: a self-contained page that opens from file:// with no server."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from conftest import canvas_region, canvas_shot, leg_mask, real_walk, save
+from browser_cdp import non_background_fraction
+
+
+def _write_plan_and_frames(tmp_path, name="upstairs"):
+    """plan.json and frames.json in the issue 2/3 formats, from a real plan and gait."""
+    spec, plan, frames, _ = real_walk(name)
+    steps = [{"index": s.index, "foot": s.foot, "s_m": s.s_m, "x_m": s.x_m, "y_m": s.y_m,
+              "z_m": s.z_m, "yaw_rad": s.yaw_rad, "length_m": s.length_m, "rise_m": s.rise_m,
+              "energy_j_per_kg": s.energy_j_per_kg,
+              "swing_control_points_sz": np.asarray(s.swing_control_points_sz).tolist()}
+             for s in plan.steps]
+    plan_doc = {"format": "footfall.plan/1", "terrain": spec.name, "status": plan.status,
+                "reason": plan.reason, "steps": steps, "planning_ms": list(plan.planning_ms)}
+    frames_doc = {"format": "footfall.frames/1", "fps": 60, "t_s": frames.t_s.tolist(),
+                  "points": ["pelvis", "l_hip", "l_knee", "l_ankle", "l_heel", "l_toe",
+                             "r_hip", "r_knee", "r_ankle", "r_heel", "r_toe"],
+                  "positions_m": frames.positions_m.tolist(),
+                  "joints": ["sacroiliac", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle"],
+                  "angles_rad": frames.angles_rad.tolist(), "support": frames.support_names,
+                  "step_index": frames.step_index.tolist(), "phase": frames.phase_names}
+    plan_path, frames_path = tmp_path / "plan.json", tmp_path / "frames.json"
+    plan_path.write_text(json.dumps(plan_doc))
+    frames_path.write_text(json.dumps(frames_doc))
+    return plan_path, frames_path
+
+
+def test_static_page_renders_the_walk_from_file_url(tmp_path, browser):
+    plan_path, frames_path = _write_plan_and_frames(tmp_path)
+    out = tmp_path / "walk.html"
+    proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static", str(out),
+                           str(plan_path), str(frames_path)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "wrote" in proc.stdout and out.stat().st_size > 100_000
+    html = out.read_text()
+    assert "__VISER_EMBED_DATA__" in html and "ws://" not in html.split("__VISER_EMBED_DATA__")[0][-200:]
+
+    page = browser.open(out.as_uri())
+    assert page.wait_for("document.querySelector('canvas')", timeout_s=30)
+    shot = canvas_shot(page, min_leg_px=30)
+    save(shot, "static.png")
+    region = canvas_region(page, shot)
+    assert non_background_fraction(region) > 0.02, "the static page's canvas stayed blank"
+    assert leg_mask(region).sum() >= 30, "no skeleton on the static page"
+
+
+def test_static_bad_inputs_are_one_line_errors(tmp_path):
+    bad = tmp_path / "plan.json"
+    bad.write_text("{not json")
+    frames = tmp_path / "frames.json"
+    frames.write_text("{}")
+    cases = [
+        ([str(tmp_path / "missing.mcap")], "no such file"),
+        ([str(bad), str(frames)], "plan.json:1: not JSON"),
+        ([str(frames)], "give one recording.mcap"),
+    ]
+    for inputs, expected in cases:
+        proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static",
+                               str(tmp_path / "o.html"), *inputs], capture_output=True, text=True,
+                              timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and expected in lines[0], proc.stderr
+        assert "Traceback" not in proc.stderr

@@ -31,11 +31,12 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("give the topics to record, or --all (not both)")
     if args.duration is not None and not args.duration > 0:
         raise ConfigError(f"--duration must be > 0 s, got {args.duration}")
+    pub_addr, sub_addr = busio.broker_addresses(args)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_a: stop.set())
     subscriber = busio.RawSubscriber(None if args.all else list(args.topics),
-                                   pub_addr=args.pub_addr, sub_addr=args.sub_addr)
+                                   pub_addr=pub_addr, sub_addr=sub_addr)
     try:
         writer = BagWriter(args.output, schema_for=schema_for,
                            metadata={"recorded_topics": "*" if args.all else " ".join(args.topics)})

@@ -73,13 +73,14 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_a: stop.set())
+    pub_addr, sub_addr = busio.broker_addresses(args)
     remap = dict(options.remap)
     topics = sorted({remap.get(t.topic, t.topic) for t in info.topics
                      if options.topics is None or t.topic in options.topics})
     if options.clock_hz:
         topics.append("clock")
     window = busio.FAST_WINDOW if options.fast else busio.SCHEDULED_WINDOW
-    publisher = busio.RawPublisher(topics, pub_addr=args.pub_addr, sub_addr=args.sub_addr,
+    publisher = busio.RawPublisher(topics, pub_addr=pub_addr, sub_addr=sub_addr,
                                    window=window)
     try:
         publisher.wait_connected(timeout_s=10.0)

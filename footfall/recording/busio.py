@@ -53,11 +53,20 @@ def _subscribe(bus: Bus, topic: str) -> None:
 
 
 def add_broker_arguments(parser) -> None:
-    """``--pub-addr`` / ``--sub-addr``: where the broker is (defaults: this machine)."""
-    parser.add_argument("--pub-addr", default=DEFAULT_PUBLISH_ADDRESS, metavar="ADDR",
-                        help=f"broker address publishers connect to (default {DEFAULT_PUBLISH_ADDRESS})")
-    parser.add_argument("--sub-addr", default=DEFAULT_SUBSCRIBE_ADDRESS, metavar="ADDR",
-                        help=f"broker address subscribers connect to (default {DEFAULT_SUBSCRIBE_ADDRESS})")
+    """``--broker-pub`` / ``--broker-sub``, as ``footfall topic`` has them."""
+    parser.add_argument("--broker-pub", metavar="ADDR",
+                        help="broker publisher address (default: FOOTFALL_BROKER, else "
+                             f"{DEFAULT_PUBLISH_ADDRESS})")
+    parser.add_argument("--broker-sub", metavar="ADDR",
+                        help="broker subscriber address (default: FOOTFALL_BROKER, else "
+                             f"{DEFAULT_SUBSCRIBE_ADDRESS})")
+
+
+def broker_addresses(args) -> tuple[str, str]:
+    """(publisher, subscriber) addresses: the options, else FOOTFALL_BROKER, else loopback."""
+    from footfall.cli.broker import broker_addresses as resolve
+
+    return resolve(args.broker_pub, args.broker_sub)
 
 
 def signal_ready() -> None:

@@ -91,7 +91,7 @@ def footfall(*args: str) -> list[str]:
 
 
 def bus_args(broker) -> list[str]:
-    return ["--pub-addr", broker[0], "--sub-addr", broker[1]]
+    return ["--broker-pub", broker[0], "--broker-sub", broker[1]]
 
 
 def publisher(broker, *, topic: str, count: int, rate_hz: float, agent: str = "a1") -> list[str]:

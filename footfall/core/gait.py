@@ -1,0 +1,244 @@
+"""Footsteps -> a walk: key frames, per-phase interpolation, streaming (paper §5.1, §5.3, §5.4).
+
+``generate_frames`` turns a whole ``WalkPlan`` into frames at ``GaitParams.fps``; ``GaitStream``
+does the same incrementally (the gait node feeds steps as the planner publishes them), and the
+two agree to the last bit on the same steps because both build the same phase table
+(footfall/core/gait_keys.py) and evaluate it with the same vectorised code
+(footfall/core/gait_eval.py).  Frames are arrays with a leading frame axis; nothing here loops
+over frames in Python.
+
+Time line of a walk with steps 0..N-1 (step i moves one foot to ``steps[i].s_m``):
+
+    S (standing -> the first lift-off)   T3 T1 T2 (step 0)   T3 T1 T2 (step 1) ...   T3 T1 END
+                                         lift  land
+
+T3 = K3 -> K1 (initial swing), T1 = K1 -> K2 (terminal swing), T2 = K2 -> K3 (double support);
+the last step's T2 ends standing (END, also labelled T2).  Phase durations come from Table 1
+(footfall/core/timing.py) by each step's rise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from footfall.core import gait_eval, gait_keys
+from footfall.core.body import Body
+from footfall.core.path import Path2D
+from footfall.core.plan import Footstep, WalkPlan
+from footfall.core.profile import GroundProfile
+from footfall.core.skeleton import POINTS
+from footfall.core.timing import DOWN, FLAT, UP, TimingRow, TimingTable
+from footfall.errors import InfeasibleError
+
+__all__ = ["POINTS", "SUPPORT_NAMES", "PHASE_NAMES", "GaitParams", "Frames", "generate_frames",
+           "generate_frames_batch", "GaitStream"]
+
+SUPPORT_NAMES: tuple[str, ...] = ("double", "left", "right", "none")   # Frames.support codes 0..3 ("none" never valid)
+PHASE_NAMES: tuple[str, ...] = ("T1", "T2", "T3")             # Frames.phase codes 1, 2, 3 -> [code - 1]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GaitParams:
+    """Gait settings: frame rate, Table 1, key-frame targets.  Angles rad, lengths m, times s."""
+
+    fps: float = 60.0
+    step_time_s: float = 0.5                 # ~120 steps/min, the cadence of Eq. 1 (reconstruction §6)
+    flat: TimingRow = FLAT
+    up: TimingRow = UP
+    down: TimingRow = DOWN
+    full_rise_m: float = 0.17
+    turn_threshold_rad: float = math.radians(45.0)
+    start_time_s: float = 0.35               # standing -> first lift-off
+    heel_strike_fraction: float = 0.50       # pelvis at K2, from the back ankle toward the front one
+    toe_off_fraction: float = 0.70           # ... at K3
+    back_offset_max_leg: float = 0.36        # pelvis at most this many leg lengths ahead of a flat back foot
+    knee_heel_strike_rad: float = math.radians(3.0)    # front knee at K2 (reconstruction §9: 0-5)
+    knee_loading_rad: float = math.radians(17.0)       # front knee at K3 (loading response 15-20)
+    knee_midstance_rad: float = math.radians(8.0)      # stance knee at K1
+    knee_standing_rad: float = math.radians(4.0)
+    toe_off_ankle_rad: float = math.radians(-16.0)     # back ankle at K3 (toe-off: -15..-25)
+    roll_exponent: float = 2.0               # back-foot pitch ~ u**this over the push-off
+    heel_rise_t1: float = 0.4                # the stance heel rises over this last share of T1
+    unroll_fraction: float = 0.75            # the lifted foot is level again at this share of T3
+    offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
+    land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose
+    reach_margin_m: float = 0.002            # legs kept this much short of straight between keys
+    lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, TimingRow):
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"gait.{field.name} must be a finite number, got {value!r}")
+        for name in ("fps", "step_time_s", "full_rise_m", "turn_threshold_rad", "start_time_s",
+                     "back_offset_max_leg", "reach_margin_m"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"gait.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("heel_strike_fraction", "toe_off_fraction", "heel_rise_t1", "unroll_fraction",
+                     "land_blend_start", "offset_fade_b"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"gait.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if not isinstance(self.lowering_samples, int) or self.lowering_samples < 4:
+            raise ValueError("gait.lowering_samples must be an integer >= 4")
+
+    @property
+    def timing(self) -> TimingTable:
+        return TimingTable(step_time_s=self.step_time_s, flat=self.flat, up=self.up, down=self.down,
+                           full_rise_m=self.full_rise_m)
+
+
+@dataclass(frozen=True, slots=True)
+class Frames:
+    """A block of n frames.  World frame z up, x forward at the start; metres, radians, seconds.
+
+    t_s (n,); positions_m (n, 11, 3) in ``POINTS`` order; angles_rad (n, 7) in
+    ``body.JOINT_NAMES`` order; pelvis_pose (n, 7) = pelvis xyz + yaw quaternion wxyz;
+    hip_rotation_rad, hip_adduction_rad (n, 2) left/right (see footfall/core/skeleton.py);
+    support (n,) int8 codes into ``SUPPORT_NAMES`` (the feet planted: flat and not moving);
+    step_index (n,) int64 (the step whose foot swings or has just landed); phase (n,) int8 1..3.
+    """
+
+    t_s: np.ndarray
+    positions_m: np.ndarray
+    angles_rad: np.ndarray
+    pelvis_pose: np.ndarray
+    hip_rotation_rad: np.ndarray
+    hip_adduction_rad: np.ndarray
+    support: np.ndarray
+    step_index: np.ndarray
+    phase: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    @classmethod
+    def empty(cls) -> "Frames":
+        return cls(np.zeros(0), np.zeros((0, 11, 3)), np.zeros((0, 7)), np.zeros((0, 7)),
+                   np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int8), np.zeros(0, np.int64),
+                   np.zeros(0, np.int8))
+
+    @classmethod
+    def concatenate(cls, blocks: Sequence["Frames"]) -> "Frames":
+        blocks = [b for b in blocks if len(b)] or [cls.empty()]
+        return cls(*(np.concatenate([getattr(b, f.name) for b in blocks])
+                     for f in dataclasses.fields(cls)))
+
+    def slice(self, start: int, stop: int) -> "Frames":
+        return Frames(*(getattr(self, f.name)[start:stop] for f in dataclasses.fields(self)))
+
+    @property
+    def support_names(self) -> list[str]:
+        return [SUPPORT_NAMES[c] for c in self.support.tolist()]
+
+    @property
+    def phase_names(self) -> list[str]:
+        return [PHASE_NAMES[c - 1] for c in self.phase.tolist()]
+
+
+def generate_frames(plan: WalkPlan, profile: GroundProfile, path: Path2D, body: Body, *,
+                    params: GaitParams = GaitParams()) -> Frames:
+    """Every frame of ``plan`` at ``params.fps``, from standing to standing."""
+    table = gait_keys.build_table(plan.steps, profile=profile, path=path, body=body, params=params,
+                                  initial_left_s_m=plan.initial_left_s_m,
+                                  initial_right_s_m=plan.initial_right_s_m,
+                                  initial_z_m=plan.initial_z_m, complete=True)
+    n = int(math.floor(table.end_s * params.fps + 1e-9)) + 1
+    return gait_eval.evaluate(table, np.arange(n), profile=profile, path=path, body=body, params=params)
+
+
+def generate_frames_batch(plans: Sequence[WalkPlan], profiles: Sequence[GroundProfile],
+                          paths: Sequence[Path2D], body: Body, *,
+                          params: GaitParams = GaitParams()) -> list[Frames]:
+    """``generate_frames`` for many agents (one list entry each)."""
+    return [generate_frames(p, g, q, body, params=params) for p, g, q in zip(plans, profiles, paths, strict=True)]
+
+
+class GaitStream:
+    """Incremental frames: feed footsteps as they arrive, pull frames as they become known.
+
+    Frames up to the heel strike of the last known step are final (the double support after it
+    depends on whether another step follows); ``add_steps(..., complete=True)`` marks the end of
+    the walk so the stream can finish standing.  ``replace_future_steps`` swaps the steps from an
+    index on (replanning) as long as that step's foot has not started to move.
+    """
+
+    def __init__(self, profile: GroundProfile, path: Path2D, body: Body, *, params: GaitParams = GaitParams(),
+                 initial_left_s_m: float, initial_right_s_m: float, initial_z_m: float) -> None:
+        self._profile, self._path, self._body, self._params = profile, path, body, params
+        self._initial = (float(initial_left_s_m), float(initial_right_s_m), float(initial_z_m))
+        self._steps: list[Footstep] = []
+        self._complete = False
+        self._next_frame = 0
+        self._table: gait_keys.PhaseTable | None = None
+
+    @property
+    def steps(self) -> tuple[Footstep, ...]:
+        return tuple(self._steps)
+
+    @property
+    def frames_emitted(self) -> int:
+        return self._next_frame
+
+    @property
+    def complete(self) -> bool:
+        return self._complete
+
+    @property
+    def finished(self) -> bool:
+        """All steps are known and every frame has been pulled."""
+        table = self._current_table()
+        return self._complete and self._next_frame > int(math.floor(table.end_s * self._params.fps + 1e-9))
+
+    def add_steps(self, steps: Sequence[Footstep], *, complete: bool = False) -> None:
+        """Append steps (in order); ``complete`` marks the last one as the end of the walk."""
+        if self._complete and steps:
+            raise InfeasibleError("gait stream: the walk was marked complete; use replace_future_steps")
+        self._steps.extend(steps)
+        self._complete = self._complete or complete
+        self._table = None
+
+    def replace_future_steps(self, from_index: int, steps: Sequence[Footstep], *, complete: bool = False) -> None:
+        """Replace steps ``from_index``.. with ``steps``; the motion already pulled stays as it was."""
+        if not 0 <= from_index <= len(self._steps):
+            raise InfeasibleError(f"gait stream: from_index {from_index} outside 0..{len(self._steps)}")
+        table = self._current_table()
+        emitted_until_s = (self._next_frame - 1) / self._params.fps if self._next_frame else -1.0
+        limit_s = table.step_lift_off_s(from_index) if steps else table.step_last_safe_s(from_index - 1)
+        if emitted_until_s > limit_s + 1e-12:
+            raise InfeasibleError(f"gait stream: step {from_index} is already in motion "
+                                  f"(frames pulled to t={emitted_until_s:.3f} s)")
+        del self._steps[from_index:]
+        self._steps.extend(steps)
+        self._complete = complete
+        self._table = None
+
+    def next_frames(self, max_frames: int) -> Frames:
+        """Up to ``max_frames`` frames that are known by now (possibly none)."""
+        table = self._current_table()
+        fps = self._params.fps
+        if self._complete:
+            last = int(math.floor(table.end_s * fps + 1e-9))
+        else:
+            last = int(math.ceil(table.horizon_s * fps - 1e-9)) - 1
+        stop = min(last + 1, self._next_frame + max(0, int(max_frames)))
+        if stop <= self._next_frame:
+            return Frames.empty()
+        idx = np.arange(self._next_frame, stop)
+        self._next_frame = stop
+        return gait_eval.evaluate(table, idx, profile=self._profile, path=self._path, body=self._body,
+                                  params=self._params)
+
+    def _current_table(self) -> "gait_keys.PhaseTable":
+        if self._table is None:
+            left, right, z = self._initial
+            self._table = gait_keys.build_table(self._steps, profile=self._profile, path=self._path,
+                                                body=self._body, params=self._params, initial_left_s_m=left,
+                                                initial_right_s_m=right, initial_z_m=z, complete=self._complete)
+        return self._table

@@ -1,0 +1,233 @@
+"""Evaluate a phase table at frame times: pelvis arcs, feet, 3-D two-link IK (paper §5.1).
+
+Everything is vectorised over frames.  Per frame: the phase row and its local time ``u`` in
+[0, 1]; the pelvis on its arc about the stance ankle, lowered where the interpolation would
+overstretch a leg (reconstruction §4: "lower the pelvis or reject"; here a smooth per-phase
+correction computed once per table from ``lowering_samples`` samples); each foot planted,
+rolling about its toe, or on its swing Bezier; then each leg by two-link IK in the plane that
+contains the hip, the ankle and the foot's forward axis (footfall/core/skeleton.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footfall.core.body import Body
+from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, rotate_sz
+from footfall.core.ik import leg_ik
+from footfall.core.path import Path2D
+from footfall.core.profile import GroundProfile
+from footfall.core.skeleton import foot_points, leg_axes, yaw_quaternion_wxyz
+
+
+def _smooth(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _ease(u: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    smooth = u * u * (3.0 - 2.0 * u)
+    out = u + u * u - u * u * u          # leaves at the phase's speed, arrives at rest
+    return np.where(kind == EASE_SMOOTH, smooth, np.where(kind == EASE_OUT, out, u))
+
+
+def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray) -> np.ndarray:
+    """How far a sole segment (heel, toe: (k, 2)) must rise to clear the polyline ground."""
+    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
+    lo, hi = np.minimum(heel_sz[:, 0], toe_sz[:, 0]), np.maximum(heel_sz[:, 0], toe_sz[:, 0])
+    ds = toe_sz[:, 0] - heel_sz[:, 0]
+    slope = (toe_sz[:, 1] - heel_sz[:, 1]) / np.where(np.abs(ds) > 1e-12, ds, 1.0)
+    lift = np.maximum(profile.height_max_at(heel_sz[:, 0]) - heel_sz[:, 1],
+                      profile.height_max_at(toe_sz[:, 0]) - toe_sz[:, 1])
+    i0 = np.searchsorted(sv, lo, side="left")
+    i1 = np.searchsorted(sv, hi, side="right")
+    k = int((i1 - i0).max()) if len(lo) else 0
+    if k > 0:
+        idx = i0[:, None] + np.arange(k)
+        inside = idx < i1[:, None]
+        idx = np.minimum(idx, len(sv) - 1)
+        line = heel_sz[:, 1, None] + (sv[idx] - heel_sz[:, 0, None]) * slope[:, None]
+        lift = np.maximum(lift, np.where(inside, zv[idx] - line, -np.inf).max(axis=1))
+    return np.maximum(lift, 0.0)
+
+
+def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, profile: GroundProfile,
+          body: Body, params):
+    """Per leg (n, 2): ankle xyz (n, 2, 3), foot yaw, foot pitch, planted flag."""
+    n = len(seg)
+    ankle = np.empty((n, 2, 3))
+    yaw = np.empty((n, 2))
+    pitch = np.empty((n, 2))
+    planted = np.zeros((n, 2), dtype=bool)
+    swinging = np.zeros((n, 2), dtype=bool)
+    sagittal = np.zeros((n, 2, 2))
+    h, toe_m = body.ankle_height_m, body.toe_m
+    for leg in (0, 1):
+        mode = table.mode[seg, leg]
+        fixed = np.nonzero(mode == FIXED)[0]
+        if len(fixed):
+            r = seg[fixed]
+            p0, p1, u0 = table.pitch0[r, leg], table.pitch1[r, leg], table.roll_u0[r, leg]
+            # Push-off roll: pitch ~ progress ** roll_exponent, so the nearly straight back knee
+            # (whose flexion goes as the square root of the leg's shortening) bends steadily.
+            local = np.clip((u[fixed] - u0) / np.maximum(1.0 - u0, 1e-9), 0.0, 1.0)
+            progress = np.clip(table.roll_a[r, leg] + table.roll_b[r, leg] * local, 0.0, 1.0)
+            p = p0 + progress ** params.roll_exponent * (p1 - p0)
+            dx, dz = rotate_sz(toe_m, -h, p)
+            a_s = table.toe_sz[r, leg, 0] - dx
+            fy = table.foot_yaw[r, leg]
+            f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
+            ankle[fixed, leg, :2] = table.place_xy[r, leg] + (a_s - table.place_s[r, leg])[:, None] * f
+            ankle[fixed, leg, 2] = table.toe_sz[r, leg, 1] - dz
+            yaw[fixed, leg], pitch[fixed, leg] = fy, p
+            planted[fixed, leg] = True          # flat, or pivoting on its fixed toe: never sliding
+        swing = np.nonzero(mode == SWING)[0]
+        if len(swing):
+            r = seg[swing]
+            b01 = table.b01[r, leg]
+            b = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
+            c = table.ctrl[r, leg]
+            v = 1.0 - b
+            bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
+                   + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
+            g0 = _smooth(b / table.unroll_b[r, leg])
+            lb = table.land_b[r, leg]
+            g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
+            # The push-off offset (rolled ankle - Bezier start) fades over the first part of the
+            # swing: the foot keeps rising after toe-off instead of dropping back to the curve.
+            g_off = _smooth(b / params.offset_fade_b)
+            a_sz = bez + table.off0[r, leg] * (1.0 - g_off)[:, None] + table.off1[r, leg] * g1[:, None]
+            pl = table.pitch_ll[r, leg]
+            p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)
+            lift_s, land_s = table.lift_s[r, leg], table.land_s[r, leg]
+            span = land_s - lift_s
+            lam = np.where(np.abs(span) > 1e-9, np.clip((bez[:, 0] - lift_s) / np.where(np.abs(span) > 1e-9, span, 1.0),
+                                                        0.0, 1.0), b)
+            yl = table.yaw_ll[r, leg]
+            fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
+            base = table.lift_xy[r, leg] + lam[:, None] * (table.land_xy[r, leg] - table.lift_xy[r, leg])
+            f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
+            ankle[swing, leg, :2] = base + (a_sz[:, 0] - (lift_s + lam * span))[:, None] * f
+            ankle[swing, leg, 2] = a_sz[:, 1]
+            yaw[swing, leg], pitch[swing, leg] = fy, p
+            swinging[swing, leg] = True
+            sagittal[swing, leg] = a_sz
+    return ankle, yaw, pitch, planted, swinging, sagittal
+
+
+def _pelvis(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, *, path: Path2D, lowered: bool):
+    th = table.th[seg, 0] + ue * (table.th[seg, 1] - table.th[seg, 0])
+    r = table.r[seg, 0] + ue * (table.r[seg, 1] - table.r[seg, 0])
+    s = table.pivot[seg, 0] + r * np.sin(th)
+    z = table.pivot[seg, 1] + r * np.cos(th)
+    if lowered:
+        k = table.lower[seg]
+        z = z - (k[:, 0] * (1.0 - ue) + k[:, 1] * ue + k[:, 2] * np.sin(np.pi * ue))
+    yaw = table.yaw[seg, 0] + ue * (table.yaw[seg, 1] - table.yaw[seg, 0])
+    xy = path.point_at(s)
+    return np.column_stack([xy, z]), yaw
+
+
+def _hips(pelvis: np.ndarray, yaw: np.ndarray, half: float) -> np.ndarray:
+    left = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros_like(yaw)], axis=-1)
+    return np.stack([pelvis + half * left, pelvis - half * left], axis=1)      # (n, 2, 3)
+
+
+def _deficit_m(hips: np.ndarray, ankle: np.ndarray, reach: float) -> np.ndarray:
+    """How much lower each hip must be for its ankle to be within ``reach``: (n, 2)."""
+    d = ankle - hips
+    horiz2 = d[..., 0] ** 2 + d[..., 1] ** 2
+    drop = -d[..., 2]
+    return drop - np.sqrt(np.maximum(reach * reach - horiz2, 0.0))
+
+
+def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Body, params) -> None:
+    """Fill ``table.lower``: per phase, key-frame lowering at both ends and a mid-phase bump."""
+    if getattr(table, "prepared", False):
+        return
+    m, k = len(table), params.lowering_samples
+    u = np.tile(np.linspace(0.0, 1.0, k), m)
+    seg = np.repeat(np.arange(m), k)
+    ue = _ease(u, table.ease[seg])
+    pelvis, yaw = _pelvis(table, seg, ue, path=path, lowered=False)
+    ankle, _, _, _, _, _ = _feet(table, seg, ue, u, profile=profile, body=body, params=params)
+    deficit = _deficit_m(_hips(pelvis, yaw, 0.5 * body.hip_width_m), ankle,
+                         body.leg_m - params.reach_margin_m).max(axis=1).reshape(m, k)
+    deficit = np.where(deficit > 0.0, deficit + 1e-4, 0.0)
+    ue = ue.reshape(m, k)
+    lower = np.zeros((m, 3))
+    lower[:, 1] = deficit[:, -1]
+    lower[1:, 0] = deficit[:-1, -1]
+    lower[0, 0] = deficit[0, 0]
+    lin = lower[:, 0, None] * (1.0 - ue) + lower[:, 1, None] * ue
+    bump = np.sin(np.pi * ue[:, 1:-1])
+    lower[:, 2] = np.maximum(((deficit[:, 1:-1] - lin[:, 1:-1]) / np.maximum(bump, 1e-3)).max(axis=1), 0.0)
+    table.lower = lower
+    table.prepared = True
+
+
+def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfile, path: Path2D, body: Body,
+             params):
+    """Frames (footfall.core.gait.Frames) at ``t = frame_index / fps``."""
+    from footfall.core.gait import Frames          # the data type lives with the public API
+
+    prepare(table, profile=profile, path=path, body=body, params=params)
+    t = np.asarray(frame_index, dtype=np.float64) / params.fps
+    seg = np.clip(np.searchsorted(table.t0, t, side="right") - 1, 0, len(table) - 1)
+    u = np.clip((t - table.t0[seg]) / table.dur[seg], 0.0, 1.0)
+    ue = _ease(u, table.ease[seg])
+    pelvis, pelvis_yaw = _pelvis(table, seg, ue, path=path, lowered=True)
+    ankle, foot_yaw, pitch, planted, swinging, sagittal = _feet(table, seg, ue, u, profile=profile, body=body, params=params)
+    hips = _hips(pelvis, pelvis_yaw, 0.5 * body.hip_width_m)
+    n = len(t)
+    positions = np.empty((n, 11, 3))
+    positions[:, 0] = pelvis
+    angles = np.zeros((n, 7))
+    rotation, adduction = np.empty((n, 2)), np.empty((n, 2))
+    for leg in (0, 1):
+        fy = foot_yaw[:, leg]
+        d = ankle[:, leg] - hips[:, leg]
+        c, s = np.cos(fy), np.sin(fy)
+        d_u = d[:, 0] * c + d[:, 1] * s
+        d_l = -d[:, 0] * s + d[:, 1] * c
+        alpha = np.arctan2(d_l, -d[:, 2])
+        d_n = np.hypot(d_l, d[:, 2])
+        hip_rad, knee_rad, _ = leg_ik(np.zeros((n, 2)), np.stack([d_u, -d_n], axis=-1),
+                                      thigh_m=body.thigh_m, shank_m=body.shank_m)
+        sw = np.nonzero(swinging[:, leg])[0]
+        if len(sw):
+            # The swing foot keeps its ankle inside the joint range (the lifted foot levels out as
+            # the shank swings through), and its sole above the ground: it need not follow the
+            # planner's foot pose exactly (push-off roll, landing blend), so lift where needed.
+            shank = hip_rad[sw] - knee_rad[sw]
+            margin = np.radians(1.0)
+            p = np.clip(pitch[sw, leg], shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
+            pitch[sw, leg] = p
+            a_sz = sagittal[sw, leg]
+            hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
+            tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+            lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
+                                np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
+            if (lift > 0).any():
+                ankle[sw, leg, 2] += lift
+                d = ankle[:, leg] - hips[:, leg]
+                alpha = np.arctan2(d_l, -d[:, 2])
+                d_n = np.hypot(d_l, d[:, 2])
+                hip_rad, knee_rad, _ = leg_ik(np.zeros((n, 2)), np.stack([d_u, -d_n], axis=-1),
+                                              thigh_m=body.thigh_m, shank_m=body.shank_m)
+        f, w = leg_axes(fy, alpha)
+        knee = hips[:, leg] + body.thigh_m * (np.sin(hip_rad)[:, None] * f - np.cos(hip_rad)[:, None] * w)
+        heel, toe = foot_points(ankle[:, leg], fy, pitch[:, leg], body=body)
+        base = 1 + 5 * leg
+        positions[:, base], positions[:, base + 1], positions[:, base + 2] = hips[:, leg], knee, ankle[:, leg]
+        positions[:, base + 3], positions[:, base + 4] = heel, toe
+        angles[:, 1 + 3 * leg] = hip_rad
+        angles[:, 2 + 3 * leg] = knee_rad
+        angles[:, 3 + 3 * leg] = pitch[:, leg] - (hip_rad - knee_rad)
+        rotation[:, leg] = fy - pelvis_yaw
+        adduction[:, leg] = alpha
+    support = np.where(planted[:, 0] & planted[:, 1], 0,
+                       np.where(planted[:, 0], 1, np.where(planted[:, 1], 2, 3))).astype(np.int8)
+    pose = np.concatenate([pelvis, yaw_quaternion_wxyz(pelvis_yaw)], axis=1)
+    return Frames(t, positions, angles, pose, rotation, adduction, support,
+                  table.step[seg].astype(np.int64), table.phase[seg].astype(np.int8))

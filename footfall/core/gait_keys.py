@@ -1,0 +1,289 @@
+"""The phase table of a walk: key-frame poses and per-phase interpolation data (paper §5.1).
+
+Each phase (a row of ``PhaseTable``) knows, for its whole duration, how the pelvis moves (an arc
+about the stance ankle, paper §5.1: "when a leg is stretching out, we use the ankle as the
+center to rotate the pelvis location": radius and angle interpolated between two key poses) and
+what each foot does: planted (possibly rolling about its toe, the heel rising before toe-off)
+or swinging along its Bezier (paper §5.2) between a lift-off and a landing placement.
+
+Key poses, sagittal (s, z) of the pelvis = the hip joints' midpoint (reconstruction §4):
+* K2 (heel strike): ``heel_strike_fraction`` of the way from the back ankle to the front one,
+  as high as both legs allow with the front knee at ``knee_heel_strike_rad``;
+* K3 (toe-off): ``toe_off_fraction`` of the way, the front knee at ``knee_loading_rad``; the back
+  foot has rolled about its toe until its ankle angle is ``toe_off_ankle_rad``;
+* K1 (mid-swing): between K3 and K2 in proportion to time, the stance knee at
+  ``knee_midstance_rad``, lower if the swing ankle would be out of reach.
+The table depends only on the steps known so far, so a stream and a batch build agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from footfall.core import turning
+from footfall.core.body import Body
+from footfall.core.ik import leg_ik
+from footfall.core.path import Path2D
+from footfall.core.profile import GroundProfile
+
+EASE_LINEAR, EASE_SMOOTH, EASE_OUT = 0, 1, 2
+FIXED, SWING = 0, 1
+_ROLL_GRID = np.radians(np.linspace(0.0, -85.0, 171))
+
+
+def reach_m(knee_rad: float, body: Body) -> float:
+    """Hip-ankle distance with the knee flexed ``knee_rad``."""
+    return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
+
+
+def _height_for(anchor_sz: np.ndarray, s: float, radius: float) -> float:
+    ds = min(abs(s - anchor_sz[0]), radius)
+    return float(anchor_sz[1] + np.sqrt(radius * radius - ds * ds))
+
+
+def rotate_sz(x: object, z: object, pitch: object):
+    """Rotate local (x, z) by ``pitch`` (+ toe up)."""
+    c, s = np.cos(pitch), np.sin(pitch)
+    return x * c - z * s, x * s + z * c
+
+
+@dataclass(slots=True)
+class Placement:
+    side: int            # +1 left, -1 right
+    s: float             # ankle arc length
+    ground_z: float
+    pitch: float
+    xy: np.ndarray       # (2,) world ankle xy
+    yaw: float
+
+    def ankle_sz(self, body: Body) -> np.ndarray:
+        return np.array([self.s, self.ground_z + body.ankle_height_m / np.cos(self.pitch)])
+
+    def toe_sz(self, body: Body) -> np.ndarray:
+        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, self.pitch)
+        return self.ankle_sz(body) + np.array([dx, dz])
+
+
+class PhaseTable:
+    """Rows = phases in time order; columns are arrays (m, ...).  See the module docstring."""
+
+    COLUMNS = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower",
+               "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_a", "roll_b",
+               "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1",
+               "pitch_ll", "unroll_b", "land_b")
+
+    def __init__(self, rows: list[dict], *, horizon_s: float, end_s: float,
+                 lift_off_s: list[float], final_start_s: list[float], k1_s: list[float]) -> None:
+        for name in self.COLUMNS:
+            setattr(self, name, np.array([row[name] for row in rows], dtype=np.float64))
+        self.ease = self.ease.astype(np.int64)
+        self.mode = self.mode.astype(np.int64)
+        self.phase = self.phase.astype(np.int8)
+        self.step = self.step.astype(np.int64)
+        self.horizon_s = horizon_s
+        self.end_s = end_s
+        self._lift_off_s = lift_off_s
+        self._final_start_s = final_start_s
+        self._k1_s = k1_s
+        self.t_end = self.t0 + self.dur
+
+    def __len__(self) -> int:
+        return len(self.t0)
+
+    def step_lift_off_s(self, index: int) -> float:
+        """When step ``index``'s foot starts to move (inf when not yet scheduled)."""
+        return self._lift_off_s[index] if index < len(self._lift_off_s) else float("inf")
+
+    def step_last_safe_s(self, index: int) -> float:
+        """Until when step ``index`` may still become the last one: its K1 (the stance foot's
+        push-off, which starts in T1, exists only when another step follows)."""
+        if index < 0:
+            return self._lift_off_s[0] if self._lift_off_s else float("inf")
+        return self._k1_s[index] if index < len(self._k1_s) else float("inf")
+
+
+def _fixed_leg(place: Placement, body: Body, *, pitch1: float | None = None, roll_u0: float = 0.0,
+               roll_ab: tuple[float, float] = (0.0, 1.0)) -> dict:
+    """A foot on the ground: flat, or rolling about its toe tip toward ``pitch1`` (push-off).
+
+    The roll's progress is ``roll_a + roll_b * (u - roll_u0) / (1 - roll_u0)`` (clipped), so
+    one push-off can span the end of T1 and the whole of T2.
+    """
+    toe = place.toe_sz(body)
+    return {"mode": FIXED, "place_s": place.s, "place_xy": place.xy, "foot_yaw": place.yaw, "toe_sz": toe,
+            "pitch0": place.pitch, "pitch1": place.pitch if pitch1 is None else pitch1, "roll_u0": roll_u0,
+            "roll_a": roll_ab[0], "roll_b": roll_ab[1]}
+
+
+def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[float, float], *,
+               off0: np.ndarray, pitch_off: float, unroll_b: float, body: Body, params) -> dict:
+    return {"mode": SWING, "ctrl": ctrl, "b01": b01, "lift_s": ctrl[0, 0], "land_s": ctrl[3, 0],
+            "lift_xy": lift.xy, "land_xy": land.xy, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
+            "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch),
+            "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start}
+
+
+_LEG_DEFAULTS = {"mode": FIXED, "place_s": 0.0, "place_xy": np.zeros(2), "foot_yaw": 0.0, "toe_sz": np.zeros(2),
+                 "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_a": 0.0, "roll_b": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
+                 "lift_s": 0.0, "land_s": 0.0, "lift_xy": np.zeros(2), "land_xy": np.zeros(2),
+                 "yaw_ll": (0.0, 0.0), "off0": np.zeros(2), "off1": np.zeros(2), "pitch_ll": (0.0, 0.0),
+                 "unroll_b": 1.0, "land_b": 0.5}
+_LEG_KEYS = tuple(_LEG_DEFAULTS)
+
+
+def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndarray, k0: np.ndarray,
+         k1: np.ndarray, yaw: tuple[float, float], legs: dict[int, dict]) -> dict:
+    r0, r1 = np.hypot(*(k0 - pivot)), np.hypot(*(k1 - pivot))
+    th0 = np.arctan2(k0[0] - pivot[0], k0[1] - pivot[1])
+    th1 = np.arctan2(k1[0] - pivot[0], k1[1] - pivot[1])
+    row = {"t0": t0, "dur": dur, "ease": ease, "phase": phase, "step": step, "pivot": pivot,
+           "r": (r0, r1), "th": (th0, th1), "yaw": yaw, "lower": (0.0, 0.0, 0.0)}
+    for key in _LEG_KEYS:
+        row[key] = [legs[side].get(key, _LEG_DEFAULTS[key]) for side in (1, -1)]
+    return row
+
+
+def _toe_off(pelvis: np.ndarray, back: Placement, body: Body, params, reach: float):
+    """Roll the back foot about its toe until its ankle angle reaches the target (K3).
+
+    Returns the pelvis (maybe lowered so the back leg reaches), the foot pitch and the ankle.
+    """
+    toe = back.toe_sz(body)
+    pitch = back.pitch + _ROLL_GRID
+    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+    ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
+    dist = np.hypot(ankle[:, 0] - pelvis[0], pelvis[1] - ankle[:, 1])
+    ok = dist <= reach
+    if not ok.any():
+        j = int(np.argmin(dist))
+        pelvis = np.array([pelvis[0], _height_for(ankle[j], pelvis[0], reach)])
+        return pelvis, float(pitch[j]), ankle[j]
+    hip, knee, _ = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    ankle_angle = pitch - (hip - knee)
+    err = np.where(ok, np.abs(ankle_angle - params.toe_off_ankle_rad), np.inf)
+    j = int(np.argmin(err))
+    return pelvis, float(pitch[j]), ankle[j]
+
+
+def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
+                initial_right_s_m: float, initial_z_m: float, complete: bool) -> PhaseTable:
+    """The phase table of the known ``steps`` (a sequence of plan Footsteps)."""
+    half = 0.5 * body.hip_width_m
+    s_all = [initial_left_s_m, initial_right_s_m] + [float(st.s_m) for st in steps]
+    side_all = [1, -1] + [1 if st.foot == "left" else -1 for st in steps]
+    yaws = turning.placement_yaws_rad(path, s_all, side_all, threshold_rad=params.turn_threshold_rad)
+    xy = turning.placement_xy(path, s_all, np.asarray(side_all, dtype=np.float64) * half)
+    init_pitch = [_slope(profile, s) for s in (initial_left_s_m, initial_right_s_m)]
+    places = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
+                        init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k], float(yaws[k]))
+              for k in range(len(s_all))]
+    durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
+    d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
+    d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
+    d_max = body.leg_m - params.reach_margin_m
+
+    current = {1: places[0], -1: places[1]}
+    stand = _standing(places[0], places[1], body, d_stand)
+    rows: list[dict] = []
+    lift_off_s: list[float] = []
+    final_start_s: list[float] = []
+    k1_s: list[float] = []
+    t = 0.0
+    if not steps:
+        legs = {1: _fixed_leg(places[0], body), -1: _fixed_leg(places[1], body)}
+        yaw = 0.5 * (places[0].yaw + places[1].yaw)
+        rows.append(_row(0.0, params.step_time_s, EASE_LINEAR, 2, 0, places[0].ankle_sz(body), stand, stand,
+                         (yaw, yaw), legs))
+        end = params.step_time_s
+        return PhaseTable(rows, horizon_s=end if complete else 0.0, end_s=end, lift_off_s=[], final_start_s=[],
+                          k1_s=[])
+
+    # S: standing -> the first lift-off (the lifted foot leaves flat: there is no push-off yet).
+    first_side = side_all[2]
+    c0, a0 = current[-first_side], current[first_side]
+    k3 = np.array([c0.s + 0.12 * (float(steps[0].s_m) - c0.s), 0.0])
+    k3[1] = min(_height_for(c0.ankle_sz(body), k3[0], d_stand), _height_for(a0.ankle_sz(body), k3[0], d_stand))
+    yaw_prev = 0.5 * (a0.yaw + c0.yaw)
+    rows.append(_row(t, params.start_time_s, EASE_SMOOTH, 2, 0, c0.ankle_sz(body), stand, k3,
+                     (yaw_prev, yaw_prev), {first_side: _fixed_leg(a0, body), -first_side: _fixed_leg(c0, body)}))
+    t += params.start_time_s
+    roll_pitch, roll_ankle = a0.pitch, a0.ankle_sz(body)
+
+    for i, step in enumerate(steps):
+        side = side_all[2 + i]
+        lift, stance, land = current[side], current[-side], places[2 + i]
+        t1, t2, t3 = durations[i]
+        ctrl = np.asarray(step.swing_control_points_sz, dtype=np.float64).reshape(4, 2)
+        a_st, b_land = stance.ankle_sz(body), land.ankle_sz(body)
+        length = b_land[0] - a_st[0]
+        # K2: heel strike (reconstruction §4), limited so the flat back ankle stays within its range.
+        k2 = np.array([a_st[0] + min(params.heel_strike_fraction * length, params.back_offset_max_leg * body.leg_m), 0.0])
+        k2[1] = min(_height_for(b_land, k2[0], d_hs), _height_for(a_st, k2[0], d_hs))
+        # K1: mid-swing, the pelvis between K3 and K2 in proportion to time.
+        b_k1 = t3 / (t3 + t1)
+        k1 = np.array([k3[0] + b_k1 * (k2[0] - k3[0]), 0.0])
+        k1[1] = _height_for(a_st, k1[0], d_mid)
+        swing_k1 = _bezier(ctrl, b_k1)
+        k1[1] = min(k1[1], _height_for(swing_k1, k1[0], d_max))
+        yaw_k1 = 0.5 * (stance.yaw + 0.5 * (lift.yaw + land.yaw))
+        yaw_k2 = 0.5 * (stance.yaw + land.yaw)
+        swing = dict(lift=lift, land=land, ctrl=ctrl, off0=roll_ankle - ctrl[0], pitch_off=roll_pitch,
+                     unroll_b=params.unroll_fraction * b_k1, body=body, params=params)
+        more = i + 1 < len(steps)
+        if more:
+            # K3: toe-off of the back (stance) foot, which swings next.  Its push-off roll starts
+            # in the last ``heel_rise_t1`` of T1 (terminal stance: the heel rises before the
+            # other heel strikes) and ends at K3, pitch ~ progress ** roll_exponent.
+            k3_next = np.array([a_st[0] + max(params.toe_off_fraction * length, k2[0] - a_st[0]), 0.0])
+            k3_next[1] = _height_for(b_land, k3_next[0], d_load)
+            k3_next, pitch3, ankle3 = _toe_off(k3_next, stance, body, params, d_max)
+            tau1 = params.heel_rise_t1 * t1
+            tau = tau1 + t2
+            stance_t1 = _fixed_leg(stance, body, pitch1=pitch3, roll_u0=1.0 - params.heel_rise_t1,
+                                   roll_ab=(0.0, tau1 / tau))
+            stance_t2 = _fixed_leg(stance, body, pitch1=pitch3, roll_u0=0.0, roll_ab=(tau1 / tau, t2 / tau))
+        else:
+            stance_t1 = _fixed_leg(stance, body)
+        lift_off_s.append(t)
+        rows.append(_row(t, t3, EASE_LINEAR, 3, i, a_st, k3, k1, (yaw_prev, yaw_k1),
+                         {side: _swing_leg(b01=(0.0, b_k1), **swing), -side: _fixed_leg(stance, body)}))
+        t += t3
+        k1_s.append(t)
+        rows.append(_row(t, t1, EASE_LINEAR, 1, i, a_st, k1, k2, (yaw_k1, yaw_k2),
+                         {side: _swing_leg(b01=(b_k1, 1.0), **swing), -side: stance_t1}))
+        t += t1
+        current[side] = land
+        final_start_s.append(t)
+        if more:
+            rows.append(_row(t, t2, EASE_LINEAR, 2, i, b_land, k2, k3_next, (yaw_k2, yaw_k2),
+                             {side: _fixed_leg(land, body), -side: stance_t2}))
+            t += t2
+            yaw_prev = yaw_k2
+            k3, roll_pitch, roll_ankle = k3_next, pitch3, ankle3
+        elif complete:
+            end_pose = _standing(land, stance, body, d_stand)
+            yaw_end = 0.5 * (land.yaw + stance.yaw)
+            rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
+                             {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body)}))
+            t += t2 + t3
+    horizon = t if complete else k1_s[-1]
+    return PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
+                      k1_s=k1_s)
+
+
+def _standing(a: Placement, b: Placement, body: Body, radius: float) -> np.ndarray:
+    sa, sb = a.ankle_sz(body), b.ankle_sz(body)
+    s = 0.5 * (sa[0] + sb[0])
+    return np.array([s, min(_height_for(sa, s, radius), _height_for(sb, s, radius))])
+
+
+def _bezier(ctrl: np.ndarray, b: float) -> np.ndarray:
+    u = 1.0 - b
+    return u**3 * ctrl[0] + 3 * u * u * b * ctrl[1] + 3 * u * b * b * ctrl[2] + b**3 * ctrl[3]
+
+
+def _slope(profile: GroundProfile, s: float) -> float:
+    h = profile.height_at(np.array([s - 0.01, s + 0.01]))
+    return float(np.arctan2(h[1] - h[0], 0.02))

@@ -1,0 +1,154 @@
+"""The motion checker: SPEC §3's invariants on any frame sequence (tests, benchmarks, nodes).
+
+``check_motion`` returns the violations found (an empty list = every invariant holds):
+
+* ``penetration``: a heel, toe, ankle or shank point more than ``tol_m`` inside the ground
+  (points are mapped onto the profile by their nearest point on the path);
+* ``segment_length``: thigh, shank, foot (ankle-heel, ankle-toe) or hip spacing off by > tol;
+* ``planted_moved``: a foot the frame calls planted (in contact, not sliding: flat, or pivoting
+  on its toe tip in push-off) moved > tol since the previous frame (its toe; heel and ankle too
+  while the heel is down), or its toe is not on the ground;
+* ``no_support``: a frame with no planted foot;
+* ``joint_limit`` / ``joint_speed``: angles outside the Body's range, or changing faster than
+  ``joint_speed_max_rad_s`` between consecutive frames;
+* ``fk_mismatch``: forward kinematics of the published angles misses a published point by > tol;
+* ``not_finite``: NaN or inf anywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from footfall.core.body import Body
+from footfall.core.path import Path2D
+from footfall.core.profile import GroundProfile
+from footfall.core.skeleton import forward_kinematics
+
+_SHANK_SAMPLES = np.linspace(0.0, 1.0, 5)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Violation:
+    kind: str
+    frame: int          # first frame index (within the checked block) where it happens
+    count: int          # frames affected
+    worst: float        # the worst value (m, rad or rad/s)
+    detail: str
+
+    def __str__(self) -> str:
+        return f"{self.kind} at frame {self.frame} ({self.count} frames, worst {self.worst:.4g}): {self.detail}"
+
+
+def path_s_m(path: Path2D, xy: object) -> np.ndarray:
+    """Arc length of the nearest point on the path to each xy (..., 2)."""
+    p = np.asarray(xy, dtype=np.float64)
+    flat = p.reshape(-1, 2)
+    a = path.waypoints_xy[:-1]
+    ab = path.waypoints_xy[1:] - a
+    length2 = (ab**2).sum(axis=1)
+    rel = flat[:, None, :] - a[None]
+    t = np.clip((rel * ab[None]).sum(axis=2) / length2[None], 0.0, 1.0)
+    # The end legs extend beyond the path's ends, as Path2D.point_at does.
+    t[:, 0] = np.minimum(t[:, 0], 1.0) if len(a) > 1 else t[:, 0]
+    raw0 = (rel[:, 0] * ab[0]).sum(axis=1) / length2[0]
+    rawn = (rel[:, -1] * ab[-1]).sum(axis=1) / length2[-1]
+    t[:, 0] = np.where(raw0 < 0, raw0, t[:, 0])
+    t[:, -1] = np.where(rawn > 1, rawn, t[:, -1])
+    dist2 = ((rel - t[..., None] * ab[None]) ** 2).sum(axis=2)
+    j = np.argmin(dist2, axis=1)
+    s = path.cumulative_s_m[j] + t[np.arange(len(flat)), j] * np.sqrt(length2[j])
+    return s.reshape(p.shape[:-1])
+
+
+def _report(out: list, kind: str, bad: np.ndarray, values: np.ndarray, detail: str) -> None:
+    frames = np.nonzero(bad.reshape(len(bad), -1).any(axis=1))[0]
+    if len(frames):
+        worst = float(np.max(np.where(bad, values, -np.inf)))
+        out.append(Violation(kind=kind, frame=int(frames[0]), count=len(frames), worst=worst, detail=detail))
+
+
+def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, tol_m: float = 1e-3,
+                 angle_tol_rad: float = 1e-6) -> list[Violation]:
+    """Every invariant violated by ``frames`` (footfall.core.gait.Frames); empty when all hold."""
+    out: list[Violation] = []
+    pos = np.asarray(frames.positions_m, dtype=np.float64)
+    ang = np.asarray(frames.angles_rad, dtype=np.float64)
+    n = len(pos)
+    if n == 0:
+        return out
+    arrays = (pos, ang, frames.pelvis_pose, frames.hip_rotation_rad, frames.hip_adduction_rad, frames.t_s)
+    finite = np.all([np.isfinite(np.asarray(a, dtype=np.float64)).reshape(n, -1).all(axis=1) for a in arrays], axis=0)
+    if not finite.all():
+        _report(out, "not_finite", ~finite, np.ones(n), "NaN or inf in the frame data")
+        return out
+
+    # Ground: heel, toe, ankle and points along each shank (knee -> ankle).
+    probes = []
+    for base in (1, 6):
+        knee, ankle = pos[:, base + 1], pos[:, base + 2]
+        probes += [pos[:, base + 3], pos[:, base + 4], ankle]
+        probes += [knee + f * (ankle - knee) for f in _SHANK_SAMPLES[:-1]]
+    pts = np.stack(probes, axis=1)                                  # (n, k, 3)
+    s = path_s_m(path, pts[..., :2])
+    depth = profile.penetration_m(np.stack([s, pts[..., 2]], axis=-1))
+    _report(out, "penetration", depth > tol_m, depth, f"a foot or shank point is more than {tol_m} m inside the ground")
+
+    # Segment lengths.
+    lengths = {
+        "thigh": (body.thigh_m, [(1, 2), (6, 7)]),
+        "shank": (body.shank_m, [(2, 3), (7, 8)]),
+        "heel": (float(np.hypot(body.heel_m, body.ankle_height_m)), [(3, 4), (8, 9)]),
+        "toe": (float(np.hypot(body.toe_m, body.ankle_height_m)), [(3, 5), (8, 10)]),
+        "hips": (body.hip_width_m, [(1, 6)]),
+    }
+    for name, (want, pairs) in lengths.items():
+        err = np.stack([np.abs(np.linalg.norm(pos[:, a] - pos[:, b], axis=1) - want) for a, b in pairs], axis=1)
+        _report(out, "segment_length", err > tol_m, err, f"{name} length differs from {want:.4f} m")
+
+    # Support: the planted feet must be on the ground and must not move.
+    support = np.asarray(frames.support)
+    planted = np.stack([(support == 0) | (support == 1), (support == 0) | (support == 2)], axis=1)
+    _report(out, "no_support", ~planted.any(axis=1), np.ones(n), "no foot is planted")
+    for leg, base in ((0, 1), (1, 6)):
+        # Planted = in contact without sliding: the toe tip stays put on the ground; while the
+        # heel is down too (a flat foot), heel and ankle stay put as well (push-off pivots on the toe).
+        name = "left" if leg == 0 else "right"
+        sole = pos[:, [base + 3, base + 4]]
+        gap = sole[..., 2] - profile.height_at(path_s_m(path, sole[..., :2]))
+        off = np.abs(gap[:, 1])
+        _report(out, "planted_moved", planted[:, leg] & (off > tol_m), off,
+                f"{name} foot called planted but its toe is off the ground")
+        if n > 1:
+            heel_down = np.abs(gap[:, 0]) <= tol_m
+            move_toe = np.linalg.norm(pos[1:, base + 4] - pos[:-1, base + 4], axis=1)
+            move_rest = np.linalg.norm(pos[1:, base + 2: base + 4] - pos[:-1, base + 2: base + 4], axis=2).max(axis=1)
+            flat = heel_down[1:] & heel_down[:-1]
+            move = np.where(flat, np.maximum(move_toe, move_rest), move_toe)
+            both = planted[1:, leg] & planted[:-1, leg]
+            bad = np.concatenate([[False], both & (move > tol_m)])
+            _report(out, "planted_moved", bad, np.concatenate([[0.0], move]), f"{name} planted foot moved")
+
+    # Joint limits and speeds.
+    limits = [(0, -np.pi / 2, np.pi / 2)]
+    for leg in (0, 1):
+        limits += [(1 + 3 * leg, body.hip_min_rad, body.hip_max_rad), (2 + 3 * leg, body.knee_min_rad, body.knee_max_rad),
+                   (3 + 3 * leg, body.ankle_min_rad, body.ankle_max_rad)]
+    over = np.zeros((n, 7))
+    for j, lo, hi in limits:
+        over[:, j] = np.maximum(lo - ang[:, j], ang[:, j] - hi)
+    _report(out, "joint_limit", over > angle_tol_rad, over, "a joint angle is outside the body's limits")
+    if n > 1:
+        dt = np.diff(np.asarray(frames.t_s, dtype=np.float64))
+        extra = np.concatenate([ang, frames.hip_rotation_rad, frames.hip_adduction_rad], axis=1)
+        speed = np.abs(np.diff(extra, axis=0)) / np.maximum(dt, 1e-9)[:, None]
+        bad = np.concatenate([np.zeros((1, extra.shape[1]), bool), speed > body.joint_speed_max_rad_s])
+        _report(out, "joint_speed", bad, np.concatenate([np.zeros((1, extra.shape[1])), speed]),
+                f"a joint turns faster than {body.joint_speed_max_rad_s} rad/s")
+
+    # Forward kinematics of what was published reproduces the published points.
+    fk = forward_kinematics(frames.pelvis_pose, ang, frames.hip_rotation_rad, frames.hip_adduction_rad, body=body)
+    miss = np.linalg.norm(fk - pos, axis=2)
+    _report(out, "fk_mismatch", miss > tol_m, miss, "forward kinematics of the angles misses a published point")
+    return out

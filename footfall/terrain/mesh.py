@@ -26,20 +26,34 @@ HEIGHTMAP_SUFFIXES = (".npy", ".png")
 _MAX_MITRE_DEG = 150.0
 
 
-def _stations(profile: GroundProfile, path: Path2D) -> tuple[np.ndarray, np.ndarray]:
-    """Arc lengths and heights of the cross-sections: every profile vertex and every path corner.
+def _corner_turns(path: Path2D) -> np.ndarray:
+    """Signed heading change (rad, + = left) at each interior waypoint, sharp ones clamped."""
+    lim = np.radians(_MAX_MITRE_DEG)
+    return np.clip(path.heading_changes_rad(), -lim, lim)
 
-    Returns ``s`` (k,) non-decreasing and ``z`` (k,); a riser is two stations with equal s.
+
+def _stations(profile: GroundProfile, path: Path2D, half_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Arc lengths and heights of the cross-sections.
+
+    Every profile vertex, every path corner, and where the inside of a corner's clipping starts
+    or peaks (``_sections``).  Returns ``s`` (k,) non-decreasing and ``z`` (k,); a riser is two
+    stations with equal s.
     """
     v = profile.vertices_sz
     # The strip covers the profile and the whole path: a path longer than its profile (a curve
     # whose legs add up to a little more) continues at the end height, so any path along the
     # strip can be ray cast to its end.
-    ends = np.array([s_ for s_ in (0.0, path.length_m) if not v[0, 0] <= s_ <= v[-1, 0]])
-    corners = path.corner_s_m()
-    corners = corners[(corners > min(v[0, 0], 0.0)) & (corners < max(v[-1, 0], path.length_m))]
-    extra = np.concatenate([ends, corners])
-    extra = extra[~np.isin(extra, v[:, 0])]
+    lo, hi = min(v[0, 0], 0.0), max(v[-1, 0], path.length_m)
+    extra = [s_ for s_ in (0.0, path.length_m) if not v[0, 0] <= s_ <= v[-1, 0]]
+    corners, turns = path.corner_s_m(), _corner_turns(path)
+    reach = half_m * np.tan(np.abs(turns) / 2.0)          # along the leg, to the inner mitre point
+    extra += [*corners, *(corners - reach), *(corners + reach)]
+    for i in range(len(corners) - 1):                       # where two same-side clippings meet
+        if turns[i] * turns[i + 1] > 0.0:
+            t0, t1 = np.tan(abs(turns[i]) / 2), np.tan(abs(turns[i + 1]) / 2)
+            extra.append((corners[i] * t1 + corners[i + 1] * t0) / (t0 + t1))
+    extra = np.unique(np.asarray(extra, dtype=np.float64))
+    extra = extra[(extra >= lo) & (extra <= hi) & ~np.isin(extra, v[:, 0])]
     s = np.concatenate([v[:, 0], extra])
     z = np.concatenate([v[:, 1], profile.height_at(extra)])
     # Stable sort keeps the two vertices of a riser in walking order.
@@ -47,48 +61,66 @@ def _stations(profile: GroundProfile, path: Path2D) -> tuple[np.ndarray, np.ndar
     return s[order], z[order]
 
 
-def _section_offsets(path: Path2D, s: np.ndarray) -> np.ndarray:
-    """Unit-width left-offset vectors (k, 2) at each station; mitred at path corners."""
+def _sections(path: Path2D, s: np.ndarray, half_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets (k, 2) from the centre line to the left and right ends of each cross-section.
+
+    On a leg a section is perpendicular to it, ``half_m`` each side, except on the inside of a
+    corner, where it stops on the corner's bisector: the ground there is the profile at the
+    nearest point of the path, so the inside of a corner never folds over itself.
+    At a corner the section lies along the bisector, from the corner out to the outer mitre
+    point ``half_m / cos(turn / 2)`` away, where both legs' outer edges meet.
+    """
+    corners, turns = path.corner_s_m(), _corner_turns(path)
+    cum = path.cumulative_s_m
+    leg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
     heading = path.heading_at(s)
-    left = np.stack([-np.sin(heading), np.cos(heading)], axis=-1)
-    legs = np.diff(path.waypoints_xy, axis=0)
-    headings = np.arctan2(legs[:, 1], legs[:, 0])
-    for i, s_corner in enumerate(path.corner_s_m()):
-        at = np.isclose(s, s_corner, rtol=0.0, atol=1e-12)
+    normal = np.stack([-np.sin(heading), np.cos(heading)], axis=-1)       # unit, to the left
+    left_ext = np.full(len(s), half_m)
+    right_ext = np.full(len(s), half_m)
+    for c, (s_c, turn) in enumerate(zip(corners, turns)):
+        if turn == 0.0:
+            continue
+        # The corner ends leg c and starts leg c + 1 (corner c is waypoint c + 1).
+        near = (leg == c) | (leg == c + 1)
+        clip = np.abs(s - s_c) / np.tan(abs(turn) / 2.0)
+        side = left_ext if turn > 0.0 else right_ext                       # the inside of the turn
+        side[near] = np.minimum(side[near], clip[near])
+    left, right = normal * left_ext[:, None], -normal * right_ext[:, None]
+    headings = np.arctan2(*np.diff(path.waypoints_xy, axis=0)[:, ::-1].T)
+    for c, (s_c, turn) in enumerate(zip(corners, turns)):
+        at = s == s_c
         if not at.any():
             continue
-        h_in, h_out = headings[i], headings[i + 1]
-        turn = (h_out - h_in + np.pi) % (2 * np.pi) - np.pi
-        turn = float(np.clip(turn, -np.radians(_MAX_MITRE_DEG), np.radians(_MAX_MITRE_DEG)))
-        h_mid = h_in + turn / 2.0
-        # The mitre: both strips' edges meet on the bisector, 1 / cos(turn / 2) out.
-        left[at] = np.array([-np.sin(h_mid), np.cos(h_mid)]) / np.cos(turn / 2.0)
-    return left
+        h_mid = headings[c] + turn / 2.0
+        mitre = np.array([-np.sin(h_mid), np.cos(h_mid)]) * (half_m / np.cos(turn / 2.0))
+        # Inside: the corner itself; outside: the mitre point.
+        left[at], right[at] = (np.zeros(2), -mitre) if turn > 0.0 else (mitre, np.zeros(2))
+    return left, right
 
 
 def extrude_profile(profile: GroundProfile, path: Path2D, *, width_m: float = 1.5,
                     base_depth_m: float = 0.5) -> trimesh.Trimesh:
     """A solid strip ``width_m`` wide whose top is ``profile`` laid along ``path``.
 
-    Cross-sections stand at every profile vertex and path corner (mitred there), so risers are
-    exactly vertical faces and the ground along the path's centre line is exactly the profile.
+    Cross-sections stand at every profile vertex and path corner, so risers are exactly
+    vertical faces and the ground along the path's centre line is exactly the profile; anywhere
+    on the strip the ground is the profile at the nearest point of the path (``_sections``).
     The strip has side walls and end caps down to ``base_depth_m`` below the lowest ground.
     It spans the profile and the whole path (the end heights continue where one is longer).
-    On the inside of a corner sharper than the strip's half width allows, the inner edge folds
-    over itself (docs/terrain.md says when the centre line stays exact).
     Returns a ``trimesh.Trimesh`` (metres, world frame, top faces' normals up).
     """
     if not (np.isfinite(width_m) and width_m > 0.0):
         raise ValueError(f"width_m must be > 0, got {width_m!r}")
-    s, z = _stations(profile, path)
+    half = width_m / 2.0
+    s, z = _stations(profile, path, half)
     centre = path.point_at(s)                                   # (k, 2)
-    left = _section_offsets(path, s) * (width_m / 2.0)
+    left, right = _sections(path, s, half)
     k = len(s)
     z_base = float(z.min()) - base_depth_m
     top_l = np.column_stack([centre + left, z])
-    top_r = np.column_stack([centre - left, z])
+    top_r = np.column_stack([centre + right, z])
     bot_l = np.column_stack([centre + left, np.full(k, z_base)])
-    bot_r = np.column_stack([centre - left, np.full(k, z_base)])
+    bot_r = np.column_stack([centre + right, np.full(k, z_base)])
     vertices = np.concatenate([top_l, top_r, bot_l, bot_r])
     TL, TR, BL, BR = 0, k, 2 * k, 3 * k
     i = np.arange(k - 1)

@@ -124,3 +124,48 @@ def test_load_terrain_mesh_dispatches_on_the_file_kind(tmp_path):
         load_terrain_mesh(p)
     mesh, spec = load_terrain_mesh(p, cell_m=0.5)
     assert spec is None and math.isclose(mesh.bounds[1, 0], 1.0)
+
+
+def _nearest_s(path, xy):
+    """Arc length and distance of the nearest point of ``path`` to each of ``xy`` (k, 2)."""
+    a, b = path.waypoints_xy[:-1], path.waypoints_xy[1:]
+    ab = b - a
+    t = np.clip(np.einsum("kij,ij->ki", xy[:, None, :] - a[None], ab) / np.einsum("ij,ij->i", ab, ab), 0, 1)
+    foot = a[None] + t[..., None] * ab[None]
+    dist = np.linalg.norm(xy[:, None, :] - foot, axis=-1)
+    leg = dist.argmin(axis=1)
+    rows = np.arange(len(xy))
+    s = path.cumulative_s_m[leg] + t[rows, leg] * np.linalg.norm(ab[leg], axis=1)
+    return s, dist[rows, leg]
+
+
+@pytest.mark.parametrize("width_m", [1.5, 3.0, 5.0])
+def test_wide_strip_on_a_corner_is_single_valued_nearest_point_ground(width_m):
+    from footfall.core.path import Path2D
+    from footfall.core.profile import GroundProfile
+
+    # Stairs right before and a slope right after a 90 degree corner, then a 45 degree one.
+    prof = GroundProfile([[0, 0], [2.7, 0], [2.7, 0.17], [3.0, 0.17], [3.0, 0.34], [3.2, 0.34],
+                          [4.5, 0.1], [9.0, 0.1]])
+    path = Path2D(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0], [6.0, 6.0]]))
+    mesh = extrude_profile(prof, path, width_m=width_m)
+    rng = np.random.default_rng(21)
+    xy = rng.uniform([-1.0, -3.0], [9.0, 9.0], size=(4000, 2))
+    s, dist = _nearest_s(path, xy)
+    inside = (dist < width_m / 2 - 1e-3) & (s > 1e-3) & (s < path.length_m - 1e-3)
+    # Single-valued: at most one upward-facing hit per vertical ray.
+    origins = np.column_stack([xy, np.full(len(xy), 5.0)])
+    _, index_ray, index_tri = mesh.ray.intersects_location(origins, np.tile([0, 0, -1.0], (len(xy), 1)),
+                                                          multiple_hits=True)
+    up = mesh.face_normals[index_tri][:, 2] > 1e-9
+    assert np.bincount(index_ray[up], minlength=len(xy)).max() <= 1
+    # The ground is the profile at the nearest point of the path, away from risers and the
+    # inner bisector (where the nearest point jumps between legs).
+    z = ground_heights(mesh, xy)
+    far_from_riser = np.all(np.abs(s[:, None] - np.array([2.7, 3.0])[None]) > 1e-3, axis=1)
+    s2, _ = _nearest_s(path, xy + 1e-3)
+    s3, _ = _nearest_s(path, xy - 1e-3)
+    steady = (np.abs(s2 - s) < 0.01) & (np.abs(s3 - s) < 0.01)
+    check = inside & far_from_riser & steady
+    assert check.sum() > 400
+    np.testing.assert_allclose(z[check], prof.height_at(s[check]), atol=1e-9)

@@ -53,6 +53,8 @@ TOPICS: dict[str, TopicInfo] = {t.name: t for t in (
        "joint hierarchy of each agent"),
     _t("gait/frames", JointFrameMsg, False, "gait_generator", "visualiser recorder",
        "joint frames paced at real time"),
+    _t("gait/progress", JointFrameMsg, False, "gait_generator", "footstep_planner",
+       "the latest frame of each agent, for replanning from the current stance"),
     _t("gait/frames_batch", JointFramesMsg, False, "gait_generator", "visualiser recorder",
        "blocks of joint frames (as-fast-as-possible mode)"),
     _t("diagnostics", DiagnosticMsg, False, "every_node", "launcher visualiser",

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.core.search_space import StepTable
+from footfall.core.search_space import StepTable, pair_keys
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -34,7 +34,14 @@ class WholeResult:
 
 
 def plan_whole(table: StepTable, lift_um: int, stance_um: int, *, max_states: int = 200_000) -> WholeResult:
-    """Least-energy sequence of legal steps from (lift-off, stance) to a landing at the goal."""
+    """Least-energy sequence of legal steps from (lift-off, stance) to a landing at the goal.
+
+    States are settled in waves: every non-terminal option lands at least ``advance`` ahead of
+    its stance (the shorter of the lattice's and the candidates' minimum), so all states whose
+    stance lies within ``advance`` of the smallest unsettled one are final together and are
+    expanded in one model call.
+    """
+    advance = max(1, min(table.min_um, table.candidate_min_um))
     best: dict[tuple[int, int], tuple[float, int | None]] = {(lift_um, stance_um): (0.0, None)}
     by_b: dict[int, list[int]] = {stance_um: [lift_um]}
     heap = [stance_um]
@@ -43,12 +50,19 @@ def plan_whole(table: StepTable, lift_um: int, stance_um: int, *, max_states: in
     furthest_reasons: tuple[int, ...] = ()
     settled = 0
     while heap and settled < max_states:
-        b = heapq.heappop(heap)
-        a_list = by_b.pop(b)
+        b0 = heap[0]
+        a_list: list[int] = []
+        b_list: list[int] = []
+        while heap and heap[0] < b0 + advance:
+            b = heapq.heappop(heap)
+            for a in by_b.pop(b):
+                a_list.append(a)
+                b_list.append(b)
         settled += len(a_list)
         a_arr = np.array(a_list, dtype=np.int64)
-        entries = table.complete_entries(a_arr, np.full(len(a_arr), b, dtype=np.int64))
-        cost = np.array([best[(a, b)][0] for a in a_list])
+        b_arr = np.array(b_list, dtype=np.int64)
+        entries = table.complete_entries(a_arr, b_arr)
+        cost = np.array([best[(a, b)][0] for a, b in zip(a_list, b_list)])
         counts = [len(e.landing_um) for e in entries]
         src = np.repeat(np.arange(len(a_list)), counts)
         if len(src) == 0:
@@ -56,8 +70,9 @@ def plan_whole(table: StepTable, lift_um: int, stance_um: int, *, max_states: in
         land = np.concatenate([e.landing_um for e in entries])
         legal = np.concatenate([e.legal for e in entries])
         energy = np.concatenate([e.energy for e in entries])
-        if b >= furthest[0] and not legal.any():
-            furthest_reasons = tuple(int(r) for e in entries for r in e.reason[~e.legal])
+        for e in entries:
+            if e.b_um == furthest[0] and not e.legal.any():
+                furthest_reasons = tuple(int(r) for r in e.reason)
         src, land, total = src[legal], land[legal], cost[src[legal]] + energy[legal]
         if len(src) == 0:
             continue
@@ -65,14 +80,18 @@ def plan_whole(table: StepTable, lift_um: int, stance_um: int, *, max_states: in
         if terminal.any():
             j = int(np.flatnonzero(terminal)[np.argmin(total[terminal])])
             if final is None or total[j] < final[0]:
-                final = (float(total[j]), (a_list[int(src[j])], b), int(land[j]))
+                final = (float(total[j]), (a_list[int(src[j])], b_list[int(src[j])]), int(land[j]))
         live = np.flatnonzero(~terminal)
         if len(live) == 0:
             continue
-        order = live[np.lexsort((total[live], land[live]))]     # by landing, then cost
-        first = order[np.concatenate([[True], land[order][1:] != land[order][:-1]])]
+        stance = b_arr[src[live]]
+        keys = pair_keys(stance, land[live])
+        order = live[np.lexsort((total[live], keys))]          # by (stance, landing), then cost
+        sorted_keys = pair_keys(b_arr[src[order]], land[order])
+        first = order[np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1]])]
         for j in first.tolist():
-            c, t, a = int(land[j]), float(total[j]), a_list[int(src[j])]
+            c, t = int(land[j]), float(total[j])
+            a, b = a_list[int(src[j])], b_list[int(src[j])]
             best[(b, c)] = (t, a)
             if c not in by_b:
                 by_b[c] = []

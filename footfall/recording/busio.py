@@ -53,11 +53,12 @@ def _subscribe(bus: Bus, topic: str) -> None:
 
 
 def add_broker_arguments(parser) -> None:
-    """``--broker-pub`` / ``--broker-sub``, as ``footfall topic`` has them."""
-    parser.add_argument("--broker-pub", metavar="ADDR",
+    """``--broker-pub`` / ``--broker-sub``, as ``footfall topic`` has them (``--pub-addr`` /
+    ``--sub-addr`` are accepted too: the launcher's replay entries use them)."""
+    parser.add_argument("--broker-pub", "--pub-addr", dest="broker_pub", metavar="ADDR",
                         help="broker publisher address (default: FOOTFALL_BROKER, else "
                              f"{DEFAULT_PUBLISH_ADDRESS})")
-    parser.add_argument("--broker-sub", metavar="ADDR",
+    parser.add_argument("--broker-sub", "--sub-addr", dest="broker_sub", metavar="ADDR",
                         help="broker subscriber address (default: FOOTFALL_BROKER, else "
                              f"{DEFAULT_SUBSCRIBE_ADDRESS})")
 

@@ -32,69 +32,86 @@ def _corner_turns(path: Path2D) -> np.ndarray:
     return np.clip(path.heading_changes_rad(), -lim, lim)
 
 
-def _stations(profile: GroundProfile, path: Path2D, half_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Arc lengths and heights of the cross-sections.
+def _stations(profile: GroundProfile, path: Path2D, half_m: float) -> tuple[np.ndarray, ...]:
+    """The cross-sections' arc lengths ``s``, heights ``z``, legs and corners, in walking order.
 
-    Every profile vertex, every path corner, and where the inside of a corner's clipping starts
-    or peaks (``_sections``).  Returns ``s`` (k,) non-decreasing and ``z`` (k,); a riser is two
-    stations with equal s.
+    Stations: every profile vertex; where the inside of a corner's clipping starts or two
+    clippings meet (``_sections``); and at each path corner four sections at one s: the end of
+    the incoming leg (before and after a riser standing on the corner), the bisector, and the
+    start of the outgoing leg, so the outside of the corner is a level wedge at the corner's
+    height.  Returns (k,) arrays ``s``, ``z``, ``leg`` (index of the leg a section is
+    perpendicular to) and ``corner`` (index of the corner whose bisector it lies on, else -1).
     """
     v = profile.vertices_sz
     # The strip covers the profile and the whole path: a path longer than its profile (a curve
     # whose legs add up to a little more) continues at the end height, so any path along the
     # strip can be ray cast to its end.
     lo, hi = min(v[0, 0], 0.0), max(v[-1, 0], path.length_m)
-    extra = [s_ for s_ in (0.0, path.length_m) if not v[0, 0] <= s_ <= v[-1, 0]]
     corners, turns = path.corner_s_m(), _corner_turns(path)
     reach = half_m * np.tan(np.abs(turns) / 2.0)          # along the leg, to the inner mitre point
-    extra += [*corners, *(corners - reach), *(corners + reach)]
+    extra = [s_ for s_ in (0.0, path.length_m) if not v[0, 0] <= s_ <= v[-1, 0]]
+    extra += [*(corners - reach), *(corners + reach)]
     for i in range(len(corners) - 1):                       # where two same-side clippings meet
         if turns[i] * turns[i + 1] > 0.0:
             t0, t1 = np.tan(abs(turns[i]) / 2), np.tan(abs(turns[i + 1]) / 2)
             extra.append((corners[i] * t1 + corners[i + 1] * t0) / (t0 + t1))
     extra = np.unique(np.asarray(extra, dtype=np.float64))
-    extra = extra[(extra >= lo) & (extra <= hi) & ~np.isin(extra, v[:, 0])]
-    s = np.concatenate([v[:, 0], extra])
-    z = np.concatenate([v[:, 1], profile.height_at(extra)])
-    # Stable sort keeps the two vertices of a riser in walking order.
+    extra = extra[(extra >= lo) & (extra <= hi) & ~np.isin(extra, v[:, 0]) & ~np.isin(extra, corners)]
+    plain = ~np.isin(v[:, 0], corners)
+    s = [v[plain, 0], extra]
+    z = [v[plain, 1], profile.height_at(extra)]
+    cum = path.cumulative_s_m
+    leg_of = lambda q: np.clip(np.searchsorted(cum, q, side="right") - 1, 0, len(cum) - 2)  # noqa: E731
+    leg = [leg_of(s[0]), leg_of(s[1])]
+    corner = [np.full(len(s[0]), -1), np.full(len(s[1]), -1)]
+    for c, s_c in enumerate(corners):
+        if not lo < s_c < hi:
+            continue
+        z_in = float(profile.height_at(np.nextafter(s_c, -np.inf)))
+        z_out = float(profile.height_at(s_c))
+        rows = [(z_in, c, -1)] + ([(z_out, c, -1)] if z_out != z_in else []) + [(z_out, c, c), (z_out, c + 1, -1)]
+        s.append(np.full(len(rows), s_c))
+        z.append(np.array([r[0] for r in rows]))
+        leg.append(np.array([r[1] for r in rows]))
+        corner.append(np.array([r[2] for r in rows]))
+    s, z, leg, corner = (np.concatenate(x) for x in (s, z, leg, corner))
+    # Stable sort keeps the two vertices of a riser, and a corner's sections, in walking order.
     order = np.argsort(s, kind="stable")
-    return s[order], z[order]
+    return s[order], z[order], leg[order], corner[order]
 
 
-def _sections(path: Path2D, s: np.ndarray, half_m: float) -> tuple[np.ndarray, np.ndarray]:
+def _sections(path: Path2D, s: np.ndarray, leg: np.ndarray, corner: np.ndarray,
+              half_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Offsets (k, 2) from the centre line to the left and right ends of each cross-section.
 
-    On a leg a section is perpendicular to it, ``half_m`` each side, except on the inside of a
-    corner, where it stops on the corner's bisector: the ground there is the profile at the
-    nearest point of the path, so the inside of a corner never folds over itself.
-    At a corner the section lies along the bisector, from the corner out to the outer mitre
-    point ``half_m / cos(turn / 2)`` away, where both legs' outer edges meet.
+    The ground anywhere on the strip is the profile at the nearest point of the path.  So on a
+    leg a section is perpendicular to it, ``half_m`` each side, except on the inside of a
+    corner, where it stops on the corner's bisector (the inside never folds over itself); a
+    bisector section runs from the corner out to the outer mitre point ``half_m / cos(turn/2)``
+    away, where both legs' outer edges meet.
     """
     corners, turns = path.corner_s_m(), _corner_turns(path)
-    cum = path.cumulative_s_m
-    leg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
-    heading = path.heading_at(s)
-    normal = np.stack([-np.sin(heading), np.cos(heading)], axis=-1)       # unit, to the left
+    headings = np.arctan2(*np.diff(path.waypoints_xy, axis=0)[:, ::-1].T)
+    h = headings[leg]
+    normal = np.stack([-np.sin(h), np.cos(h)], axis=-1)                  # unit, to the left
     left_ext = np.full(len(s), half_m)
     right_ext = np.full(len(s), half_m)
     for c, (s_c, turn) in enumerate(zip(corners, turns)):
         if turn == 0.0:
             continue
-        # The corner ends leg c and starts leg c + 1 (corner c is waypoint c + 1).
+        # Corner c ends leg c and starts leg c + 1.
         near = (leg == c) | (leg == c + 1)
         clip = np.abs(s - s_c) / np.tan(abs(turn) / 2.0)
         side = left_ext if turn > 0.0 else right_ext                       # the inside of the turn
         side[near] = np.minimum(side[near], clip[near])
     left, right = normal * left_ext[:, None], -normal * right_ext[:, None]
-    headings = np.arctan2(*np.diff(path.waypoints_xy, axis=0)[:, ::-1].T)
-    for c, (s_c, turn) in enumerate(zip(corners, turns)):
-        at = s == s_c
-        if not at.any():
-            continue
+    for c in np.unique(corner[corner >= 0]):
+        turn = turns[c]
         h_mid = headings[c] + turn / 2.0
         mitre = np.array([-np.sin(h_mid), np.cos(h_mid)]) * (half_m / np.cos(turn / 2.0))
+        at = corner == c
         # Inside: the corner itself; outside: the mitre point.
-        left[at], right[at] = (np.zeros(2), -mitre) if turn > 0.0 else (mitre, np.zeros(2))
+        left[at], right[at] = (np.zeros(2), -mitre) if turn >= 0.0 else (mitre, np.zeros(2))
     return left, right
 
 
@@ -112,33 +129,38 @@ def extrude_profile(profile: GroundProfile, path: Path2D, *, width_m: float = 1.
     if not (np.isfinite(width_m) and width_m > 0.0):
         raise ValueError(f"width_m must be > 0, got {width_m!r}")
     half = width_m / 2.0
-    s, z = _stations(profile, path, half)
+    s, z, leg, corner = _stations(profile, path, half)
     centre = path.point_at(s)                                   # (k, 2)
-    left, right = _sections(path, s, half)
+    left, right = _sections(path, s, leg, corner, half)
     k = len(s)
     z_base = float(z.min()) - base_depth_m
-    top_l = np.column_stack([centre + left, z])
-    top_r = np.column_stack([centre + right, z])
-    bot_l = np.column_stack([centre + left, np.full(k, z_base)])
-    bot_r = np.column_stack([centre + right, np.full(k, z_base)])
+    xy_l, xy_r = centre + left, centre + right
+    top_l, top_r = np.column_stack([xy_l, z]), np.column_stack([xy_r, z])
+    bot_l, bot_r = np.column_stack([xy_l, np.full(k, z_base)]), np.column_stack([xy_r, np.full(k, z_base)])
     vertices = np.concatenate([top_l, top_r, bot_l, bot_r])
     TL, TR, BL, BR = 0, k, 2 * k, 3 * k
     i = np.arange(k - 1)
     j = i + 1
-    faces = [
-        # Top: ground and risers alike (a riser is a quad between two stations at one s).
-        np.column_stack([TL + i, TR + i, TR + j]), np.column_stack([TL + i, TR + j, TL + j]),
-    ]
-    run = np.nonzero(s[j] > s[i])[0]                           # skip risers: walls/bottom degenerate there
-    ri, rj = i[run], j[run]
+    # Top: ground and risers alike (a riser is a quad between two sections at one s).
+    faces = [np.column_stack([TL + i, TR + i, TR + j]), np.column_stack([TL + i, TR + j, TL + j])]
+    # Walls and bottom only where a side moves in xy (not at risers, not on a corner's inside).
+    moves_l = np.any(xy_l[j] != xy_l[i], axis=1)
+    moves_r = np.any(xy_r[j] != xy_r[i], axis=1)
+    li, lj = i[moves_l], j[moves_l]
+    ri, rj = i[moves_r], j[moves_r]
+    bi, bj = i[moves_l | moves_r], j[moves_l | moves_r]
     faces += [
-        np.column_stack([BL + ri, BR + rj, BR + ri]), np.column_stack([BL + ri, BL + rj, BR + rj]),   # bottom
-        np.column_stack([TL + ri, TL + rj, BL + rj]), np.column_stack([TL + ri, BL + rj, BL + ri]),   # left wall
+        np.column_stack([BL + bi, BR + bj, BR + bi]), np.column_stack([BL + bi, BL + bj, BR + bj]),   # bottom
+        np.column_stack([TL + li, TL + lj, BL + lj]), np.column_stack([TL + li, BL + lj, BL + li]),   # left wall
         np.column_stack([TR + ri, BR + rj, TR + rj]), np.column_stack([TR + ri, BR + ri, BR + rj]),   # right wall
         np.array([[TL, BL, BR], [TL, BR, TR]]),                                                       # start cap
         np.array([[TL + k - 1, TR + k - 1, BR + k - 1], [TL + k - 1, BR + k - 1, BL + k - 1]]),      # end cap
     ]
-    mesh = trimesh.Trimesh(vertices=vertices, faces=np.concatenate(faces), process=False)
+    faces = np.concatenate(faces)
+    tri = vertices[faces]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    faces = faces[area2 > 1e-12]                                # drop the slivers corners leave
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
     log.debug("extruded %d stations into %d faces", k, len(mesh.faces))
     return mesh
 

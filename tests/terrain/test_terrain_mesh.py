@@ -144,9 +144,10 @@ def test_wide_strip_on_a_corner_is_single_valued_nearest_point_ground(width_m):
     from footfall.core.path import Path2D
     from footfall.core.profile import GroundProfile
 
-    # Stairs right before and a slope right after a 90 degree corner, then a 45 degree one.
+    # Stairs up to a 90 degree corner (a riser on it) and a slope soon after; then a 45 degree
+    # corner in the middle of a slope, where the outside is level at the corner's height.
     prof = GroundProfile([[0, 0], [2.7, 0], [2.7, 0.17], [3.0, 0.17], [3.0, 0.34], [3.2, 0.34],
-                          [4.5, 0.1], [9.0, 0.1]])
+                          [4.5, 0.1], [5.0, 0.1], [7.5, 0.4], [9.0, 0.4]])
     path = Path2D(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0], [6.0, 6.0]]))
     mesh = extrude_profile(prof, path, width_m=width_m)
     rng = np.random.default_rng(21)

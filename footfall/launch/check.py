@@ -111,8 +111,11 @@ def convert_params(proc: ProcessSpec, params_cls: type | None) -> dict[str, Any]
     if params_cls is None:
         name, (_, at) = next(iter(proc.params.items()))
         raise ConfigError(f"{at}: {proc.name}.params.{name}: node {proc.node!r} takes no params")
-    hints = typing.get_type_hints(params_cls)
-    fields = {f.name for f in dataclasses.fields(params_cls) if f.init}
+    from footfall.bus.params import RuntimeParams
+
+    hints = {**typing.get_type_hints(RuntimeParams), **typing.get_type_hints(params_cls)}
+    runtime = {f.name for f in dataclasses.fields(RuntimeParams)}
+    fields = {f.name for f in dataclasses.fields(params_cls) if f.init} | runtime
     kwargs: dict[str, Any] = {}
     out: dict[str, Any] = {}
     for name, (value, at) in proc.params.items():
@@ -126,8 +129,10 @@ def convert_params(proc: ProcessSpec, params_cls: type | None) -> dict[str, Any]
             raise ConfigError(f"{at}: {proc.name}.params.{name}: unknown param of node {proc.node!r}{extra}")
         kwargs[name] = decode_value(hints[name], value, field=f"{proc.name}.params.{name}", parent=holder, key=name)
         out[name] = _jsonable(value)
+    own = {f.name for f in dataclasses.fields(params_cls) if f.init}
     try:
-        params_cls(**kwargs)
+        params_cls(**{k: v for k, v in kwargs.items() if k in own})
+        RuntimeParams(**{k: v for k, v in kwargs.items() if k in runtime and k not in own})
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{proc.where}: {proc.name}.params: {exc}") from None
     return out

@@ -27,7 +27,7 @@ def footfall_cmd(*args: str) -> list[str]:
 
 
 def broker_command(broker: BrokerSpec, *, log_level: str = "INFO") -> list[str]:
-    return footfall_cmd("broker", "--pub", broker.pub, "--sub", broker.sub, "--log-level", log_level)
+    return footfall_cmd("broker", "--log-level", log_level, "--pub-bind", broker.pub, "--sub-bind", broker.sub)
 
 
 def process_command(cp: CheckedProcess, broker: BrokerSpec, *, log_level: str = "INFO") -> list[str]:
@@ -36,14 +36,14 @@ def process_command(cp: CheckedProcess, broker: BrokerSpec, *, log_level: str = 
         return list(spec.command)
     if spec.kind == "replay":
         rp = spec.replay
-        cmd = footfall_cmd("replay", rp.file, "--rate", repr(rp.rate), "--broker-pub", broker.pub,
-                           "--log-level", log_level)
+        cmd = footfall_cmd("replay", "--log-level", log_level, rp.file, "--rate", repr(rp.rate),
+                           "--pub-addr", broker.pub, "--sub-addr", broker.sub)
         if rp.loop:
             cmd.append("--loop")
         if rp.topics:
             cmd += ["--topics", *rp.topics]
         return cmd
-    cmd = footfall_cmd("run", spec.node, "--name", spec.base_name, "--log-level", log_level,
+    cmd = footfall_cmd("run", "--log-level", log_level, spec.node, "--name", spec.base_name,
                        "--broker-pub", broker.pub, "--broker-sub", broker.sub)
     if spec.namespace:
         cmd += ["--namespace", spec.namespace]

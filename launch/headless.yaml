@@ -1,0 +1,22 @@
+# The whole pipeline without a viewer: terrain -> footstep_planner -> gait_generator.
+#   footfall launch launch/headless.yaml terrain:=upstairs rate:=0 --exit-when-done --summary
+description: terrain, planner and gait on one scenario, no viewer
+args:
+  terrain: demo_course        # a scenario name (config/terrains/) or a terrain/mesh file
+  rate: 1.0                   # gait pacing, x real time; 0 = as fast as possible
+  agents: 1                   # agents walking the scenario's path (a0, a1, ...)
+  planner: bfp                # bfp (the paper's search) or exact
+external: [nav/path]          # path requests come from outside (footfall.client, the viewer)
+nodes:
+  - name: terrain
+    node: terrain
+    params: {terrain: "{terrain}", agents: "{agents}"}
+    required: true
+  - name: footstep_planner
+    node: footstep_planner
+    params: {kind: "{planner}"}
+    respawn: true
+  - name: gait_generator
+    node: gait_generator
+    params: {rate: "{rate}"}
+    required: true

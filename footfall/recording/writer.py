@@ -28,7 +28,8 @@ _log = logging.getLogger(__name__)
 
 PROFILE = "footfall"
 LIBRARY = f"footfall-recorder/{__version__}"
-DEFAULT_FLUSH_PERIOD_S = 1.0
+# The recorder checks every 0.1 s: 0.9 s keeps every message on disk within 1 s of its arrival.
+DEFAULT_FLUSH_PERIOD_S = 0.9
 # A chunk also closes when it reaches this many uncompressed bytes (the mcap default).
 DEFAULT_CHUNK_SIZE_BYTES = 1 << 20
 
@@ -124,7 +125,7 @@ class BagWriter:
             self.maybe_flush()
 
     def maybe_flush(self, now_ns: int | None = None) -> bool:
-        """Flush if the last flush is ``flush_period_s`` old; call this at least every 0.1 s."""
+        """Flush if the last flush is ``flush_period_s`` old; call this every 0.1 s or more often."""
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
         self._pending = 0
         if now_ns - self._last_flush_ns < self._flush_period_ns:

@@ -142,18 +142,21 @@ class FootstepPlannerNode(Node):
         kept: list[Footstep] = []
         kept_ms: list[float] = []
         initial = None
-        if prev is not None and not prev.finished and self._continues(prev.path, path, prev.steps):
-            kept = prev.steps[:max(0, prev.step_in_motion + 2)]
+        walking = prev is not None and not prev.finished
+        candidate = prev.steps[:max(0, prev.step_in_motion + 2)] if walking else []
+        if walking and self._continues(prev.path, path, candidate):
+            kept = candidate
             kept_ms = prev.planning_ms[:len(kept)]
             initial = prev.initial
-        elif prev is not None and not prev.finished:
+        elif walking:
             self.report(f"agent {agent!r}: the new path does not begin like the walked one; starting a new walk",
                         level="warning", topic=topic, field="waypoints_xy", cause=f"newwalk:{agent}")
         self._plan(agent, msg, profile, path, kept, kept_ms, initial, revision=(prev.revision + 1) if prev else 0)
 
     @staticmethod
     def _continues(old: Path2D, new: Path2D, steps: list[Footstep]) -> bool:
-        until = min(old.length_m, new.length_m, (max((s.s_m for s in steps), default=0.0) + 0.5))
+        # The kept steps (and the sole of the last one) must lie where they lay before.
+        until = min(old.length_m, new.length_m, max((s.s_m for s in steps), default=0.0) + 0.3)
         s = np.linspace(0.0, until, max(2, int(until / 0.05) + 1))
         return bool(np.all(np.hypot(*(old.point_at(s) - new.point_at(s)).T) <= PATH_AGREEMENT_M))
 

@@ -20,7 +20,7 @@ from footfall.bus.node import Node
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
 from footfall.errors import FootfallError
-from footfall.msg import GroundProfileMsg, PathRequestMsg, TerrainMeshMsg
+from footfall.msg import DiagnosticMsg, GroundProfileMsg, PathRequestMsg, TerrainMeshMsg
 
 log = logging.getLogger(__name__)
 
@@ -104,17 +104,22 @@ class TerrainNode(Node):
     def on_path(self, msg: PathRequestMsg, topic: str) -> None:
         agent = msg.header.agent
         if self.load_error:
-            self.report(f"agent {agent!r}: no terrain to plan on ({self.load_error})", level="error",
-                        topic=topic, field="terrain", cause=f"noterrain:{agent}")
+            self._diagnose(agent, "terrain", f"no terrain to plan on ({self.load_error})")
             return
         path = Path2D(msg.waypoints_xy)
         goal = msg.goal_s_m if msg.goal_s_m is not None else path.length_m - GOAL_MARGIN_M
         if not goal > msg.start_s_m:
-            self.report(f"agent {agent!r}: path of {path.length_m:.2f} m is too short to walk "
-                        f"(goal {goal:.2f} m <= start {msg.start_s_m:.2f} m)", level="error", topic=topic,
-                        field="goal_s_m", cause=f"short:{agent}:{msg.request_id}")
+            self._diagnose(agent, "goal_s_m", f"path of {path.length_m:.2f} m is too short to walk "
+                                              f"(goal {goal:.2f} m <= start {msg.start_s_m:.2f} m)")
             return
         self._answer(agent, path, start_s_m=msg.start_s_m, goal_s_m=goal, request_id=msg.request_id)
+
+    def _diagnose(self, agent: str, field: str, reason: str) -> None:
+        """An error about one agent's request: on ``diagnostics`` with the agent in the header
+        (footfall.client turns it into the exception of that agent's walk)."""
+        self.log.error("agent %s: %s", agent, reason)
+        self.publish("diagnostics", DiagnosticMsg(level="error", node=self.name, topic="terrain/profile",
+                                                  field=field, reason=reason[:1024]), agent=agent)
 
     def profile_along(self, path: Path2D) -> GroundProfile:
         """The ground along ``path``: the spec's own profile on the spec's path, else ray cast."""
@@ -130,8 +135,7 @@ class TerrainNode(Node):
         try:
             profile = self.profile_along(path)
         except (FootfallError, ValueError) as exc:
-            self.report(f"agent {agent!r}: {exc}", level="error", topic="terrain/profile", field="waypoints_xy",
-                        cause=f"offterrain:{agent}:{request_id}")
+            self._diagnose(agent, "waypoints_xy", str(exc))
             return
         msg = GroundProfileMsg(vertices_sz=np.ascontiguousarray(profile.vertices_sz, dtype="<f8"),
                                waypoints_xy=np.ascontiguousarray(path.waypoints_xy, dtype="<f8"),

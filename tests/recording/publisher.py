@@ -25,6 +25,8 @@ def main() -> int:
     parser.add_argument("--count", type=int, required=True)
     parser.add_argument("--rate", type=float, required=True)
     parser.add_argument("--agent", default="a1")
+    parser.add_argument("--skip", type=int, action="append", default=[],
+                        help="a seq number never sent (to test loss reports)")
     args = parser.parse_args()
     rng = np.random.default_rng(11)
     frame = JointFrameMsg(
@@ -39,7 +41,10 @@ def main() -> int:
         period_s = per_tick / args.rate
         next_tick = time.monotonic()
         last = b""
+        skip = set(args.skip)
         for seq in range(args.count):
+            if seq in skip:
+                continue
             now_ns = time.time_ns()
             header = Header(type="JointFrame", seq=seq, stamp_ns=now_ns, wall_ns=now_ns,
                             agent=args.agent, frame_id="world")

@@ -94,6 +94,8 @@ def bus_args(broker) -> list[str]:
     return ["--broker-pub", broker[0], "--broker-sub", broker[1]]
 
 
-def publisher(broker, *, topic: str, count: int, rate_hz: float, agent: str = "a1") -> list[str]:
+def publisher(broker, *, topic: str, count: int, rate_hz: float, agent: str = "a1",
+              skip: tuple[int, ...] = ()) -> list[str]:
     return [sys.executable, str(PUBLISHER), "--pub-addr", broker[0], "--sub-addr", broker[1],
-            "--topic", topic, "--count", str(count), "--rate", str(rate_hz), "--agent", agent]
+            "--topic", topic, "--count", str(count), "--rate", str(rate_hz), "--agent", agent,
+            *[f"--skip={s}" for s in skip]]

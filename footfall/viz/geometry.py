@@ -103,14 +103,15 @@ def quat_wxyz_from_yaw_pitch(yaw_rad: np.ndarray, pitch_rad: np.ndarray) -> np.n
     return np.stack([cy * cp, -sy * sp, cy * sp, sy * cp], axis=-1)
 
 
-# Viridis at five stops: readable on a light terrain and for colour-blind readers.
-_VIRIDIS = np.array([(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)],
+# Viridis at five stops, cut at 85 %: readable for colour-blind readers, and the pale yellow
+# end that vanishes on the sand-coloured ground is left out.
+_VIRIDIS = np.array([(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (170, 220, 50)],
                     dtype=np.float64)
 
 
 def energy_colors(energy_j_per_kg: np.ndarray, *, lo: float | None = None,
                   hi: float | None = None) -> np.ndarray:
-    """Colour per step, low energy dark purple to high energy yellow: (n, 3) uint8."""
+    """Colour per step, low energy dark purple to high energy yellow-green: (n, 3) uint8."""
     e = np.asarray(energy_j_per_kg, dtype=np.float64).reshape(-1)
     if e.size == 0:
         return np.zeros((0, 3), dtype=np.uint8)

@@ -51,7 +51,7 @@ class Panel:
                  {"label": "hip", "stroke": "#3478f6", "width": 2},
                  {"label": "knee", "stroke": "#f0781e", "width": 2},
                  {"label": "ankle", "stroke": "#21918c", "width": 2}),
-                title="Left leg angles (deg)", aspect=1.6, scales={"x": {"time": False}})
+                title="Left leg angles (deg) over walk time (s)", aspect=1.6, scales={"x": {"time": False}})
             self.energy = gui.add_uplot(
                 (np.zeros(2), np.zeros(2), np.zeros(2)),
                 ({"label": "step"},
@@ -151,6 +151,7 @@ class Panel:
                 stamps, angles = stamps[keep], angles[keep]
                 steps = state.steps
                 lag = state.lag_ms
+                origin_ns = state.track.origin_ns
         if agents != self._agents_shown:
             self.agent.options = agents or (NO_AGENT,)
             if v.selected in agents:
@@ -160,9 +161,10 @@ class Panel:
             self.scrub.value = round(100.0 * (view_ns - oldest) / (newest - oldest), 1)
         if pose is None:
             return
-        self.status.content = status_text(v.playback.mode, v.playback.speed, view_ns, pose, lag)
+        self.status.content = status_text(v.playback.mode, v.playback.speed,
+                                          (view_ns - origin_ns) / 1e9, pose, lag)
         if len(stamps) >= 2:
-            t = (stamps - stamps[-1]) / 1e9 + view_ns / 1e9
+            t = (stamps - origin_ns) / 1e9
             deg = np.degrees(angles[:, 1:4])
             self.angles.data = (t, deg[:, 0], deg[:, 1], deg[:, 2])
         if len(steps) >= 1:
@@ -171,9 +173,10 @@ class Panel:
             self.energy.data = (x, steps.energy_j_per_kg.astype(np.float64), ms)
 
 
-def status_text(mode: str, speed: float, view_ns: int, pose, lag_ms: float) -> str:
+def status_text(mode: str, speed: float, walk_t_s: float, pose, lag_ms: float) -> str:
+    """The status line: playback mode, walk time (s since the walk's first frame), lag, step."""
     lag = "" if math.isnan(lag_ms) else f" · lag {lag_ms:.1f} ms"
-    return (f"**{mode}** at {speed:g}x · t = {view_ns / 1e9:.2f} s{lag}  \n"
+    return (f"**{mode}** at {speed:g}x · t = {walk_t_s:.2f} s{lag}  \n"
             f"step **{pose.step_index}** · phase **{pose.phase}** · support **{pose.support}**")
 
 

@@ -58,6 +58,7 @@ class Track:
         self._start = 0
         self._end = 0
         self.dropped_out_of_order = 0
+        self.origin_ns = 0      # first stamp of the current walk (kept when old frames roll off)
 
     def __len__(self) -> int:
         return self._end - self._start
@@ -80,6 +81,8 @@ class Track:
                         self._support):
                 arr[:keep] = arr[src]
             self._start, self._end = 0, keep
+        if not len(self):
+            self.origin_ns = int(pose.stamp_ns)
         i = self._end
         self._stamps[i] = pose.stamp_ns
         self._positions[i] = pose.positions_m

@@ -110,7 +110,7 @@ class FakeClock:
         return self.wall_ns
 
     def advance(self, seconds: float) -> None:
-        step = int(seconds * 1e9)
+        step = round(seconds * 1e9)
         self.mono_ns += step
         self.wall_ns += step
 
@@ -145,12 +145,12 @@ class NodeHarness:
 
     def advance(self, seconds: float, *, step_s: float | None = None) -> None:
         """Move time forward, firing timers as they fall due (in steps of the shortest period)."""
-        periods = [t.period_ns / 1e9 for t in self.runner.timers if t.period_ns > 0]
-        step = step_s or (min(periods) if periods else seconds) or seconds
-        left = seconds
-        while left > 1e-12:
-            dt = min(step, left)
-            self.clock.advance(dt)
+        periods = [t.period_ns for t in self.runner.timers if t.period_ns > 0]
+        left = round(seconds * 1e9)
+        step = round(step_s * 1e9) if step_s else (min(periods) if periods else left)
+        while left > 0:
+            dt = min(step, left) if step > 0 else left
+            self.clock.advance(dt / 1e9)
             left -= dt
             self.runner.spin_once(0.0)
 

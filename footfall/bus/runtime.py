@@ -53,7 +53,8 @@ class Runner:
     def __init__(self, node_cls: type[Node], *, bus: Any, name: str, params: Mapping[str, Any] | None = None,
                  namespace: str = "", remaps: Mapping[str, str] | None = None, strict: bool = False,
                  monotonic_ns: Callable[[], int] = time.monotonic_ns,
-                 wall_ns: Callable[[], int] = time.time_ns) -> None:
+                 wall_ns: Callable[[], int] = time.time_ns,
+                 stop_event: threading.Event | None = None) -> None:
         if not (isinstance(node_cls, type) and issubclass(node_cls, Node)):
             raise ConfigError(f"{node_cls!r} is not a footfall Node subclass")
         self.node_cls, self.bus, self.name, self.strict = node_cls, bus, name, strict
@@ -61,7 +62,7 @@ class Runner:
         self.params, self.runtime = split_params(node_cls.Params, params or {}, node=name)
         self._mono, self._wall = monotonic_ns, wall_ns
         self._started_ns = monotonic_ns()
-        self._stop = threading.Event()
+        self._stop = stop_event if stop_event is not None else threading.Event()
         self._sim_ns: int | None = None
         self._seq: dict[str, int] = {}
         self._causes: dict[tuple[str, str, str], int] = {}
@@ -288,30 +289,34 @@ def run_node(node_cls: type[Node], *, name: str, params: Mapping[str, Any] | Non
     ``ready_fd``: a writable file descriptor that gets ``ready\\n`` once the node is ready, then
     is closed.  Signals are handled only when called from the main thread.
     """
-    bus = Bus(pub_addr=broker_pub, sub_addr=broker_sub)
-    try:
-        runner = Runner(node_cls, bus=bus, name=name, params=params, namespace=namespace,
-                        remaps=remaps, strict=strict)
-    except BaseException:
-        bus.close()
-        raise
-    if stop_event is not None:
-        runner._stop = stop_event
+    stop = stop_event or threading.Event()
     previous = {}
     if handle_signals and threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, lambda *_: runner.request_stop())
+            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+    try:
+        bus = Bus(pub_addr=broker_pub, sub_addr=broker_sub)
+        try:
+            runner = Runner(node_cls, bus=bus, name=name, params=params, namespace=namespace,
+                            remaps=remaps, strict=strict, stop_event=stop)
+        except BaseException:
+            bus.close()
+            raise
+        log.info("%s: waiting for the broker at %s / %s", name, broker_pub, broker_sub)
+        _run(runner, ready_fd)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    log.info("%s stopped", name)
+    return 0
+
+
+def _run(runner: Runner, ready_fd: int | None) -> None:
     try:
         runner.start(ready=(lambda: _write_ready(ready_fd)) if ready_fd is not None else None)
         runner.spin()
     finally:
-        try:
-            runner.shutdown()
-        finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-    log.info("%s stopped", name)
-    return 0
+        runner.shutdown()
 
 
 def _write_ready(fd: int) -> None:

@@ -247,12 +247,6 @@ def _collect(top: YamlMap, args: dict[str, Any], *, namespace: str, processes: l
     for i, topic in enumerate(ext):
         _check_topic(topic, ext, f"external[{i}]", i)
         external[resolve_topic(topic, namespace=namespace, remap=())] = where(ext, i)
-    nodes = top.get("nodes") or YamlSeq()
-    if not isinstance(nodes, list):
-        fail(top, "nodes", "expected a list of node entries", key="nodes")
-    for i, entry in enumerate(nodes):
-        entry = substitute(entry, args)
-        processes.append(_process(entry, f"nodes[{i}]", namespace=namespace))
     includes = top.get("include") or YamlSeq()
     if not isinstance(includes, list):
         fail(top, "include", "expected a list of {file, namespace, args}", key="include")
@@ -282,6 +276,12 @@ def _collect(top: YamlMap, args: dict[str, Any], *, namespace: str, processes: l
         sub_args = _resolve_args(sub_top, dict(inc_args), strict=True)
         _collect(sub_top, sub_args, namespace=join_ns(namespace, inc_ns), processes=processes,
                  external=external, depth=depth + 1, chain=chain + (inc_file,))
+    nodes = top.get("nodes") or YamlSeq()
+    if not isinstance(nodes, list):
+        fail(top, "nodes", "expected a list of node entries", key="nodes")
+    for i, entry in enumerate(nodes):
+        entry = substitute(entry, args)
+        processes.append(_process(entry, f"nodes[{i}]", namespace=namespace))
 
 
 def join_ns(a: str, b: str) -> str:

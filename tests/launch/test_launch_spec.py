@@ -62,12 +62,12 @@ nodes:
     remap: {{talk: chat}}
 """)
     spec = load_launch(outer)
-    assert [p.name for p in spec.processes] == ["left/listener", "left/talker", "right/talker"]
+    assert [p.name for p in spec.processes] == ["left/talker", "right/talker", "left/listener"]
     assert set(spec.external) == {"left/cmd/in", "right/cmd/in"}
     checked = check_launch(spec)
-    listener = checked.processes[0]
+    listener = checked.processes[2]
     assert set(listener.subscribes) == {"left/chat", "right/chat", "global/out"}
-    assert set(checked.processes[2].publishes) == {"right/chat", "global/out"}
+    assert set(checked.processes[1].publishes) == {"right/chat", "global/out"}
 
 
 def test_resolve_topic():

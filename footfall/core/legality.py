@@ -31,7 +31,7 @@ from footfall.core.clearance import GroundQuery
 from footfall.core.energy import EnergyParams, step_energy_j_per_kg
 from footfall.core.ik import leg_ik
 from footfall.core.profile import GroundProfile
-from footfall.core.swing import SwingParams, adjust_swing
+from footfall.core.swing import SwingParams, adjust_swing, swing_pose_sz
 
 REASONS: tuple[str, ...] = (
     "legal",
@@ -108,6 +108,7 @@ class StepBatch:
     length_m: np.ndarray            # landing - stance
     stance_z_m: np.ndarray
     swing_iterations: np.ndarray    # int, Bezier adjustments made
+    swing_knee_max_rad: np.ndarray  # the swing knee's largest flexion along the curve (NaN if illegal)
 
     def __len__(self) -> int:
         return len(self.legal)
@@ -128,6 +129,7 @@ class StepResult:
     length_m: float
     stance_z_m: float
     swing_iterations: int
+    swing_knee_max_rad: float
 
 
 class StepModel:
@@ -165,9 +167,10 @@ class StepModel:
         eps = self.step.riser_touch_m
         r = self._risers_s
         straddle = (np.searchsorted(r, toe - eps, side="left") - np.searchsorted(r, heel + eps, side="right")) > 0
-        z_heel = self._height(heel, right=True)
-        z_toe = self._height(toe, right=False)
-        slope = (z_toe - z_heel) / (toe - heel)
+        # a riser within eps of the heel or toe only touches the face: take the foot's side
+        z_heel = self._height(heel + eps, right=True)
+        z_toe = self._height(toe - eps, right=False)
+        slope = (z_toe - z_heel) / (toe - heel - 2 * eps)
         # vertices strictly under the sole
         sv, zv = self._sv, self._zv
         i0 = np.searchsorted(sv, heel + eps, side="right")
@@ -180,14 +183,14 @@ class StepModel:
             idx = i0[:, None] + np.arange(k)
             inside = idx < i1[:, None]
             idx = np.minimum(idx, len(sv) - 1)
-            excess = zv[idx] - (z_heel[:, None] + (sv[idx] - heel[:, None]) * slope[:, None])
+            excess = zv[idx] - (z_heel[:, None] + (sv[idx] - heel[:, None] - eps) * slope[:, None])
             lift = np.maximum(np.where(inside, excess, -np.inf).max(axis=1), 0.0)
             dip = np.maximum(-np.where(inside, excess, np.inf).min(axis=1), 0.0)
         deviation = np.maximum(lift, lift + dip)
         pitch = np.arctan(slope)
         ok = (finite & ~straddle & (deviation <= self.step.flatness_tolerance_m + 1e-12)
               & (np.abs(pitch) <= self.step.max_sole_pitch_rad))
-        z = z_heel + (flat - heel) * slope + lift
+        z = z_heel + (flat - heel - eps) * slope + lift
         shape = s.shape
         return (ok.reshape(shape), np.where(ok, z, np.nan).reshape(shape),
                 np.where(ok, pitch, np.nan).reshape(shape))
@@ -233,17 +236,50 @@ class StepModel:
         energy = np.full(n, np.inf)
         cps = np.full((n, 4, 2), np.nan)
         iterations = np.zeros(n, dtype=np.int64)
+        knee_max = np.full(n, np.nan)
         todo = np.nonzero(reason == LEGAL)[0]
         if todo.size:
             self._evaluate_kinematics(todo, a_lift, a_stance, a_land, z3, pitch3, length, rise,
-                                      reason, energy, cps, iterations)
+                                      reason, energy, cps, iterations, knee_max)
         legal = reason == LEGAL
         return StepBatch(legal=legal, reason=reason, energy_j_per_kg=energy, rise_m=rise,
                          landing_z_m=z3[2], landing_pitch_rad=pitch3[2], control_points_sz=cps,
-                         length_m=length, stance_z_m=z3[1], swing_iterations=iterations)
+                         length_m=length, stance_z_m=z3[1], swing_iterations=iterations,
+                         swing_knee_max_rad=knee_max)
+
+    def _ankles_sz(self, lift_off_s_m, stance_s_m, landing_s_m):
+        """Ankle joints (n, 2) of the three placements, their support and pitches (3, n)."""
+        a = [np.atleast_1d(np.asarray(x, dtype=np.float64)) for x in (lift_off_s_m, stance_s_m, landing_s_m)]
+        ok, z, pitch = self.support(np.stack(np.broadcast_arrays(*a)))
+        h = self.body.ankle_height_m
+        return [np.stack([a[i], z[i] + h], axis=-1) for i in range(3)], ok, pitch
+
+    def key_pelvis_sz(self, lift_off_s_m: object, stance_s_m: object, landing_s_m: object):
+        """Pelvis at K0 (toe-off), K1 (mid-swing), K2 (heel strike), K3 (toe-off): (n, 4, 2), and ok (n,).
+
+        The poses ``evaluate_many`` checks (footfall/core/keyframes.py); NaN for unsupported feet.
+        """
+        (p0, p1, p3), _, _ = self._ankles_sz(lift_off_s_m, stance_s_m, landing_s_m)
+        sp = self.step
+        return kf.key_pelvis_sz(p0, p1, p3, body=self.body, reach_fraction=sp.reach_fraction,
+                                heel_strike_fraction=sp.heel_strike_fraction, toe_off_fraction=sp.toe_off_fraction)
+
+    def swing_poses(self, lift_off_s_m: object, stance_s_m: object, landing_s_m: object,
+                    control_points_sz: np.ndarray, t: object):
+        """The swing poses the collision check assumed, at Bezier parameters ``t`` (T,).
+
+        ``control_points_sz``: (n, 4, 2) from ``evaluate_many``.  Returns ``(ankle, heel, toe,
+        knee, hip)`` each (n, T, 2) metres, and ``(hip_rad, knee_rad, reachable)`` each (n, T):
+        what a gait generator (or a test) replays to check the swing densely.
+        """
+        (p0, p1, p3), _, pitch = self._ankles_sz(lift_off_s_m, stance_s_m, landing_s_m)
+        pelvis, _ = self.key_pelvis_sz(lift_off_s_m, stance_s_m, landing_s_m)
+        return swing_pose_sz(np.asarray(control_points_sz, dtype=np.float64), pelvis[:, :3],
+                             np.stack([pitch[0], pitch[2]], axis=-1), p1[:, 0],
+                             np.asarray(t, dtype=np.float64), body=self.body)
 
     def _evaluate_kinematics(self, todo, a_lift, a_stance, a_land, z3, pitch3, length, rise,
-                             reason, energy, cps, iterations) -> None:
+                             reason, energy, cps, iterations, knee_max) -> None:
         """Key frames, swing and energy for the steps ``todo`` that passed the cheap tests."""
         body, sp = self.body, self.step
         h = body.ankle_height_m
@@ -289,6 +325,7 @@ class StepModel:
             knee_rot = kf.rotation_amount_rad(st_knee[g]) + kf.rotation_amount_rad(swing_knee)
             energy[rows] = step_energy_j_per_kg(length[rows], rise[rows], hip_rot, knee_rot, params=self.energy)
             cps[rows] = swing.control_points_sz[good]
+            knee_max[rows] = swing.knee_rad[good].max(axis=1)
             iterations[todo[go]] = swing.iterations
         reason[todo] = code
 
@@ -300,7 +337,8 @@ class StepModel:
                           energy_j_per_kg=float(b.energy_j_per_kg[0]), rise_m=float(b.rise_m[0]),
                           landing_z_m=float(b.landing_z_m[0]), landing_pitch_rad=float(b.landing_pitch_rad[0]),
                           control_points_sz=b.control_points_sz[0].copy(), length_m=float(b.length_m[0]),
-                          stance_z_m=float(b.stance_z_m[0]), swing_iterations=int(b.swing_iterations[0]))
+                          stance_z_m=float(b.stance_z_m[0]), swing_iterations=int(b.swing_iterations[0]),
+                          swing_knee_max_rad=float(b.swing_knee_max_rad[0]))
 
     # -- terrain-aware landing candidates ------------------------------------------------------
     def candidate_positions(self, s_from_m: float, s_to_m: float) -> np.ndarray:

@@ -169,24 +169,29 @@ def sole_points_sz(ankle_sz: np.ndarray, pitch_rad: np.ndarray, *, body: Body):
 
 
 def swing_collides(poses, *, ground: GroundQuery, margin_m: np.ndarray, dilation_m: np.ndarray) -> np.ndarray:
-    """Which samples (n, T) collide: sole, shank, or the heel/toe paths on to the next sample.
+    """Which interior samples collide: sole, shank, or the heel/toe paths to their neighbours.
 
-    The heel and toe paths close the swept sole between samples: ground inside the swept
-    quadrilateral would have to cross one of its four edges (the ground is solid below).
-    ``margin_m``, ``dilation_m``: (T,) vertical margin and sideways dilation at each sample.
+    ``poses`` from ``swing_pose_sz`` at T + 2 parameters, lift-off first and landing last;
+    ``margin_m``, ``dilation_m``: (T + 2,) vertical margin and sideways dilation at each.
+    Returns (n, T) bool for the T interior samples.  The planted end poses are the support
+    test's business, but the paths from lift-off and into the landing are checked here: the
+    heel and toe paths close the swept sole between consecutive poses (ground inside the swept
+    quadrilateral would have to cross one of its four edges, since the ground is solid below).
     """
     ankle, heel, toe, knee, _hip = poses
-    n, n_t = ankle.shape[:2]
-    a = np.concatenate([heel, knee, heel[:, :-1], toe[:, :-1]], axis=1)
-    b = np.concatenate([toe, ankle, heel[:, 1:], toe[:, 1:]], axis=1)
+    n_t = ankle.shape[1] - 2
+    inner = slice(1, n_t + 1)
+    a = np.concatenate([heel[:, inner], knee[:, inner], heel[:, :-1], toe[:, :-1]], axis=1)
+    b = np.concatenate([toe[:, inner], ankle[:, inner], heel[:, 1:], toe[:, 1:]], axis=1)
     m_next = np.minimum(margin_m[:-1], margin_m[1:])
     d_next = np.minimum(dilation_m[:-1], dilation_m[1:])
-    margin = np.concatenate([margin_m, margin_m, m_next, m_next])
-    dilation = np.concatenate([dilation_m, dilation_m, d_next, d_next])
+    margin = np.concatenate([margin_m[inner], margin_m[inner], m_next, m_next])
+    dilation = np.concatenate([dilation_m[inner], dilation_m[inner], d_next, d_next])
     clear = ground.segments_clear(a, b, margin_m=margin[None, :], dilation_m=dilation[None, :])
     bad = ~(clear[:, :n_t] & clear[:, n_t:2 * n_t])
-    path_bad = ~(clear[:, 2 * n_t:3 * n_t - 1] & clear[:, 3 * n_t - 1:])
-    bad[:, :-1] |= path_bad
+    path_bad = ~(clear[:, 2 * n_t:3 * n_t + 1] & clear[:, 3 * n_t + 1:])    # (n, T + 1)
+    bad |= path_bad[:, 1:]
+    bad[:, 0] |= path_bad[:, 0]
     return bad
 
 
@@ -201,10 +206,11 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     legal region.
     """
     n = len(p0_sz)
-    t = params.sample_t()
-    n_t = len(t)
+    t = np.concatenate([[0.0], params.sample_t(), [1.0]])               # ends + T interior samples
+    n_t = len(t) - 2
     ramp = np.clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
-    margin = params.clearance_m * ramp                                   # (T,)
+    margin = params.clearance_m * ramp
+    margin[[0, -1]] = -_TOUCH_M                                          # the planted feet touch
     side = params.side_clearance_m * ramp
     cp = initial_control_points_sz(p0_sz, p3_sz, spread_fraction=params.spread_fraction, lift_m=params.lift_m)
     if params.start_above_ground:
@@ -232,8 +238,8 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         done = active[clean]
         free[done] = True
         iterations[done] = it
-        hip_rad[done], knee_rad[done], reachable[done] = (a[clean] for a in angles)
-        active, bad, ankle = active[~clean], bad[~clean], poses[0][~clean]
+        hip_rad[done], knee_rad[done], reachable[done] = (a[clean, 1:-1] for a in angles)
+        active, bad, ankle = active[~clean], bad[~clean], poses[0][~clean, 1:-1]
         if active.size == 0 or it == params.max_iterations:
             iterations[active] = it
             break
@@ -260,6 +266,9 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         active = active[inside]
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
+
+
+_TOUCH_M = 1e-9   # rounding slack for a planted sole lying exactly on the ground
 
 
 def _tilt_limited(direction: np.ndarray, max_tilt_rad: float) -> np.ndarray:

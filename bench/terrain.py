@@ -35,13 +35,17 @@ def _ms(fn, repeats: int) -> tuple[float, float, object]:
 
 
 def scenarios(repeats: int) -> str:
-    rows = ["| scenario | vertices | faces | extrude ms | ray cast ms (cold / warm) | vertices back | "
-            "max riser s error | max riser height error |", "|---|---|---|---|---|---|---|---|"]
+    rows = ["| scenario | vertices | faces | extrude ms | profile ms, heightfield (cold / warm) | "
+            "profile ms, trimesh rays (warm) | vertices back | max riser s error | max riser height error |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    ratios = []
     for name in scenario_names():
         spec = load_terrain(name)
         _, t_ext, mesh = _ms(lambda: extrude_profile(spec.profile, spec.path), repeats)
         span = (spec.profile.s_min_m, spec.profile.s_max_m)
         cold, warm, got = _ms(lambda: profile_from_mesh(mesh, spec.path, s_range_m=span), repeats)
+        _, warm_tm, _ = _ms(lambda: profile_from_mesh(mesh, spec.path, s_range_m=span, backend="trimesh"), repeats)
+        ratios.append(warm_tm / warm)
         r_want, r_got = spec.profile.risers(), got.risers()
         if len(r_want) and r_got.shape == r_want.shape:
             ds = f"{np.abs(r_got[:, 0] - r_want[:, 0]).max() * 1e6:.1f} um"
@@ -49,13 +53,15 @@ def scenarios(repeats: int) -> str:
         else:
             ds = dz = "-" if not len(r_want) else f"MISMATCH {len(r_got)} vs {len(r_want)}"
         rows.append(f"| {name} | {len(spec.profile.vertices_sz)} | {len(mesh.faces)} | {t_ext:.2f} | "
-                    f"{cold:.1f} / {warm:.1f} | {len(got.vertices_sz)} | {ds} | {dz} |")
+                    f"{cold:.2f} / {warm:.2f} | {warm_tm:.1f} | {len(got.vertices_sz)} | {ds} | {dz} |")
+    rows.append(f"\nHeightfield is {statistics.median(ratios):.0f}x faster than trimesh's rays (median over "
+                "the scenarios, warm, measured side by side).")
     return "\n".join(rows)
 
 
 def heightmaps(sizes: list[int], repeats: int) -> str:
-    rows = ["| grid | triangles | ray cast 10 m ms (cold, builds the index / warm) | profile vertices |",
-            "|---|---|---|---|"]
+    rows = ["| grid | triangles | profile 10 m ms, heightfield (cold incl. build / warm) | "
+            "trimesh rays (cold incl. rtree / warm) | profile vertices |", "|---|---|---|---|---|"]
     rng = np.random.default_rng(0)
     for n in sizes:
         cell = 10.0 / (n - 1)
@@ -63,7 +69,9 @@ def heightmaps(sizes: list[int], repeats: int) -> str:
         mesh = heightmap_to_mesh(heights, cell_m=cell)
         path = Path2D(np.array([[0.05, 5.0], [9.95, 5.0]]))
         cold, warm, got = _ms(lambda: profile_from_mesh(mesh, path), repeats)
-        rows.append(f"| {n} x {n} | {len(mesh.faces)} | {cold:.0f} / {warm:.0f} | {len(got.vertices_sz)} |")
+        cold_tm, warm_tm, _ = _ms(lambda: profile_from_mesh(mesh, path, backend="trimesh"), repeats)
+        rows.append(f"| {n} x {n} | {len(mesh.faces)} | {cold:.0f} / {warm:.1f} | {cold_tm:.0f} / {warm_tm:.0f} | "
+                    f"{len(got.vertices_sz)} |")
     return "\n".join(rows)
 
 
@@ -73,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     repeats = 1 if args.quick else 5
     body = ("Every scenario extruded 1.5 m wide, then its profile ray cast back at 1 cm samples with "
-            "risers bisected to 10 um (trimesh's ray_triangle with rtree; no embree).\n\n"
+            "risers bisected to 10 um; default backend `heightfield` (vectorised vertical rays) beside "
+            "trimesh's `ray_triangle` with rtree.\n\n"
             + scenarios(repeats) + "\n\nHeightmaps (a random walk in x, 10 m square), one straight 10 m path:\n\n"
             + heightmaps([50, 200] if args.quick else [50, 200, 400], repeats))
     print(body)

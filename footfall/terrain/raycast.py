@@ -20,17 +20,25 @@ import trimesh
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
 from footfall.errors import InfeasibleError
+from footfall.terrain.heightfield import height_field
 
 log = logging.getLogger(__name__)
 
 
-def ground_heights(mesh: trimesh.Trimesh, xy: np.ndarray) -> np.ndarray:
+def ground_heights(mesh: trimesh.Trimesh, xy: np.ndarray, *, backend: str = "heightfield") -> np.ndarray:
     """Height (m) of the highest surface of ``mesh`` above each point ``xy`` (k, 2); NaN = none.
 
-    A ray exactly on a shared edge can slip between two triangles in floating point; misses
-    are cast again a micrometre aside before they count as no ground.
+    ``backend``: ``"heightfield"`` (default; vertical rays as vectorised point-in-triangle
+    tests on a grid built once per mesh, ``footfall.terrain.heightfield``) or ``"trimesh"``
+    (``mesh.ray``, rtree; the reference the tests compare with).  With trimesh, a ray exactly
+    on a shared edge can slip between two triangles in floating point, so misses are cast
+    again a micrometre aside before they count as no ground.
     """
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if backend == "heightfield":
+        return height_field(mesh).heights(xy)
+    if backend != "trimesh":
+        raise ValueError(f"backend must be 'heightfield' or 'trimesh', got {backend!r}")
     z = _cast_down(mesh, xy)
     for nudge in ((1e-6, 1e-6), (-1e-6, -1e-6)):
         miss = np.isnan(z)
@@ -79,14 +87,15 @@ def _rdp_keep(points: np.ndarray, tol: float) -> np.ndarray:
 def profile_from_mesh(mesh: trimesh.Trimesh, path: Path2D, *, sample_m: float = 0.01,
                       s_range_m: tuple[float, float] | None = None, max_slope_deg: float = 45.0,
                       min_riser_m: float = 0.002, riser_tol_m: float = 1e-5,
-                      simplify_m: float = 0.001) -> GroundProfile:
+                      simplify_m: float = 0.001, backend: str = "heightfield") -> GroundProfile:
     """The ground along ``path`` on ``mesh``, as a ``GroundProfile`` with exact vertical risers.
 
     ``s_range_m``: the arc-length interval to sample (default the whole path); s in the result
     is arc length along ``path``.  The two end samples are taken 0.5 mm inside the interval (a
     ray exactly on a mesh's edge may miss) and reported at its ends.  A jump of height steeper
     than ``max_slope_deg`` between neighbouring samples and at least ``min_riser_m`` high becomes
-    a riser.  Raises ``InfeasibleError`` naming s and xy when the path leaves the terrain.
+    a riser.  ``backend`` as in ``ground_heights``.  Raises ``InfeasibleError`` naming s and xy
+    when the path leaves the terrain.
     """
     s0, s1 = (0.0, path.length_m) if s_range_m is None else (float(s_range_m[0]), float(s_range_m[1]))
     if not (np.isfinite(s0) and np.isfinite(s1) and s1 > s0):
@@ -99,7 +108,7 @@ def profile_from_mesh(mesh: trimesh.Trimesh, path: Path2D, *, sample_m: float = 
     s_cast = s.copy()
     s_cast[0] += inset
     s_cast[-1] -= inset
-    z = ground_heights(mesh, path.point_at(s_cast))
+    z = ground_heights(mesh, path.point_at(s_cast), backend=backend)
     missing = np.isnan(z)
     if missing.any():
         k = int(np.argmax(missing))
@@ -109,7 +118,7 @@ def profile_from_mesh(mesh: trimesh.Trimesh, path: Path2D, *, sample_m: float = 
 
     jump = np.abs(np.diff(z)) > np.maximum(np.diff(s) * np.tan(np.radians(max_slope_deg)), min_riser_m)
     idx = np.nonzero(jump)[0]
-    risers = _locate_risers(mesh, path, s, z, idx, tol_m=riser_tol_m, min_riser_m=min_riser_m)
+    risers = _locate_risers(mesh, path, s, z, idx, tol_m=riser_tol_m, min_riser_m=min_riser_m, backend=backend)
 
     # Assemble: samples, with each riser's two vertices inserted inside its interval.
     pieces_s, pieces_z, is_riser_vertex = [s], [z], [np.zeros(n, dtype=bool)]
@@ -133,7 +142,7 @@ def profile_from_mesh(mesh: trimesh.Trimesh, path: Path2D, *, sample_m: float = 
 
 
 def _locate_risers(mesh: trimesh.Trimesh, path: Path2D, s: np.ndarray, z: np.ndarray, idx: np.ndarray,
-                   *, tol_m: float, min_riser_m: float) -> list[tuple[float, float, float, bool]]:
+                   *, tol_m: float, min_riser_m: float, backend: str) -> list[tuple[float, float, float, bool]]:
     """Bisect every jump interval ``[s[i], s[i+1]]`` (all at once, one ray batch per halving).
 
     Returns ``(s_riser, z_before, z_after, is_real_riser)`` per interval.
@@ -144,7 +153,7 @@ def _locate_risers(mesh: trimesh.Trimesh, path: Path2D, s: np.ndarray, z: np.nda
     z_lo, z_hi = z[idx].copy(), z[idx + 1].copy()
     while (hi - lo).max() > tol_m:
         mid = 0.5 * (lo + hi)
-        z_mid = ground_heights(mesh, path.point_at(mid))
+        z_mid = ground_heights(mesh, path.point_at(mid), backend=backend)
         z_mid = np.where(np.isnan(z_mid), 0.5 * (z_lo + z_hi), z_mid)
         # The step lies on the side whose end height z_mid is farther from.
         step_after = np.abs(z_mid - z_lo) < np.abs(z_hi - z_mid)
@@ -155,8 +164,8 @@ def _locate_risers(mesh: trimesh.Trimesh, path: Path2D, s: np.ndarray, z: np.nda
     s_r = 0.5 * (lo + hi)
     # Heights just beside the riser, so slopes that meet it are read at the riser, not a sample away.
     eps = np.minimum(tol_m, 0.5 * (hi - lo) + 1e-7)
-    z_before = ground_heights(mesh, path.point_at(lo - eps))
-    z_after = ground_heights(mesh, path.point_at(hi + eps))
+    z_before = ground_heights(mesh, path.point_at(lo - eps), backend=backend)
+    z_after = ground_heights(mesh, path.point_at(hi + eps), backend=backend)
     z_before = np.where(np.isnan(z_before), z_lo, z_before)
     z_after = np.where(np.isnan(z_after), z_hi, z_after)
     real = np.abs(z_after - z_before) >= min_riser_m

@@ -216,6 +216,8 @@ class GaitGeneratorNode(Node):
         if rate > 0 and walk.t0_ns is not None:
             due = int((now - walk.t0_ns) * 1e-9 * rate * fps) + 1
             want = max(0, min(MAX_FRAMES_PER_TICK, due - walk.sent))
+        elif rate > 0:
+            want = 1            # frame 0 now: it fixes t0 of the schedule
         else:
             want = MAX_FRAMES_PER_TICK
         if want == 0:

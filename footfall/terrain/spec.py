@@ -86,7 +86,10 @@ def load_terrain(path: str | pathlib.Path) -> TerrainSpec:
     """Load a terrain spec file (or a scenario name); raises ``ConfigError`` with file:line: field."""
     p = resolve_terrain_path(path)
     doc = load_yaml(p, what="terrain file")
-    return terrain_from_mapping(doc, name_hint=str(p))
+    spec = terrain_from_mapping(doc, name_hint=str(p))
+    log.debug("terrain %s from %s: %d profile vertices, %d risers", spec.name, p,
+              len(spec.profile.vertices_sz), len(spec.profile.risers()))
+    return spec
 
 
 def terrain_from_mapping(doc: Any, *, name_hint: str = "<string>") -> TerrainSpec:

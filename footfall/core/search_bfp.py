@@ -12,16 +12,20 @@ Typos of Fig. 4 fixed as in reconstruction.md §3: the visited test is on q', an
 returns q when no legal neighbour is more efficient (ties count as no improvement: flat ground
 has plateaus of equal efficiency).
 
-FIND_INIT's breadth-first search is capped (``init_budget`` configurations); past the cap the
-question "is any configuration legal?" is answered exactly by the DP of search_exact, which also
-supplies the legal configuration nearest to q_init.  This bounds the work on infeasible ground
-(a wall: every one of the K^n configurations would otherwise be tried).
+FIND_INIT's breadth-first search is capped (``init_budget`` configurations).  Past the cap, a
+depth-first search (options nearest s_init first, a few model calls) looks for a legal
+configuration; if its budget runs out too, the question "is any configuration legal?" is
+answered exactly by the DP of search_exact, which also supplies the legal configuration nearest
+to q_init.  This bounds the work on stairs and on infeasible ground (a wall: every one of the
+K^n configurations would otherwise be tried).
 """
 
 from __future__ import annotations
 
 import bisect
 import heapq
+
+import numpy as np
 from dataclasses import dataclass
 
 from footfall.core.search_exact import Graph, build_graph, nearest_feasible
@@ -113,7 +117,7 @@ class _Space:
         return out
 
 
-def find_init(space: _Space, *, budget: int) -> tuple[Config | None, float, int, Graph | None]:
+def find_init(space: _Space, *, budget: int, dfs_budget: int = 24) -> tuple[Config | None, float, int, Graph | None]:
     """Fig. 3: breadth-first from q_init to the first legal configuration.
 
     The queue is taken one ring (grid distance from q_init) at a time, each ring's legality in
@@ -139,11 +143,43 @@ def find_init(space: _Space, *, budget: int) -> tuple[Config | None, float, int,
                     visited.add(nq)
                     nxt.append(nq)
         ring = nxt
+    q = _depth_first(space, budget=dfs_budget)
+    if q is not None:
+        return q, space.score([q])[0], popped, None
     graph = build_graph(space.table, space.lift, space.stance, space.n)
     if not graph.has_final:
         return None, 0.0, popped, graph
     q = tuple(nearest_feasible(graph, space.table.initial_um / 1e6))
     return q, space.score([q])[0], popped, graph
+
+
+def _depth_first(space: _Space, *, budget: int) -> Config | None:
+    """A legal configuration by depth-first search, options nearest s_init first.
+
+    Each expanded state has all its options evaluated in one model call, so a stair that the
+    breadth-first rings cannot reach costs about n model calls instead of the whole DP graph.
+    Returns None when ``budget`` expansions did not find one (the caller then asks the DP).
+    """
+    table, s_init = space.table, space.table.initial_um
+    expansions = 0
+
+    def extend(landings: tuple[int, ...]) -> Config | None:
+        nonlocal expansions
+        if len(landings) == space.n or (landings and table.is_terminal(landings[-1])):
+            return landings
+        if expansions >= budget:
+            return None
+        expansions += 1
+        p = (space.lift, space.stance, *landings)
+        entry = table.complete_entries(np.array([p[-2]]), np.array([p[-1]]))[0]
+        legal = entry.landing_um[entry.legal].tolist()
+        for c in sorted(legal, key=lambda c: (abs(c - p[-1] - s_init), c)):
+            found = extend((*landings, c))
+            if found is not None:
+                return found
+        return None
+
+    return extend(())
 
 
 def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,

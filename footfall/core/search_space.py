@@ -105,7 +105,6 @@ class StepTable:
         self._triples: dict[tuple[int, int, int], tuple[bool, float, int]] = {}
         self.triples_evaluated = 0
         self.model_calls = 0
-        self.candidate_landings_used = 0
 
     # -- options -------------------------------------------------------------------------
     def _run_of(self, s_um: np.ndarray) -> np.ndarray:
@@ -144,13 +143,6 @@ class StepTable:
 
     def is_terminal(self, landing_um: int) -> bool:
         return landing_um >= self.goal_um
-
-    def is_candidate(self, landing_um: int) -> bool:
-        """Whether a landing comes from the terrain-aware candidates (or the goal), not the lattice."""
-        return landing_um == self.goal_um or bool(
-            len(self.candidates_um)
-            and self.candidates_um[min(np.searchsorted(self.candidates_um, landing_um),
-                                       len(self.candidates_um) - 1)] == landing_um)
 
     # -- evaluation ------------------------------------------------------------------------
     def _evaluate(self, a_um: np.ndarray, b_um: np.ndarray, c_um: np.ndarray):

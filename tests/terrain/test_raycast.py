@@ -149,3 +149,13 @@ def test_risers_at_and_after_a_right_angle_corner():
     path = Path2D(np.array([[0, 0], [2, 0], [2, 3], [0, 5]]))      # 90 deg left at s = 2 (on the riser)
     mesh = extrude_profile(want, path, width_m=1.5)
     assert_same_ground(profile_from_mesh(mesh, path, s_range_m=(0.0, 6.0)), want)
+
+
+@pytest.mark.parametrize("name", ["upstairs", "fig10b", "fig11_obstacle"])
+def test_parallel_paths_across_a_wide_strip_see_the_same_ground(name):
+    # A crowd walks side by side: the terrain node ray casts each agent's offset path.
+    spec = load_terrain(name)
+    mesh = extrude_profile(spec.profile, spec.path, width_m=3.0)
+    for offset in (-1.2, 0.7):
+        path = Path2D(spec.path.waypoints_xy + np.array([0.0, offset]))
+        assert_same_ground(profile_from_mesh(mesh, path), spec.profile)

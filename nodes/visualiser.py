@@ -3,7 +3,9 @@
 - Subscribes terrain/mesh, terrain/profile, planner/footsteps, gait/frames, gait/skeleton; all
   go into the viewer's bounded per-agent buffers (footfall.viz.viewer), drawn at ``display_hz``.
   The broker's latched cache gives a visualiser that starts late the terrain, paths and plans.
-- Publishes nav/path when a user clicks the terrain, types a goal or picks a scenario. viser
+- Publishes nav/path when a user clicks the terrain, types a goal or picks a scenario (the
+  scenario's own path, start and goal, with ``terrain`` = its name for a terrain node that
+  can switch; today's terrain node answers on the terrain it loaded). viser
   calls back on its own threads and ZeroMQ sockets are single-threaded, so requests wait in a
   small bounded queue that a 20 Hz timer of the node's own loop drains.
 - Serves http://HOST:PORT/ (loopback by default). ``stats_out``: a JSON file written on stop
@@ -103,7 +105,7 @@ class VisualiserNode(Node):
     # outputs (requests come from viser threads; published from the node's loop) ------------
     def _queue_path(self, agent: str, waypoints_xy: np.ndarray) -> None:
         with self._requests_lock:
-            self._requests.append((agent, np.asarray(waypoints_xy, dtype="<f8"), ""))
+            self._requests.append((agent, np.asarray(waypoints_xy, dtype="<f8"), "", 0.0, None))
 
     def _queue_scenario(self, name: str) -> None:
         from footfall.errors import FootfallError
@@ -115,16 +117,18 @@ class VisualiserNode(Node):
             return
         agent = self.viewer.selected or "a0"
         with self._requests_lock:
-            self._requests.append((agent, np.asarray(spec.path.waypoints_xy, dtype="<f8"), spec.name))
+            self._requests.append((agent, np.asarray(spec.path.waypoints_xy, dtype="<f8"), spec.name,
+                                   spec.start_s_m, spec.goal_s_m))
 
     @timer(0.05)
     def send_requests(self) -> None:
         with self._requests_lock:
             pending = list(self._requests)
             self._requests.clear()
-        for agent, waypoints, terrain in pending:
+        for agent, waypoints, terrain, start_s_m, goal_s_m in pending:
             self._request_id += 1
             msg = PathRequestMsg(waypoints_xy=np.ascontiguousarray(waypoints), terrain=terrain,
+                                 start_s_m=float(start_s_m), goal_s_m=goal_s_m,
                                  request_id=self._request_id)
             self.publish("nav/path", msg, agent=agent, frame_id="world")
             self.log.info("nav/path for %s: %s", agent, np.round(waypoints, 3).tolist())

@@ -173,3 +173,24 @@ def walk_from_plan(spec, plan, frames, *, agent: str = "walker") -> WalkData:
     return WalkData(name=spec.name, terrain_vertices_m=np.asarray(mesh.vertices),
                     terrain_faces=np.asarray(mesh.faces), path_xyz_m=path, steps=steps,
                     poses=poses, agent=agent)
+
+
+def walk_of_scenario(name: str, *, planner: str = "bfp", agent: str = "walker") -> WalkData:
+    """Plan and animate scenario ``name`` (config/terrains/) in this process, with the core
+    planner and gait: what the pipeline would stream, without the pipeline."""
+    from footfall.core.body import Body
+    from footfall.core.gait import generate_frames
+    from footfall.core.plan import PlannerConfig
+    from footfall.core.walk import place_on_path, plan_walk
+    from footfall.terrain.spec import load_terrain
+
+    spec = load_terrain(name)
+    body = Body()
+    plan = plan_walk(spec.profile, body, PlannerConfig(kind=planner), start_s_m=spec.start_s_m,
+                     goal_s_m=spec.goal_s_m)
+    plan = place_on_path(plan, spec.path, hip_width_m=body.hip_width_m)
+    frames = generate_frames(plan, spec.profile, spec.path, body)
+    if plan.status != "complete":
+        log.warning("scenario %s: plan %s (%s); showing the steps up to %.2f m", name,
+                    plan.status, plan.reason, plan.reached_s_m)
+    return walk_from_plan(spec, plan, frames, agent=agent)

@@ -12,7 +12,7 @@ import logging
 import pathlib
 
 import numpy as np
-import viser
+from footfall.viz.server import start_server, stop_server
 
 from footfall.viz.scene import SceneLayer
 from footfall.viz.walk import WalkData
@@ -38,7 +38,7 @@ def walk_html(walk: WalkData, *, fps: float = DEFAULT_FPS, dark_mode: bool = Fal
     with the swing curves of the current step, paced at the walk's own timing."""
     if not fps > 0:
         raise ValueError(f"static page fps must be > 0, got {fps!r}")
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = start_server(host="127.0.0.1", port=0)
     try:
         layer = SceneLayer(server)
         layer.set_terrain(walk.terrain_vertices_m, walk.terrain_faces)
@@ -71,7 +71,7 @@ def walk_html(walk: WalkData, *, fps: float = DEFAULT_FPS, dark_mode: bool = Fal
                 shown_step = pose.step_index
         html = serializer.as_html(dark_mode=dark_mode)
     finally:
-        server.stop()
+        stop_server(server)
     log.info("static page of %s: %d frames, %d steps, %.1f MB", walk.name, len(keep),
              len(walk.steps), len(html) / 1e6)
     return html

@@ -16,9 +16,9 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
-import viser
 
 from footfall.viz.scene import SceneLayer
+from footfall.viz.server import start_server, stop_server
 from footfall.viz.timeline import Playback, Pose, Track
 from footfall.viz.walk import StepsView
 
@@ -57,7 +57,7 @@ class Viewer:
                  on_scenario: ScenarioFn | None = None, gui: bool = True) -> None:
         if not display_hz > 0:
             raise ValueError(f"display_hz must be > 0, got {display_hz!r}")
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server = start_server(host=host, port=port)
         self.layer = SceneLayer(self.server)
         self.layer.on_terrain_click = self._terrain_clicked
         self.display_hz = float(display_hz)
@@ -127,6 +127,22 @@ class Viewer:
             return self.agents[agent].frames_received if agent in self.agents else 0
         return sum(a.frames_received for a in self.agents.values())
 
+    def clear_agent(self, agent: str) -> None:
+        """Forget an agent's frames (a new walk replaces the one on screen)."""
+        with self._lock:
+            state = self.agents.get(agent)
+            if state is not None:
+                state.track.clear()
+                state.shown_stamp_ns = state.shown_step = None
+
+    def replay_from_start(self) -> None:
+        """Play what is buffered from its oldest frame (offline viewing: the whole walk is there)."""
+        with self._lock:
+            oldest, _ = self.window()
+            if oldest is not None:
+                self.playback.scrub(oldest)
+                self.playback.play()
+
     def frames_received(self, agent: str | None = None) -> int:
         with self._lock:
             return self._count(agent)
@@ -180,7 +196,7 @@ class Viewer:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-        self.server.stop()
+        stop_server(self.server)
 
     def _run(self) -> None:
         period = 1.0 / self.display_hz

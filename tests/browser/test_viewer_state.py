@@ -1,0 +1,156 @@
+"""The live viewer without a browser: rate limiting, bounded buffers, requests, message adapters,
+recordings. Real viser servers on free loopback ports, real MCAP files."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import real_walk
+from footfall.bus.codec import encode
+from footfall.msg import (
+    POINT_NAMES, FootstepMsg, FootstepPlanMsg, Header, JointFrameMsg, TerrainMeshMsg,
+)
+from footfall.viz.adapt import PlanAccumulator, pose_from_frame
+from footfall.viz.files import walk_from_recording
+from footfall.viz.geometry import POINTS
+from footfall.viz.timeline import Pose
+from footfall.viz.viewer import Viewer
+
+
+@pytest.fixture()
+def viewer():
+    v = Viewer(port=0, gui=False, track_capacity=200)
+    try:
+        yield v
+    finally:
+        v.close()
+
+
+def _pose(k, rng):
+    return Pose(stamp_ns=k * 16_666_667, positions_m=rng.normal(size=(11, 3)),
+                angles_rad=rng.normal(size=7), step_index=k // 30)
+
+
+def test_at_most_one_skeleton_update_per_agent_per_tick(viewer):
+    rng = np.random.default_rng(10)
+    for k in range(500):
+        for agent in ("a", "b", "c"):
+            viewer.add_pose(agent, _pose(k, rng))
+    assert viewer.frames_received() == 1500
+    assert all(len(s.track) == 200 for s in viewer.agents.values())   # bounded
+    viewer.tick(1 / 30)
+    assert viewer.updates_sent == 3
+    viewer.tick(1 / 30)
+    assert viewer.updates_sent == 3           # nothing new: nothing sent
+    viewer.add_pose("b", _pose(500, rng))
+    viewer.tick(1 / 30)
+    assert viewer.updates_sent == 4
+    assert viewer.wait_for_frames(1501, timeout_s=0.1)
+    assert not viewer.wait_for_frames(1502, timeout_s=0.05)
+
+
+def test_scrubbing_shows_the_buffered_past(viewer):
+    rng = np.random.default_rng(11)
+    for k in range(100):
+        viewer.add_pose("a", _pose(k, rng))
+    viewer.tick(0.0)
+    newest = viewer.agents["a"].shown_stamp_ns
+    viewer.playback.scrub(viewer.agents["a"].track.stamp(10))
+    viewer.tick(0.5)
+    assert viewer.agents["a"].shown_stamp_ns == viewer.agents["a"].track.stamp(10) < newest
+    viewer.playback.play()
+    viewer.tick(0.101)                        # 0.101 s at 1x: 6 frames (16.7 ms) later
+    assert viewer.agents["a"].shown_stamp_ns == viewer.agents["a"].track.stamp(16)
+
+
+def test_goal_request_goes_from_the_pelvis_to_the_goal():
+    got = []
+    v = Viewer(port=0, gui=False, on_path_request=lambda agent, wp: got.append((agent, wp)))
+    try:
+        assert v.request_goal(np.array([3.0, 1.0])) is False      # no agent yet
+        rng = np.random.default_rng(12)
+        pose = _pose(0, rng)
+        v.add_pose("a7", pose)
+        assert v.request_goal(np.array([3.0, 1.0])) is True
+    finally:
+        v.close()
+    assert got[0][0] == "a7"
+    assert np.allclose(got[0][1], [pose.positions_m[0, :2], [3.0, 1.0]])
+
+
+def test_wire_points_are_reordered_by_name():
+    rng = np.random.default_rng(13)
+    wire = rng.normal(size=(11, 3))
+    msg = JointFrameMsg(header=Header(stamp_ns=5), t_s=0.0, step_index=0, phase="T2",
+                        support="left", pelvis_position_m=wire[POINT_NAMES.index("pelvis")],
+                        pelvis_rpy_rad=np.zeros(3), joint_angles_rad=np.zeros(7), points_m=wire)
+    pose = pose_from_frame(msg)
+    for name in POINTS:
+        assert np.array_equal(pose.positions_m[POINTS.index(name)], wire[POINT_NAMES.index(name)])
+    assert pose.phase == "T2" and pose.support == "left" and pose.stamp_ns == 5
+
+
+def _step(i, energy):
+    return FootstepMsg(index=i, foot="left" if i % 2 == 0 else "right", s_m=0.6 * i, z_m=0.0,
+                       pitch_rad=0.0, length_m=0.6, rise_m=0.0, energy_j_per_kg=energy,
+                       lift_off_s_m=0.6 * i - 1.2, swing_control_points_sz=np.zeros((4, 2)),
+                       x_m=0.6 * i)
+
+
+def _plan(steps, first, status="planning", plan_id=1):
+    return FootstepPlanMsg(status=status, goal_s_m=5.0, reached_s_m=1.0, initial_left_s_m=0.0,
+                           initial_right_s_m=0.0, steps=tuple(steps), first_index=first,
+                           planning_ms=np.ones(len(steps)), plan_id=plan_id)
+
+
+def test_progressive_plans_replace_from_their_first_index():
+    acc = PlanAccumulator()
+    view = acc.add(_plan([_step(i, 1.0) for i in range(3)], 0))
+    assert len(view) == 3
+    view = acc.add(_plan([_step(2, 9.0), _step(3, 9.0)], 2, status="complete"))
+    assert view.index.tolist() == [0, 1, 2, 3] and view.energy_j_per_kg.tolist() == [1, 1, 9, 9]
+    assert view.status == "complete"
+    view = acc.add(_plan([_step(0, 4.0)], 0, plan_id=2))      # a new request starts afresh
+    assert view.index.tolist() == [0] and view.energy_j_per_kg.tolist() == [4.0]
+
+
+def _record(path, walk, spec_mesh):
+    """An MCAP recording of one walk as the pipeline would publish it."""
+    from footfall.recording.writer import BagWriter
+    view_to_wire = np.array([POINTS.index(n) for n in POINT_NAMES])
+    with BagWriter(path) as bag:
+        v, f = spec_mesh
+        mesh = TerrainMeshMsg(name="upstairs", vertices=np.asarray(v, "<f8"), faces=np.asarray(f, "<u4"))
+        bag.write("terrain/mesh", encode(mesh, header=Header(agent="", stamp_ns=1)),
+                  log_time_ns=1, publish_time_ns=1, type_name="TerrainMesh")
+        for k, pose in enumerate(walk.poses):
+            msg = JointFrameMsg(t_s=pose.stamp_ns / 1e9, step_index=pose.step_index,
+                                phase=pose.phase, support=pose.support,
+                                pelvis_position_m=pose.positions_m[0], pelvis_rpy_rad=np.zeros(3),
+                                joint_angles_rad=pose.angles_rad,
+                                points_m=np.ascontiguousarray(pose.positions_m[view_to_wire]))
+            stamp = 10**9 + pose.stamp_ns
+            bag.write("gait/frames", encode(msg, header=Header(seq=k, stamp_ns=stamp, wall_ns=stamp,
+                                                               agent="a0")),
+                      log_time_ns=stamp, publish_time_ns=stamp, sequence=k, type_name="JointFrame")
+
+
+def test_a_recording_becomes_a_walk_and_a_static_page(tmp_path):
+    _, _, _, walk = real_walk("upstairs")
+    rec = tmp_path / "run.mcap"
+    _record(rec, walk, (walk.terrain_vertices_m, walk.terrain_faces))
+    back = walk_from_recording(rec)
+    assert back.agent == "a0" and len(back.poses) == len(walk.poses)
+    assert np.allclose(back.poses[-1].positions_m, walk.poses[-1].positions_m)
+    assert back.terrain_faces.shape == walk.terrain_faces.shape
+    out = tmp_path / "rec.html"
+    proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static", str(out),
+                           str(rec)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("wrote ") and "viser" not in proc.stdout
+    assert "__VISER_EMBED_DATA__" in out.read_text()
+    proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static", str(out),
+                           "--agent", "nobody", str(rec)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "no agent 'nobody'" in proc.stderr

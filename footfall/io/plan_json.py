@@ -87,3 +87,79 @@ def write_plan_json(path: str | os.PathLike[str], plan: WalkPlan, *, terrain: st
     except OSError as exc:
         raise ConfigError(f"{out}: cannot write the plan: {exc.strerror or exc}") from None
     return out
+
+
+def _field(doc: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+    if not isinstance(doc, dict) or key not in doc:
+        raise ConfigError(f"{where}: missing key {key!r}")
+    value = doc[key]
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{where}.{key}: expected a finite number, got {value!r}")
+        return float(value)
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is int:
+        raise ConfigError(f"{where}.{key}: expected {getattr(kind, '__name__', kind)}, got {value!r}")
+    return value
+
+
+def plan_from_dict(doc: Any, *, source: str = "plan.json") -> WalkPlan:
+    """A ``WalkPlan`` back from plan.json data; ConfigError naming ``source`` and the field."""
+    from footfall.core.plan import Footstep, PlannerConfig
+
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+        raise ConfigError(f"{source}: format must be {FORMAT!r}, got {got!r}")
+    status = _field(doc, "status", str, source)
+    if status not in ("complete", "infeasible", "planning"):
+        raise ConfigError(f"{source}.status: expected 'complete' or 'infeasible', got {status!r}")
+    p = _field(doc, "planner", dict, source)
+    horizon = p.get("horizon")
+    try:
+        config = PlannerConfig(kind=_field(p, "kind", str, f"{source}.planner"),
+                               horizon=0 if horizon == "all" else _field(p, "horizon", int, f"{source}.planner"),
+                               levels=_field(p, "levels", int, f"{source}.planner"),
+                               min_step_m=_field(p, "min_step_m", float, f"{source}.planner"),
+                               max_step_m=_field(p, "max_step_m", float, f"{source}.planner"))
+    except ValueError as exc:
+        raise ConfigError(f"{source}.planner: {exc}") from None
+    initial = _field(doc, "initial", dict, source)
+    steps = []
+    for i, st in enumerate(_field(doc, "steps", list, source)):
+        w = f"{source}.steps[{i}]"
+        foot = _field(st, "foot", str, w)
+        if foot not in ("left", "right"):
+            raise ConfigError(f"{w}.foot: expected 'left' or 'right', got {foot!r}")
+        cps = np.asarray(_field(st, "swing_control_points_sz", list, w), dtype=object)
+        try:
+            cps = np.asarray(cps.tolist(), dtype=np.float64).reshape(4, 2)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{w}.swing_control_points_sz: expected 4 [s, z] pairs") from None
+        nums = {k: _field(st, k, float, w) for k in ("s_m", "x_m", "y_m", "z_m", "yaw_rad", "length_m",
+                                                   "rise_m", "energy_j_per_kg")}
+        extra = {k: float(st[k]) for k in ("pitch_rad", "lift_off_s_m") if isinstance(st.get(k), (int, float))}
+        steps.append(Footstep(index=_field(st, "index", int, w), foot=foot, swing_control_points_sz=cps,
+                              pitch_rad=extra.get("pitch_rad", 0.0),
+                              lift_off_s_m=extra.get("lift_off_s_m", float(cps[0, 0])), **nums))
+    z0 = initial.get("z_m")
+    return WalkPlan(status=status, reason=_field(doc, "reason", str, source),
+                    goal_s_m=_field(doc, "goal_s_m", float, source),
+                    reached_s_m=_field(doc, "reached_s_m", float, source),
+                    initial_left_s_m=_field(initial, "left_s_m", float, f"{source}.initial"),
+                    initial_right_s_m=_field(initial, "right_s_m", float, f"{source}.initial"),
+                    initial_z_m=float(z0) if isinstance(z0, (int, float)) else float("nan"),
+                    steps=tuple(steps), planner=config,
+                    planning_ms=tuple(float(x) for x in doc.get("planning_ms", []) if isinstance(x, (int, float))))
+
+
+def read_plan_json(path: str | os.PathLike[str]) -> WalkPlan:
+    """Read a plan.json written by ``write_plan_json`` (or any tool following the format)."""
+    p = pathlib.Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{p}:{exc.lineno}: not JSON: {exc.msg}") from None
+    return plan_from_dict(doc, source=str(p))

@@ -101,3 +101,41 @@ def test_exact_whole_walk_and_levels(tmp_path, capsys):
     assert doc["planner"]["kind"] == "exact" and doc["planner"]["horizon"] == "all"
     assert doc["planner"]["levels"] == 7 and len(doc["planning_ms"]) == 1
     assert capsys.readouterr().out == ""
+
+
+def test_plan_json_reads_back_as_the_same_plan(tmp_path):
+    from footfall.io.plan_json import read_plan_json
+
+    out = tmp_path / "plan.json"
+    assert main(["plan", "curved_180", "--out", str(out), "--quiet", "--levels", "7"]) == 0
+    doc = json.loads(out.read_text())
+    plan = read_plan_json(out)
+    assert plan.status == doc["status"] and len(plan.steps) == len(doc["steps"])
+    assert plan.efficiency_m_kg_per_j == pytest.approx(doc["efficiency_m_kg_per_j"])
+    for st, raw in zip(plan.steps, doc["steps"]):
+        assert (st.foot, st.s_m, st.x_m, st.y_m, st.yaw_rad) == (raw["foot"], raw["s_m"], raw["x_m"], raw["y_m"],
+                                                                 raw["yaw_rad"])
+        assert st.swing_control_points_sz.tolist() == raw["swing_control_points_sz"]
+
+
+@pytest.mark.parametrize("mutate,needle", [
+    (lambda d: d.pop("steps"), "missing key 'steps'"),
+    (lambda d: d["steps"][1].update(s_m="far"), "steps[1].s_m: expected a finite number"),
+    (lambda d: d["steps"][0].update(foot="middle"), "steps[0].foot"),
+    (lambda d: d.update(format="other/9"), "format must be"),
+])
+def test_reading_a_bad_plan_json_names_the_field(tmp_path, mutate, needle):
+    from footfall.errors import ConfigError
+    from footfall.io.plan_json import read_plan_json
+
+    out = tmp_path / "plan.json"
+    assert main(["plan", "flat", "--out", str(out), "--quiet", "--levels", "7"]) == 0
+    doc = json.loads(out.read_text())
+    mutate(doc)
+    out.write_text(json.dumps(doc))
+    with pytest.raises(ConfigError, match=".*") as info:
+        read_plan_json(out)
+    assert needle in str(info.value) and str(out) in str(info.value)
+    (tmp_path / "broken.json").write_text('{"format":\n')
+    with pytest.raises(ConfigError, match="broken.json:2: not JSON"):
+        read_plan_json(tmp_path / "broken.json")

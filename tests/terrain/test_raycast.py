@@ -159,3 +159,21 @@ def test_parallel_paths_across_a_wide_strip_see_the_same_ground(name):
     for offset in (-1.2, 0.7):
         path = Path2D(spec.path.waypoints_xy + np.array([0.0, offset]))
         assert_same_ground(profile_from_mesh(mesh, path), spec.profile)
+
+
+def test_round_trip_along_random_winding_paths():
+    # Corners anywhere, risers and slopes near them, strips up to 3 m wide: the centre line is
+    # always the profile (headings stay within +-80 deg of +x so the path never comes back).
+    rng = np.random.default_rng(17)
+    for _ in range(6):
+        want = GroundProfile(random_terrain(rng, length_m=float(rng.uniform(5.0, 9.0))))
+        heading, pts, length = 0.0, [np.zeros(2)], 0.0
+        while length < want.s_max_m:
+            heading = float(np.clip(heading + rng.uniform(-1.0, 1.0), -1.4, 1.4))
+            leg = rng.uniform(0.5, 2.0)
+            pts.append(pts[-1] + leg * np.array([np.cos(heading), np.sin(heading)]))
+            length += leg
+        path = Path2D(np.array(pts))
+        mesh = extrude_profile(want, path, width_m=float(rng.uniform(0.5, 3.0)))
+        got = profile_from_mesh(mesh, path, s_range_m=(want.s_min_m, want.s_max_m))
+        assert_same_ground(got, want)

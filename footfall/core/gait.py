@@ -62,12 +62,13 @@ class GaitParams:
     knee_midstance_rad: float = math.radians(8.0)      # stance knee at K1
     knee_standing_rad: float = math.radians(4.0)
     toe_off_ankle_rad: float = math.radians(-16.0)     # back ankle at K3 (toe-off: -15..-25)
-    roll_exponent: float = 2.0               # back-foot pitch ~ u**this over the push-off
-    heel_rise_t1: float = 0.4                # the stance heel rises over this last share of T1
-    unroll_fraction: float = 0.75            # the lifted foot is level again at this share of T3
+    roll_exponent: float = 1.0               # back-foot pitch ~ u**this over the push-off
+    heel_rise_t1: float = 1.0                # the stance heel rises over this last share of T1
+    unroll_fraction: float = 1.0            # the lifted foot is level again at this share of T3
     offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
     land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose
-    reach_margin_m: float = 0.002            # legs kept this much short of straight between keys
+    knee_lift_min_rad: float = math.radians(10.0)     # a lifting leg is hurried along its curve to keep this
+    reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
     lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)
 
     def __post_init__(self) -> None:

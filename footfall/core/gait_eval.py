@@ -51,8 +51,68 @@ def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray
     return np.maximum(lift, 0.0)
 
 
+def _swing_pose(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, params):
+    """Swing ankle at Bezier parameters ``b`` of rows ``r``: world (k, 3), yaw, pitch, sagittal (k, 2)."""
+    c = table.ctrl[r, leg]
+    v = 1.0 - b
+    bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
+           + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
+    g0 = _smooth(b / table.unroll_b[r, leg])
+    lb = table.land_b[r, leg]
+    g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
+    # The push-off offset (rolled ankle - Bezier start) fades over the first part of the
+    # swing: the foot keeps rising after toe-off instead of dropping back to the curve.
+    g_off = _smooth(b / params.offset_fade_b)
+    a_sz = bez + table.off0[r, leg] * (1.0 - g_off)[:, None] + table.off1[r, leg] * g1[:, None]
+    pl = table.pitch_ll[r, leg]
+    p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)      # provisional; evaluate() sets the final pitch
+    lift_s, land_s = table.lift_s[r, leg], table.land_s[r, leg]
+    span = land_s - lift_s
+    ok = np.abs(span) > 1e-9
+    lam = np.where(ok, np.clip((bez[:, 0] - lift_s) / np.where(ok, span, 1.0), 0.0, 1.0), b)
+    yl = table.yaw_ll[r, leg]
+    fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
+    base = table.lift_xy[r, leg] + lam[:, None] * (table.land_xy[r, leg] - table.lift_xy[r, leg])
+    f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
+    a3 = np.empty((len(r), 3))
+    a3[:, :2] = base + (a_sz[:, 0] - (lift_s + lam * span))[:, None] * f
+    a3[:, 2] = a_sz[:, 1]
+    return a3, fy, p, a_sz
+
+
+def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b01: np.ndarray,
+                   hips: np.ndarray, body: Body, params) -> np.ndarray:
+    """Keep the swing ankle within the leg's reach by re-timing it along its Bezier (its
+    collision-free path is kept): in terminal swing (T1) it waits until the hip comes near
+    enough, in initial swing (T3) it hurries ahead of a hip that would leave it behind; so the
+    pelvis is not pulled down for the swing leg's sake."""
+    # T1 may arrive straight (heel strike); a leg lifting off in T3 keeps its knee bent.
+    reach_t1 = body.leg_m - params.reach_margin_m
+    reach_t3 = float(np.sqrt(body.thigh_m**2 + body.shank_m**2
+                             + 2 * body.thigh_m * body.shank_m * np.cos(params.knee_lift_min_rad)))
+    a3, _, _, _ = _swing_pose(table, r, leg, b, params)
+    dist = np.linalg.norm(a3 - hips, axis=1)
+    out = b.copy()
+    for phase, late, reach in ((1, True, reach_t1), (3, False, reach_t3)):
+        # (the landing itself, b = 1, is never re-timed: the key pose K2 must be met)
+        rows = np.nonzero((dist > reach) & (table.phase[r] == phase) & (b < 1.0))[0]
+        if not len(rows):
+            continue
+        edge = b01[rows, 0] if late else b01[rows, 1]
+        edge = edge * edge * (3.0 - 2.0 * edge)
+        ok_side, bad_side = (edge, b[rows].copy()) if late else (edge, b[rows].copy())
+        for _ in range(12):
+            mid = 0.5 * (ok_side + bad_side)
+            a_mid, _, _, _ = _swing_pose(table, r[rows], leg, mid, params)
+            ok = np.linalg.norm(a_mid - hips[rows], axis=1) <= reach
+            ok_side = np.where(ok, mid, ok_side)
+            bad_side = np.where(ok, bad_side, mid)
+        out[rows] = ok_side
+    return out
+
+
 def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, profile: GroundProfile,
-          body: Body, params):
+          body: Body, params, hips: np.ndarray | None = None):
     """Per leg (n, 2): ankle xyz (n, 2, 3), foot yaw, foot pitch, planted flag."""
     n = len(seg)
     ankle = np.empty((n, 2, 3))
@@ -61,6 +121,7 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
     planted = np.zeros((n, 2), dtype=bool)
     swinging = np.zeros((n, 2), dtype=bool)
     sagittal = np.zeros((n, 2, 2))
+    swing_b = np.zeros((n, 2))
     h, toe_m = body.ankle_height_m, body.toe_m
     for leg in (0, 1):
         mode = table.mode[seg, leg]
@@ -71,8 +132,8 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
             # Push-off roll: pitch ~ progress ** roll_exponent, so the nearly straight back knee
             # (whose flexion goes as the square root of the leg's shortening) bends steadily.
             local = np.clip((u[fixed] - u0) / np.maximum(1.0 - u0, 1e-9), 0.0, 1.0)
-            progress = np.clip(table.roll_a[r, leg] + table.roll_b[r, leg] * local, 0.0, 1.0)
-            p = p0 + progress ** params.roll_exponent * (p1 - p0)
+            progress = local ** table.roll_exp[r, leg]
+            p = p0 + progress * (p1 - p0)
             dx, dz = rotate_sz(toe_m, -h, p)
             a_s = table.toe_sz[r, leg, 0] - dx
             fy = table.foot_yaw[r, leg]
@@ -85,39 +146,26 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
         if len(swing):
             r = seg[swing]
             b01 = table.b01[r, leg]
-            b = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
-            c = table.ctrl[r, leg]
-            v = 1.0 - b
-            bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
-                   + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
-            g0 = _smooth(b / table.unroll_b[r, leg])
-            lb = table.land_b[r, leg]
-            g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
-            # The push-off offset (rolled ankle - Bezier start) fades over the first part of the
-            # swing: the foot keeps rising after toe-off instead of dropping back to the curve.
-            g_off = _smooth(b / params.offset_fade_b)
-            a_sz = bez + table.off0[r, leg] * (1.0 - g_off)[:, None] + table.off1[r, leg] * g1[:, None]
-            pl = table.pitch_ll[r, leg]
-            p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)
-            lift_s, land_s = table.lift_s[r, leg], table.land_s[r, leg]
-            span = land_s - lift_s
-            lam = np.where(np.abs(span) > 1e-9, np.clip((bez[:, 0] - lift_s) / np.where(np.abs(span) > 1e-9, span, 1.0),
-                                                        0.0, 1.0), b)
-            yl = table.yaw_ll[r, leg]
-            fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
-            base = table.lift_xy[r, leg] + lam[:, None] * (table.land_xy[r, leg] - table.lift_xy[r, leg])
-            f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
-            ankle[swing, leg, :2] = base + (a_sz[:, 0] - (lift_s + lam * span))[:, None] * f
-            ankle[swing, leg, 2] = a_sz[:, 1]
+            # Swing time tau in [0, 1] over T3 + T1; the Bezier parameter eases out of lift-off
+            # and into the landing (smoothstep), so a nearly straight leg never has to fold or
+            # unfold at once (knee flexion changes as 1/sin(knee/2) times the leg's shortening).
+            tau = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
+            b = tau * tau * (3.0 - 2.0 * tau)
+            if hips is not None:
+                b = _reach_limited(table, r, leg, b, b01, hips[swing, leg], body, params)
+            a3, fy, p, a_sz = _swing_pose(table, r, leg, b, params)
+            ankle[swing, leg] = a3
             yaw[swing, leg], pitch[swing, leg] = fy, p
             swinging[swing, leg] = True
             sagittal[swing, leg] = a_sz
-    return ankle, yaw, pitch, planted, swinging, sagittal
+            swing_b[swing, leg] = b
+    return ankle, yaw, pitch, planted, swinging, sagittal, swing_b
 
 
-def _pelvis(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, *, path: Path2D, lowered: bool):
+def _pelvis(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, *, path: Path2D, body: Body, lowered: bool):
     th = table.th[seg, 0] + ue * (table.th[seg, 1] - table.th[seg, 0])
-    r = table.r[seg, 0] + ue * (table.r[seg, 1] - table.r[seg, 0])
+    knee = table.r[seg, 0] + ue * (table.r[seg, 1] - table.r[seg, 0])     # pivot leg's knee (rad)
+    r = np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee))
     s = table.pivot[seg, 0] + r * np.sin(th)
     z = table.pivot[seg, 1] + r * np.cos(th)
     if lowered:
@@ -149,9 +197,10 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
     u = np.tile(np.linspace(0.0, 1.0, k), m)
     seg = np.repeat(np.arange(m), k)
     ue = _ease(u, table.ease[seg])
-    pelvis, yaw = _pelvis(table, seg, ue, path=path, lowered=False)
-    ankle, _, _, _, _, _ = _feet(table, seg, ue, u, profile=profile, body=body, params=params)
-    deficit = _deficit_m(_hips(pelvis, yaw, 0.5 * body.hip_width_m), ankle,
+    pelvis, yaw = _pelvis(table, seg, ue, path=path, body=body, lowered=False)
+    hips = _hips(pelvis, yaw, 0.5 * body.hip_width_m)
+    ankle, _, _, _, _, _, _ = _feet(table, seg, ue, u, profile=profile, body=body, params=params, hips=hips)
+    deficit = _deficit_m(hips, ankle,
                          body.leg_m - params.reach_margin_m).max(axis=1).reshape(m, k)
     deficit = np.where(deficit > 0.0, deficit + 1e-4, 0.0)
     ue = ue.reshape(m, k)
@@ -176,9 +225,10 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
     seg = np.clip(np.searchsorted(table.t0, t, side="right") - 1, 0, len(table) - 1)
     u = np.clip((t - table.t0[seg]) / table.dur[seg], 0.0, 1.0)
     ue = _ease(u, table.ease[seg])
-    pelvis, pelvis_yaw = _pelvis(table, seg, ue, path=path, lowered=True)
-    ankle, foot_yaw, pitch, planted, swinging, sagittal = _feet(table, seg, ue, u, profile=profile, body=body, params=params)
+    pelvis, pelvis_yaw = _pelvis(table, seg, ue, path=path, body=body, lowered=True)
     hips = _hips(pelvis, pelvis_yaw, 0.5 * body.hip_width_m)
+    ankle, foot_yaw, pitch, planted, swinging, sagittal, swing_b = _feet(table, seg, ue, u, profile=profile, body=body,
+                                                                params=params, hips=hips)
     n = len(t)
     positions = np.empty((n, 11, 3))
     positions[:, 0] = pelvis
@@ -196,20 +246,30 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
                                       thigh_m=body.thigh_m, shank_m=body.shank_m)
         sw = np.nonzero(swinging[:, leg])[0]
         if len(sw):
-            # The swing foot keeps its ankle inside the joint range (the lifted foot levels out as
-            # the shank swings through), and its sole above the ground: it need not follow the
-            # planner's foot pose exactly (push-off roll, landing blend), so lift where needed.
-            shank = hip_rad[sw] - knee_rad[sw]
+            # The swing foot goes from its toe-off pitch to a neutral ankle over the first part of
+            # the swing, then levels onto its landing pitch; always inside the joint
+            # range.  It need not follow the planner's foot pose exactly (push-off roll, landing
+            # blend), so the ankle is lifted where the sole would touch the ground.
+            r, b = seg[sw], swing_b[sw, leg]
+            g0 = _smooth(b / table.unroll_b[r, leg])
+            lb = table.land_b[r, leg]
+            g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
             margin = np.radians(1.0)
-            p = np.clip(pitch[sw, leg], shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
-            pitch[sw, leg] = p
-            a_sz = sagittal[sw, leg]
-            hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
-            tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
-            lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
-                                np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
-            if (lift > 0).any():
+            for _ in range(2):
+                shank = hip_rad[sw] - knee_rad[sw]
+                want = (1.0 - g0) * table.pitch_ll[r, leg, 0] + g0 * shank     # toe-off pitch -> neutral ankle
+                p = (1.0 - g1) * want + g1 * table.pitch_ll[r, leg, 1]
+                p = np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
+                pitch[sw, leg] = p
+                a_sz = sagittal[sw, leg]
+                hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
+                tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+                lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
+                                    np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
+                if not (lift > 0).any():
+                    break
                 ankle[sw, leg, 2] += lift
+                sagittal[sw, leg, 1] += lift
                 d = ankle[:, leg] - hips[:, leg]
                 alpha = np.arctan2(d_l, -d[:, 2])
                 d_n = np.hypot(d_l, d[:, 2])

@@ -70,9 +70,9 @@ class PhaseTable:
     """Rows = phases in time order; columns are arrays (m, ...).  See the module docstring."""
 
     COLUMNS = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower",
-               "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_a", "roll_b",
+               "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp",
                "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1",
-               "pitch_ll", "unroll_b", "land_b")
+               "pitch_ll", "unroll_b", "land_b", "ankle_off")
 
     def __init__(self, rows: list[dict], *, horizon_s: float, end_s: float,
                  lift_off_s: list[float], final_start_s: list[float], k1_s: list[float]) -> None:
@@ -104,38 +104,45 @@ class PhaseTable:
         return self._k1_s[index] if index < len(self._k1_s) else float("inf")
 
 
-def _fixed_leg(place: Placement, body: Body, *, pitch1: float | None = None, roll_u0: float = 0.0,
-               roll_ab: tuple[float, float] = (0.0, 1.0)) -> dict:
-    """A foot on the ground: flat, or rolling about its toe tip toward ``pitch1`` (push-off).
-
-    The roll's progress is ``roll_a + roll_b * (u - roll_u0) / (1 - roll_u0)`` (clipped), so
-    one push-off can span the end of T1 and the whole of T2.
-    """
+def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pitch1: float | None = None,
+               roll_u0: float = 0.0, roll_exp: float = 1.0) -> dict:
+    """A foot on the ground: flat, or rolling about its toe tip from ``pitch0`` to ``pitch1``
+    (push-off) as ``((u - roll_u0) / (1 - roll_u0)) ** roll_exp``."""
     toe = place.toe_sz(body)
     return {"mode": FIXED, "place_s": place.s, "place_xy": place.xy, "foot_yaw": place.yaw, "toe_sz": toe,
-            "pitch0": place.pitch, "pitch1": place.pitch if pitch1 is None else pitch1, "roll_u0": roll_u0,
-            "roll_a": roll_ab[0], "roll_b": roll_ab[1]}
+            "pitch0": place.pitch if pitch0 is None else pitch0, "pitch1": place.pitch if pitch1 is None else pitch1,
+            "roll_u0": roll_u0, "roll_exp": roll_exp}
 
 
 def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[float, float], *,
-               off0: np.ndarray, pitch_off: float, unroll_b: float, body: Body, params) -> dict:
+               off0: np.ndarray, pitch_off: float, ankle_off: float, unroll_b: float, body: Body, params) -> dict:
     return {"mode": SWING, "ctrl": ctrl, "b01": b01, "lift_s": ctrl[0, 0], "land_s": ctrl[3, 0],
             "lift_xy": lift.xy, "land_xy": land.xy, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
             "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch),
-            "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start}
+            "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start, "ankle_off": ankle_off}
 
 
 _LEG_DEFAULTS = {"mode": FIXED, "place_s": 0.0, "place_xy": np.zeros(2), "foot_yaw": 0.0, "toe_sz": np.zeros(2),
-                 "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_a": 0.0, "roll_b": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
+                 "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_exp": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
                  "lift_s": 0.0, "land_s": 0.0, "lift_xy": np.zeros(2), "land_xy": np.zeros(2),
                  "yaw_ll": (0.0, 0.0), "off0": np.zeros(2), "off1": np.zeros(2), "pitch_ll": (0.0, 0.0),
-                 "unroll_b": 1.0, "land_b": 0.5}
+                 "unroll_b": 1.0, "land_b": 0.5, "ankle_off": 0.0}
 _LEG_KEYS = tuple(_LEG_DEFAULTS)
 
 
+def knee_for_reach_rad(r: float, body: Body) -> float:
+    """Knee flexion (rad) that puts the ankle ``r`` from the hip (law of cosines)."""
+    l1, l2 = body.thigh_m, body.shank_m
+    c = (r * r - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
 def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndarray, k0: np.ndarray,
-         k1: np.ndarray, yaw: tuple[float, float], legs: dict[int, dict]) -> dict:
-    r0, r1 = np.hypot(*(k0 - pivot)), np.hypot(*(k1 - pivot))
+         k1: np.ndarray, yaw: tuple[float, float], legs: dict[int, dict], body: Body) -> dict:
+    # The pivot leg's length is interpolated through its knee angle, not linearly: near a
+    # straight knee a linear length change would snap the knee (flexion ~ sqrt of shortening).
+    r0 = knee_for_reach_rad(float(np.hypot(*(k0 - pivot))), body)
+    r1 = knee_for_reach_rad(float(np.hypot(*(k1 - pivot))), body)
     th0 = np.arctan2(k0[0] - pivot[0], k0[1] - pivot[1])
     th1 = np.arctan2(k1[0] - pivot[0], k1[1] - pivot[1])
     row = {"t0": t0, "dur": dur, "ease": ease, "phase": phase, "step": step, "pivot": pivot,
@@ -148,23 +155,55 @@ def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndar
 def _toe_off(pelvis: np.ndarray, back: Placement, body: Body, params, reach: float):
     """Roll the back foot about its toe until its ankle angle reaches the target (K3).
 
-    Returns the pelvis (maybe lowered so the back leg reaches), the foot pitch and the ankle.
+    Every candidate pitch lowers the pelvis as far as its ankle needs to be reached; the choice
+    minimises the ankle-angle error plus the lowering (5 rad per metre).  Returns the pelvis,
+    the foot pitch and the ankle (s, z).
     """
     toe = back.toe_sz(body)
     pitch = back.pitch + _ROLL_GRID
     dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
     ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
-    dist = np.hypot(ankle[:, 0] - pelvis[0], pelvis[1] - ankle[:, 1])
-    ok = dist <= reach
-    if not ok.any():
-        j = int(np.argmin(dist))
-        pelvis = np.array([pelvis[0], _height_for(ankle[j], pelvis[0], reach)])
-        return pelvis, float(pitch[j]), ankle[j]
-    hip, knee, _ = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    ankle_angle = pitch - (hip - knee)
-    err = np.where(ok, np.abs(ankle_angle - params.toe_off_ankle_rad), np.inf)
-    j = int(np.argmin(err))
-    return pelvis, float(pitch[j]), ankle[j]
+    ds = np.minimum(np.abs(ankle[:, 0] - pelvis[0]), reach)
+    z = np.minimum(pelvis[1], ankle[:, 1] + np.sqrt(reach * reach - ds * ds))
+    hips = np.stack([np.full(len(z), pelvis[0]), z], axis=-1)
+    hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    angle = pitch - (hip - knee)
+    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (pelvis[1] - z)
+    cost = np.where((angle < body.ankle_min_rad + 0.05) | (hip < body.hip_min_rad + 0.05), cost + 10.0, cost)
+    j = int(np.argmin(cost))
+    return np.array([pelvis[0], z[j]]), float(pitch[j]), ankle[j], float(angle[j])
+
+
+def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: Placement, body: Body,
+                     params) -> float:
+    """Share of T1 after which the stance heel starts to rise: the default, or earlier where the
+    flat foot would pass ``ankle_max - 3 deg`` as the pelvis goes over it (long strides)."""
+    u = np.linspace(0.0, 1.0, 21)
+    r0, r1 = np.hypot(*(k1 - a_st)), np.hypot(*(k2 - a_st))
+    th0 = np.arctan2(k1[0] - a_st[0], k1[1] - a_st[1])
+    th1 = np.arctan2(k2[0] - a_st[0], k2[1] - a_st[1])
+    r, th = r0 + u * (r1 - r0), th0 + u * (th1 - th0)
+    hips = np.stack([a_st[0] + r * np.sin(th), a_st[1] + r * np.cos(th)], axis=-1)
+    hip, knee, _ = leg_ik(hips, np.broadcast_to(a_st, hips.shape), thigh_m=body.thigh_m, shank_m=body.shank_m)
+    over = stance.pitch - (hip - knee) > body.ankle_max_rad - np.radians(6.0)
+    start = 1.0 - params.heel_rise_t1
+    if over.any():
+        start = min(start, max(0.0, float(u[int(np.argmax(over))]) - 0.15))
+    return start
+
+
+def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, pitch3: float) -> float:
+    """Back-foot pitch at K2: a share of the push-off roll, more if the ankle would pass its
+    dorsiflexion limit (long strides lift the heel sooner; reconstruction §9)."""
+    share = params.heel_rise_t1 * params.timing.flat.t1
+    nominal = back.pitch + (share / (share + params.timing.flat.t2)) ** params.roll_exponent * (pitch3 - back.pitch)
+    toe = back.toe_sz(body)
+    pitch = back.pitch + _ROLL_GRID
+    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+    ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
+    hip, knee, ok = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(4.0)) & (pitch <= nominal + 1e-12)
+    return float(pitch[int(np.argmax(fine))]) if fine.any() else nominal
 
 
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
@@ -195,7 +234,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         legs = {1: _fixed_leg(places[0], body), -1: _fixed_leg(places[1], body)}
         yaw = 0.5 * (places[0].yaw + places[1].yaw)
         rows.append(_row(0.0, params.step_time_s, EASE_LINEAR, 2, 0, places[0].ankle_sz(body), stand, stand,
-                         (yaw, yaw), legs))
+                         (yaw, yaw), legs, body=body))
         end = params.step_time_s
         return PhaseTable(rows, horizon_s=end if complete else 0.0, end_s=end, lift_off_s=[], final_start_s=[],
                           k1_s=[])
@@ -207,9 +246,11 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     k3[1] = min(_height_for(c0.ankle_sz(body), k3[0], d_stand), _height_for(a0.ankle_sz(body), k3[0], d_stand))
     yaw_prev = 0.5 * (a0.yaw + c0.yaw)
     rows.append(_row(t, params.start_time_s, EASE_SMOOTH, 2, 0, c0.ankle_sz(body), stand, k3,
-                     (yaw_prev, yaw_prev), {first_side: _fixed_leg(a0, body), -first_side: _fixed_leg(c0, body)}))
+                     (yaw_prev, yaw_prev), {first_side: _fixed_leg(a0, body), -first_side: _fixed_leg(c0, body)}, body=body))
     t += params.start_time_s
     roll_pitch, roll_ankle = a0.pitch, a0.ankle_sz(body)
+    hip0, knee0, _ = leg_ik(k3, roll_ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    roll_angle = float(a0.pitch - (hip0 - knee0))
 
     for i, step in enumerate(steps):
         side = side_all[2 + i]
@@ -222,7 +263,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         k2 = np.array([a_st[0] + min(params.heel_strike_fraction * length, params.back_offset_max_leg * body.leg_m), 0.0])
         k2[1] = min(_height_for(b_land, k2[0], d_hs), _height_for(a_st, k2[0], d_hs))
         # K1: mid-swing, the pelvis between K3 and K2 in proportion to time.
-        b_k1 = t3 / (t3 + t1)
+        tau_k1 = t3 / (t3 + t1)
+        b_k1 = tau_k1 * tau_k1 * (3.0 - 2.0 * tau_k1)
         k1 = np.array([k3[0] + b_k1 * (k2[0] - k3[0]), 0.0])
         k1[1] = _height_for(a_st, k1[0], d_mid)
         swing_k1 = _bezier(ctrl, b_k1)
@@ -230,6 +272,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         yaw_k1 = 0.5 * (stance.yaw + 0.5 * (lift.yaw + land.yaw))
         yaw_k2 = 0.5 * (stance.yaw + land.yaw)
         swing = dict(lift=lift, land=land, ctrl=ctrl, off0=roll_ankle - ctrl[0], pitch_off=roll_pitch,
+                     ankle_off=roll_angle,
                      unroll_b=params.unroll_fraction * b_k1, body=body, params=params)
         more = i + 1 < len(steps)
         if more:
@@ -238,35 +281,35 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             # other heel strikes) and ends at K3, pitch ~ progress ** roll_exponent.
             k3_next = np.array([a_st[0] + max(params.toe_off_fraction * length, k2[0] - a_st[0]), 0.0])
             k3_next[1] = _height_for(b_land, k3_next[0], d_load)
-            k3_next, pitch3, ankle3 = _toe_off(k3_next, stance, body, params, d_max)
-            tau1 = params.heel_rise_t1 * t1
-            tau = tau1 + t2
-            stance_t1 = _fixed_leg(stance, body, pitch1=pitch3, roll_u0=1.0 - params.heel_rise_t1,
-                                   roll_ab=(0.0, tau1 / tau))
-            stance_t2 = _fixed_leg(stance, body, pitch1=pitch3, roll_u0=0.0, roll_ab=(tau1 / tau, t2 / tau))
+            k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
+            pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
+            stance_t1 = _fixed_leg(stance, body, pitch1=pitch2,
+                                   roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params),
+                                   roll_exp=params.roll_exponent)
+            stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3)
         else:
             stance_t1 = _fixed_leg(stance, body)
         lift_off_s.append(t)
         rows.append(_row(t, t3, EASE_LINEAR, 3, i, a_st, k3, k1, (yaw_prev, yaw_k1),
-                         {side: _swing_leg(b01=(0.0, b_k1), **swing), -side: _fixed_leg(stance, body)}))
+                         {side: _swing_leg(b01=(0.0, tau_k1), **swing), -side: _fixed_leg(stance, body)}, body=body))
         t += t3
         k1_s.append(t)
         rows.append(_row(t, t1, EASE_LINEAR, 1, i, a_st, k1, k2, (yaw_k1, yaw_k2),
-                         {side: _swing_leg(b01=(b_k1, 1.0), **swing), -side: stance_t1}))
+                         {side: _swing_leg(b01=(tau_k1, 1.0), **swing), -side: stance_t1}, body=body))
         t += t1
         current[side] = land
         final_start_s.append(t)
         if more:
             rows.append(_row(t, t2, EASE_LINEAR, 2, i, b_land, k2, k3_next, (yaw_k2, yaw_k2),
-                             {side: _fixed_leg(land, body), -side: stance_t2}))
+                             {side: _fixed_leg(land, body), -side: stance_t2}, body=body))
             t += t2
             yaw_prev = yaw_k2
-            k3, roll_pitch, roll_ankle = k3_next, pitch3, ankle3
+            k3, roll_pitch, roll_ankle, roll_angle = k3_next, pitch3, ankle3, angle3
         elif complete:
             end_pose = _standing(land, stance, body, d_stand)
             yaw_end = 0.5 * (land.yaw + stance.yaw)
             rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
-                             {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body)}))
+                             {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body)}, body=body))
             t += t2 + t3
     horizon = t if complete else k1_s[-1]
     return PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,

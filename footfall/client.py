@@ -31,6 +31,7 @@ from footfall.errors import FootfallError, MessageError
 from footfall.msg import DiagnosticMsg, FootstepPlanMsg, GroundProfileMsg, JointFrameMsg, PathRequestMsg
 
 DONE_FIELD = "done"           # nodes/gait_generator.py: the walk has been streamed completely
+INVARIANTS_FIELD = "invariants"   # ... a frame broke a motion invariant (reported, not raised)
 _TOPICS = {"terrain/profile": GroundProfileMsg, "planner/footsteps": FootstepPlanMsg,
            "gait/frames": JointFrameMsg, "diagnostics": DiagnosticMsg}
 
@@ -52,6 +53,7 @@ class _Agent:
         self.frames: collections.deque[JointFrameMsg] = collections.deque()
         self.done = 0                                   # walks streamed completely
         self.errors: list[str] = []
+        self.violations: list[str] = []                 # motion-checker reports from the gait
 
 
 class Client:
@@ -119,6 +121,8 @@ class Client:
             elif raw.topic == "diagnostics" and agent:
                 if msg.field == DONE_FIELD and msg.topic == "gait/frames":
                     state.done += 1
+                elif msg.field == INVARIANTS_FIELD:
+                    state.violations.append(msg.reason)
                 elif msg.level == "error":
                     state.errors.append(f"{msg.node}: {msg.reason}")
 
@@ -139,6 +143,11 @@ class Walk:
         self.client, self.agent, self.request_id = client, agent, request_id
         self.waypoints_xy = waypoints_xy
         self._walks_before = walks_before
+
+    @property
+    def violations(self) -> list[str]:
+        """Motion invariant violations the gait generator reported for this agent (should be [])."""
+        return list(self._state.violations)
 
     @property
     def _state(self) -> _Agent:

@@ -1,0 +1,188 @@
+"""The pipeline as real processes through the real launcher (issue 5's acceptance tests).
+
+Each test starts ``footfall launch`` on fresh loopback ports, talks to it over the bus with
+footfall.client / footfall.bus, and stops it with SIGTERM (exit code 0 asserted).  The gait runs
+at rate 0 (as fast as possible) except where pacing is what is tested.
+"""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from footfall.bus.client import Bus
+from footfall.client import Client, WalkError
+from footfall.core.gait import GaitParams, generate_frames
+from footfall.core.motion_check import check_motion
+from footfall.core.plan import PlannerConfig
+from footfall.core.walk import place_on_path, plan_walk
+from footfall.io.body import load_body
+from footfall.launch.testing import LaunchRun
+from footfall.msg import (FootstepPlanMsg, GroundProfileMsg, HeartbeatMsg, HumanoidModelMsg, SkeletonMsg,
+                          TerrainMeshMsg)
+from footfall.terrain.spec import load_terrain, scenario_names
+
+pytestmark = pytest.mark.integration
+
+FEASIBLE = [n for n in scenario_names() if n not in ("wall_60cm", "gap_wide")]
+
+
+def offline_frames(name: str):
+    spec = load_terrain(name)
+    body = load_body(None)
+    plan = plan_walk(spec.profile, body, PlannerConfig(), start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m)
+    plan = place_on_path(plan, spec.path, hip_width_m=body.hip_width_m)
+    return spec, body, plan, generate_frames(plan, spec.profile, spec.path, body, params=GaitParams())
+
+
+def step_runs(indices):
+    return [k for i, k in enumerate(indices) if i == 0 or k != indices[i - 1]]
+
+
+@pytest.mark.parametrize("scenario", FEASIBLE)
+def test_headless_frames_equal_the_offline_plan(pipeline, scenario):
+    spec, body, plan, want = offline_frames(scenario)
+    with pipeline("launch/headless.yaml", f"terrain:={scenario}", "agents:=0", "rate:=0") as (run, pub, sub):
+        with Client(broker_pub=pub, broker_sub=sub) as client:
+            walk = client.walk("w", spec.path.waypoints_xy, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m)
+            got_plan = walk.plan(timeout_s=60)
+            frames = list(walk.frames(timeout_s=30))
+        run.terminate()
+        assert run.wait() == 0
+    assert got_plan.status == "complete" and len(got_plan.steps) == len(plan.steps)
+    assert [s.s_m for s in got_plan.steps] == [s.s_m for s in plan.steps]
+    assert len(frames) == len(want)
+    assert [f.step_index for f in frames] == want.step_index.tolist()
+    assert np.abs(np.array([f.joint_angles_rad for f in frames]) - want.angles_rad).max() <= 1e-9
+    assert check_motion(want, spec.profile, spec.path, body) == []
+
+
+@pytest.mark.parametrize("scenario", ["wall_60cm", "gap_wide"])
+def test_infeasible_scenarios_end_with_a_clear_status(pipeline, scenario):
+    spec = load_terrain(scenario)
+    with pipeline("launch/headless.yaml", f"terrain:={scenario}", "agents:=0", "rate:=0") as (run, pub, sub):
+        with Client(broker_pub=pub, broker_sub=sub) as client:
+            walk = client.walk("w", spec.path.waypoints_xy, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m)
+            plan = walk.plan(timeout_s=60)
+            frames = list(walk.frames(timeout_s=30))
+    assert plan.status == "infeasible" and plan.reason and plan.reached_s_m < spec.goal_s_m
+    assert frames and frames[-1].step_index == len(plan.steps) - 1
+
+
+def test_a_late_joiner_gets_terrain_profile_plan_model_and_skeleton(pipeline):
+    with pipeline("launch/headless.yaml", "terrain:=flat", "rate:=0") as (run, pub, sub):
+        run.wait_for(r"walk streamed", timeout_s=60)
+        with Bus(pub_addr=pub, sub_addr=sub) as bus:
+            want = {"terrain/mesh": TerrainMeshMsg, "terrain/profile": GroundProfileMsg,
+                    "planner/footsteps": FootstepPlanMsg, "gait/skeleton": SkeletonMsg,
+                    "humanoid/model": HumanoidModelMsg}
+            for topic, cls in want.items():
+                bus.subscribe(topic, cls)
+            bus.wait_ready(10)
+            got = {}
+            while len(got) < len(want):
+                m = bus.recv(timeout_s=10)
+                assert m is not None, f"late joiner got only {sorted(got)}"
+                got[m.topic] = m
+        run.terminate()
+        assert run.wait() == 0
+    assert got["planner/footsteps"].msg.status == "complete" and got["planner/footsteps"].raw.replay
+    assert got["terrain/profile"].msg.header.agent == "a0"
+    assert len(got["gait/skeleton"].msg.joint_names) == 7
+
+
+def test_replanning_mid_walk_keeps_the_stream_continuous(pipeline):
+    with pipeline("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=3") as (run, pub, sub):
+        with Client(broker_pub=pub, broker_sub=sub) as client:
+            walk = client.walk("r", [[0.0, 0.0], [7.5, 0.0]])
+            first_plan = walk.plan(timeout_s=60)
+            frames = []
+            it = walk.frames(timeout_s=30)
+            for f in it:
+                frames.append(f)
+                if f.step_index >= 2:
+                    break
+            new = walk.reroute([[5.0, 0.0]])         # the walked part, then a shorter way
+            new_plan = new.plan(timeout_s=60)
+            frames += list(it)
+    assert new_plan.revision == 1 and new_plan.status == "complete"
+    assert new_plan.steps[-1].s_m < first_plan.steps[-1].s_m
+    t = np.array([f.t_s for f in frames])
+    assert np.allclose(np.diff(t), 1 / 60)
+    runs = step_runs([f.step_index for f in frames])
+    assert runs == list(range(-1, len(new_plan.steps))) or runs == list(range(len(new_plan.steps)))
+    pos = np.array([f.points_m for f in frames])
+    # no jump: no point moves more than 15 cm in a 1/60 s frame (9 m/s; a swinging toe peaks near 5)
+    assert np.linalg.norm(np.diff(pos, axis=0), axis=-1).max() < 0.15
+
+
+def test_kill_9_of_the_planner_mid_walk_with_respawn_the_walk_completes(pipeline):
+    with pipeline("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=3") as (run, pub, sub):
+        with Bus(pub_addr=pub, sub_addr=sub) as hb, Client(broker_pub=pub, broker_sub=sub) as client:
+            hb.subscribe("heartbeat", HeartbeatMsg)
+            hb.wait_ready(10)
+            walk = client.walk("k", [[0.0, 0.0], [8.0, 0.0]])
+            plan = walk.plan(timeout_s=60)
+            pid = None
+            while pid is None:
+                m = hb.recv(timeout_s=5)
+                assert m is not None, "no heartbeat from the planner"
+                if m.msg.node == "footstep_planner":
+                    pid = m.msg.pid
+            frames = []
+            for f in walk.frames(timeout_s=30):
+                frames.append(f)
+                if len(frames) == 30:
+                    os.kill(pid, signal.SIGKILL)
+            run.wait_for(r"footstep_planner exited \(signal 9\); respawning")
+            run.wait_for(r"respawning footstep_planner")
+        run.terminate()
+        assert run.wait() == 0
+    runs = step_runs([f.step_index for f in frames])
+    assert sorted(set(runs)) == runs and runs[-1] == len(plan.steps) - 1
+    assert set(range(len(plan.steps))) <= set(runs)
+
+
+def test_a_path_off_the_terrain_is_an_error_of_that_walk_only(pipeline):
+    with pipeline("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=0") as (run, pub, sub):
+        with Client(broker_pub=pub, broker_sub=sub) as client:
+            bad = client.walk("lost", [[0.0, 0.0], [0.0, 50.0]])
+            with pytest.raises(WalkError, match="leaves the terrain"):
+                bad.plan(timeout_s=30)
+            good = client.walk("fine", [[0.0, 0.0], [4.0, 0.0]])
+            assert good.plan(timeout_s=60).status == "complete"
+
+
+def test_crowd_of_20_agents_two_planner_shards_every_walk_complete_and_valid():
+    from footfall.launch.testing import free_broker
+    pub, sub = free_broker()
+    with LaunchRun("launch/crowd.yaml", "terrain:=flat", "rate:=0", "--exit-when-done", "--summary",
+                   "--timeout-s", "150", "--broker-pub", pub, "--broker-sub", sub) as run:
+        assert run.wait(180) == 0
+        out = run.output()
+    assert "total: 20 agents" in out and "invariant violations: 0" in out
+    lines = [line for line in out.splitlines() if line.startswith("  agent a")]
+    assert len(lines) == 20 and all(": complete," in line and "walk streamed" in line for line in lines)
+    # both shards planned some of the agents
+    assert "[planner_0]" in out and "[planner_1]" in out
+    assert out.count("complete, ") >= 20
+
+
+@pytest.mark.parametrize("text, message", [
+    ("nodes:\n  - name: t\n    node: terrain\n    parms: {}\n", r"t.yaml:4: nodes\[0\].parms: unknown key \(did you mean 'params'\?\)"),
+    ("nodes:\n  - name: t\n    node: terain\n", r"t.yaml:2: t.node: unknown node 'terain'"),
+    ("nodes:\n  - name: g\n    node: gait_generator\n  - name: fake\n    exec: [x]\n"
+     "    publishes: {planner/footsteps: JointFrame, terrain/profile: GroundProfile}\n",
+     r"t.yaml:2: g subscribes to planner/footsteps as FootstepPlan, but fake \(.*t.yaml:6\) publishes JointFrame"),
+    ("nodes:\n  - name: g\n    node: gait_generator\n    params: {rate: fast}\n", r"t.yaml:4: g.params.rate: expected a number"),
+])
+def test_a_bad_launch_file_fails_before_any_process_starts(tmp_path, text, message):
+    import re
+    f = tmp_path / "t.yaml"
+    f.write_text(text)
+    with LaunchRun(f) as run:
+        assert run.wait(30) == 2
+        out = run.output()
+    assert re.search(message, out), out
+    assert "[broker]" not in out and "[launch]" not in out and "Traceback" not in out

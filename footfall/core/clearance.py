@@ -94,8 +94,12 @@ class GroundQuery:
 
     def clearance_m(self, a_sz: np.ndarray, b_sz: np.ndarray, dilation_m: np.ndarray) -> np.ndarray:
         """Exact clearance of segments a-b, (k, 2) each, metres; negative inside the solid."""
+        return self.clearance_split(a_sz[:, 0], a_sz[:, 1], b_sz[:, 0], b_sz[:, 1], dilation_m)
+
+    def clearance_split(self, a_s: np.ndarray, a_z: np.ndarray, b_s: np.ndarray, b_z: np.ndarray,
+                        dilation_m: np.ndarray) -> np.ndarray:
+        """``clearance_m`` with the coordinates as four (k,) arrays."""
         sv, zv = self.sv, self.zv
-        a_s, a_z, b_s, b_z = a_sz[:, 0], a_sz[:, 1], b_sz[:, 0], b_sz[:, 1]
         lo, hi = np.minimum(a_s, b_s), np.maximum(a_s, b_s)
         ds = b_s - a_s
         steep = np.abs(ds) < 1e-12

@@ -7,7 +7,7 @@ summit, each colliding half moves its control point a fixed distance from M towa
 intersection points (up and outward), the other half's point rising by the same height when
 only one half collides, until the swing is clear or a control point leaves the legal region.
 
-What is checked at every sample ``t`` (and between samples, see ``swing_collides``):
+What is checked at every sample ``t`` and between samples (``_collisions``):
 
 * the sole: the heel-to-toe segment ``ankle_height_m`` below the ankle, pitched by the foot
   pitch, which goes linearly in t from the lift-off ground slope to the landing ground slope;
@@ -29,7 +29,6 @@ import numpy as np
 
 from footfall.core.body import Body
 from footfall.core.clearance import GroundQuery
-from footfall.core.ik import leg_ik
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -89,10 +88,13 @@ class SwingResult:
 
 def bezier_sz(control_points_sz: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Points of cubic Beziers: control points (n, 4, 2), t (T,) in [0, 1] -> (n, T, 2) metres."""
-    t = np.asarray(t, dtype=np.float64)
-    u = 1.0 - t
-    basis = np.stack([u**3, 3 * u * u * t, 3 * u * t * t, t**3], axis=-1)   # (T, 4)
+    basis = _bernstein(np.asarray(t, dtype=np.float64))
     return np.einsum("tk,nkj->ntj", basis, control_points_sz)
+
+
+def _bernstein(t: np.ndarray) -> np.ndarray:
+    u = 1.0 - t
+    return np.stack([u**3, 3 * u * u * t, 3 * u * t * t, t**3], axis=-1)   # (T, 4)
 
 
 def initial_control_points_sz(p0_sz: np.ndarray, p3_sz: np.ndarray, *, spread_fraction: float,
@@ -105,60 +107,6 @@ def initial_control_points_sz(p0_sz: np.ndarray, p3_sz: np.ndarray, *, spread_fr
     return np.stack([p0_sz, p1, p2, p3_sz], axis=1)
 
 
-def swing_hip_sz(hip_knots_sz: np.ndarray, ankle_sz: np.ndarray, k1_s_m: np.ndarray) -> np.ndarray:
-    """Hip along the swing, driven by the swing ankle's arc-length progress: (n, T, 2).
-
-    ``hip_knots_sz`` (n, 3, 2): pelvis at K0, K1, K2; ``ankle_sz`` (n, T, 2): the ankle path
-    from lift-off (first) to landing (last); ``k1_s_m`` (n,): the stance ankle's s.  The hip
-    moves linearly from K0 to K1 while the ankle travels from lift-off to where it first passes
-    ``k1_s_m`` (K1 by definition), then from K1 to K2.  Arc length (not s) drives it so that an
-    ankle lifting straight up out of a tread lifts the pelvis too (stairs, §5.1).
-    """
-    seg = np.linalg.norm(np.diff(ankle_sz, axis=1), axis=-1)
-    arc = np.concatenate([np.zeros((len(ankle_sz), 1)), np.cumsum(seg, axis=1)], axis=1)
-    total = np.maximum(arc[:, -1:], 1e-12)
-    progress = arc / total                                               # (n, T), 0 .. 1
-    s = ankle_sz[..., 0]
-    k1 = k1_s_m[:, None]
-    passed = s >= k1 - 1e-12
-    first = np.argmax(passed, axis=1)                                    # first sample past K1
-    rows = np.arange(len(s))
-    prev = np.maximum(first - 1, 0)
-    s_a, s_b = s[rows, prev], s[rows, first]
-    w = np.clip((k1[:, 0] - s_a) / np.where(s_b - s_a > 1e-12, s_b - s_a, 1.0), 0.0, 1.0)
-    p1 = np.where(first > 0, progress[rows, prev] + w * (progress[rows, first] - progress[rows, prev]), 0.0)
-    p1 = np.where(passed.any(axis=1), p1, 1.0)[:, None]
-    w1 = np.clip(progress / np.where(p1 > 1e-12, p1, 1.0), 0.0, 1.0)
-    w2 = np.clip((progress - p1) / np.where(1.0 - p1 > 1e-12, 1.0 - p1, 1.0), 0.0, 1.0)
-    a = hip_knots_sz[:, None, 0]
-    b = hip_knots_sz[:, None, 1]
-    c = hip_knots_sz[:, None, 2]
-    return np.where((progress <= p1)[..., None], a + w1[..., None] * (b - a), b + w2[..., None] * (c - b))
-
-
-def swing_pose_sz(control_points_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch_rad: np.ndarray,
-                  k1_s_m: np.ndarray, t: np.ndarray, *, body: Body):
-    """Poses along the swing at parameters ``t`` (T,), end points included when t holds 0 and 1.
-
-    ``hip_knots_sz``: (n, 3, 2) pelvis at K0, K1, K2; ``k1_s_m``: (n,) the stance ankle's s;
-    ``pitch_rad``: (n, 2) foot pitch at lift-off and landing.  Returns ``(ankle, heel, toe, knee,
-    hip)`` each (n, T, 2) and ``(hip_rad, knee_rad, reachable)`` each (n, T).  The sole points
-    are ``ankle_height_m`` vertically below the ankle at the heel/toe horizontal offsets, sheared
-    by the pitch (the same convention as a planted foot: the sole spans s - heel .. s + toe).
-    """
-    t = np.asarray(t, dtype=np.float64)
-    ankle = bezier_sz(control_points_sz, t)
-    pitch = pitch_rad[:, None, 0] + t[None, :] * (pitch_rad[:, None, 1] - pitch_rad[:, None, 0])
-    heel, toe = sole_points_sz(ankle, pitch, body=body)
-    ends = bezier_sz(control_points_sz, np.array([0.0, 1.0]))
-    hip = swing_hip_sz(hip_knots_sz, np.concatenate([ends[:, :1], ankle, ends[:, 1:]], axis=1),
-                       k1_s_m)[:, 1:-1]
-    hip_rad, knee_rad, reachable = leg_ik(hip, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    shank_angle = hip_rad - knee_rad
-    knee = ankle - body.shank_m * np.stack([np.sin(shank_angle), -np.cos(shank_angle)], axis=-1)
-    return (ankle, heel, toe, knee, hip), (hip_rad, knee_rad, reachable)
-
-
 def sole_points_sz(ankle_sz: np.ndarray, pitch_rad: np.ndarray, *, body: Body):
     """Heel and toe (..., 2) of a foot whose ankle is at ``ankle_sz`` (..., 2), sole pitched ``pitch_rad``."""
     tan_p = np.tan(pitch_rad)
@@ -168,30 +116,145 @@ def sole_points_sz(ankle_sz: np.ndarray, pitch_rad: np.ndarray, *, body: Body):
     return heel, toe
 
 
-def swing_collides(poses, *, ground: GroundQuery, margin_m: np.ndarray, dilation_m: np.ndarray) -> np.ndarray:
-    """Which interior samples collide: sole, shank, or the heel/toe paths to their neighbours.
+class _Poses:
+    """Swing poses at T parameters, coordinates split into (n, T) arrays (fewer copies than (n, T, 2))."""
 
-    ``poses`` from ``swing_pose_sz`` at T + 2 parameters, lift-off first and landing last;
-    ``margin_m``, ``dilation_m``: (T + 2,) vertical margin and sideways dilation at each.
-    Returns (n, T) bool for the T interior samples.  The planted end poses are the support
-    test's business, but the paths from lift-off and into the landing are checked here: the
-    heel and toe paths close the swept sole between consecutive poses (ground inside the swept
-    quadrilateral would have to cross one of its four edges, since the ground is solid below).
+    __slots__ = ("ankle_s", "ankle_z", "heel_s", "heel_z", "toe_s", "toe_z", "knee_s", "knee_z",
+                 "hip_s", "hip_z", "hip_rad", "knee_rad", "reachable")
+
+
+def _poses(cs: np.ndarray, cz: np.ndarray, basis: np.ndarray, t: np.ndarray, pitch_rad: np.ndarray,
+           hip_knots_sz: np.ndarray, k1_s_m: np.ndarray, body: Body) -> _Poses:
+    """The swing law at ``t`` (T,), with t[0] = 0 and t[-1] = 1: control points (n, 4) each."""
+    p = _Poses()
+    # explicit sums, not a BLAS product: results must not depend on the batch size
+    p.ankle_s = _combine(cs, basis)
+    p.ankle_z = _combine(cz, basis)
+    tan_p = np.tan(pitch_rad[:, :1] + t[None, :] * (pitch_rad[:, 1:] - pitch_rad[:, :1]))
+    sole_z = p.ankle_z - body.ankle_height_m
+    p.heel_s = p.ankle_s - body.heel_m
+    p.toe_s = p.ankle_s + body.toe_m
+    p.heel_z = sole_z - body.heel_m * tan_p
+    p.toe_z = sole_z + body.toe_m * tan_p
+    p.hip_s, p.hip_z = _hip_path(p.ankle_s, p.ankle_z, hip_knots_sz, k1_s_m)
+    # two-link IK (footfall/core/ik.py, inlined on split coordinates)
+    l1, l2 = body.thigh_m, body.shank_m
+    ds = p.ankle_s - p.hip_s
+    dz = p.hip_z - p.ankle_z
+    d_raw = np.sqrt(ds * ds + dz * dz)
+    d_min, d_max = abs(l1 - l2), l1 + l2
+    p.reachable = (d_raw <= d_max + 1e-9) & (d_raw >= d_min - 1e-9)
+    d = np.clip(d_raw, d_min + 1e-12, d_max)
+    p.knee_rad = np.pi - np.arccos(np.clip((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0, 1.0))
+    p.hip_rad = np.arctan2(ds, dz) + np.arccos(np.clip((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0, 1.0))
+    p.knee_s = p.hip_s + l1 * np.sin(p.hip_rad)
+    p.knee_z = p.hip_z - l1 * np.cos(p.hip_rad)
+    return p
+
+
+def _combine(c: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """(n, 4) control coordinates x (T, 4) Bernstein basis -> (n, T), elementwise in a fixed order."""
+    return (c[:, 0:1] * basis[None, :, 0] + c[:, 1:2] * basis[None, :, 1]
+            + c[:, 2:3] * basis[None, :, 2] + c[:, 3:4] * basis[None, :, 3])
+
+
+def _hip_path(ankle_s: np.ndarray, ankle_z: np.ndarray, hip_knots_sz: np.ndarray, k1_s_m: np.ndarray):
+    """Hip (s, z), each (n, T), on the polyline K0 -> K1 -> K2 driven by the ankle's arc-length progress.
+
+    The hip reaches K1 when the ankle has travelled the part of its path that lies behind the
+    stance ankle ``k1_s_m`` (K1 = the swing foot passing the stance foot).  Arc length, not s,
+    drives it so that an ankle lifting straight up out of a tread lifts the pelvis too.
     """
-    ankle, heel, toe, knee, _hip = poses
-    n_t = ankle.shape[1] - 2
-    inner = slice(1, n_t + 1)
-    a = np.concatenate([heel[:, inner], knee[:, inner], heel[:, :-1], toe[:, :-1]], axis=1)
-    b = np.concatenate([toe[:, inner], ankle[:, inner], heel[:, 1:], toe[:, 1:]], axis=1)
-    m_next = np.minimum(margin_m[:-1], margin_m[1:])
-    d_next = np.minimum(dilation_m[:-1], dilation_m[1:])
-    margin = np.concatenate([margin_m[inner], margin_m[inner], m_next, m_next])
-    dilation = np.concatenate([dilation_m[inner], dilation_m[inner], d_next, d_next])
-    clear = ground.segments_clear(a, b, margin_m=margin[None, :], dilation_m=dilation[None, :])
-    bad = ~(clear[:, :n_t] & clear[:, n_t:2 * n_t])
-    path_bad = ~(clear[:, 2 * n_t:3 * n_t + 1] & clear[:, 3 * n_t + 1:])    # (n, T + 1)
-    bad |= path_bad[:, 1:]
-    bad[:, 0] |= path_bad[:, 0]
+    s_a, s_b = ankle_s[:, :-1], ankle_s[:, 1:]
+    seg = np.hypot(s_b - s_a, ankle_z[:, 1:] - ankle_z[:, :-1])
+    arc = np.zeros_like(ankle_s)
+    np.cumsum(seg, axis=1, out=arc[:, 1:])
+    total = np.maximum(arc[:, -1:], 1e-12)
+    progress = arc / total
+    lo, hi = np.minimum(s_a, s_b), np.maximum(s_a, s_b)
+    k1 = k1_s_m[:, None]
+    width = hi - lo
+    behind = np.where(width > 1e-12, np.clip((k1 - lo) / np.maximum(width, 1e-12), 0.0, 1.0), lo < k1)
+    p1 = (seg * behind).sum(axis=1, keepdims=True) / total
+    w1 = np.where(p1 > 1e-9, np.clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0), 1.0)
+    w2 = np.where(p1 < 1.0 - 1e-9, np.clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0), 0.0)
+    k = hip_knots_sz
+    hip_s = k[:, None, 0, 0] + w1 * (k[:, None, 1, 0] - k[:, None, 0, 0]) + w2 * (k[:, None, 2, 0] - k[:, None, 1, 0])
+    hip_z = k[:, None, 0, 1] + w1 * (k[:, None, 1, 1] - k[:, None, 0, 1]) + w2 * (k[:, None, 2, 1] - k[:, None, 1, 1])
+    return hip_s, hip_z
+
+
+def swing_pose_sz(control_points_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch_rad: np.ndarray,
+                  k1_s_m: np.ndarray, t: np.ndarray, *, body: Body):
+    """Poses along the swing at parameters ``t`` (T,) in [0, 1]: the law the collision check uses.
+
+    ``hip_knots_sz``: (n, 3, 2) pelvis at K0, K1, K2; ``k1_s_m``: (n,) the stance ankle's s;
+    ``pitch_rad``: (n, 2) foot pitch at lift-off and landing.  Returns ``(ankle, heel, toe,
+    knee, hip)`` each (n, T, 2) and ``(hip_rad, knee_rad, reachable)`` each (n, T).  The sole
+    points are ``ankle_height_m`` vertically below the ankle at the heel/toe horizontal
+    offsets, sheared by the pitch (as for a planted foot: the sole spans s - heel .. s + toe).
+    The hip follows ``_hip_path`` along the ankle path through the end points and ``t``.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    cp = np.asarray(control_points_sz, dtype=np.float64)
+    # the hip law needs the whole path: evaluate at t plus the two ends, then drop them
+    t_all = np.concatenate([[0.0], t, [1.0]])
+    p = _poses(cp[..., 0], cp[..., 1], _bernstein(t_all), t_all, np.asarray(pitch_rad, dtype=np.float64),
+               np.asarray(hip_knots_sz, dtype=np.float64), np.asarray(k1_s_m, dtype=np.float64), body)
+    inner = slice(1, -1)
+
+    def pair(a, b):
+        return np.stack([a[:, inner], b[:, inner]], axis=-1)
+
+    points = (pair(p.ankle_s, p.ankle_z), pair(p.heel_s, p.heel_z), pair(p.toe_s, p.toe_z),
+              pair(p.knee_s, p.knee_z), pair(p.hip_s, p.hip_z))
+    return points, (p.hip_rad[:, inner], p.knee_rad[:, inner], p.reachable[:, inner])
+
+
+def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.ndarray) -> np.ndarray:
+    """Which of the T interior samples collide, (n, T) bool, for poses at T + 2 parameters.
+
+    Checked: every interior sole (heel-to-toe) and shank (knee-to-ankle), and the heel and toe
+    paths between consecutive poses, lift-off and landing included: the paths close the swept
+    sole between samples, since ground inside the swept quadrilateral would have to cross one
+    of its four edges (the ground is solid below).  Cell j groups the paths j -> j + 1 with the
+    sole at pose j + 1 and counts for interior sample min(j, T - 1).  First a conservative bound
+    per cell and per shank (its lowest point against the highest ground under its whole span),
+    then the exact segment tests only where the bound cannot clear.
+    ``margin``, ``side``: (T + 2,) vertical margin and sideways dilation at each pose.
+    """
+    n_t = p.ankle_s.shape[1] - 2
+    hs, hz, ts, tz = p.heel_s, p.heel_z, p.toe_s, p.toe_z
+    a, b = slice(0, -1), slice(1, None)
+    m_cell = np.minimum(margin[a], margin[b])                              # (T + 1,)
+    d_cell = np.maximum(side[a], side[b])
+    sole_low = np.minimum(hz, tz)
+    foot_bad = (np.minimum(sole_low[:, a], sole_low[:, b])
+                - ground.max_over(np.minimum(hs[:, a], hs[:, b]) - d_cell, np.maximum(ts[:, a], ts[:, b]) + d_cell)
+                ) < m_cell                                                 # (n, T + 1)
+    here = slice(1, -1)
+    ks, kz, an_s, an_z = p.knee_s[:, here], p.knee_z[:, here], p.ankle_s[:, here], p.ankle_z[:, here]
+    shank_bad = (np.minimum(kz, an_z) - ground.max_over(np.minimum(ks, an_s) - side[here],
+                                                         np.maximum(ks, an_s) + side[here])) < margin[here]
+    rows, cells = np.nonzero(foot_bad)
+    if rows.size:
+        j, k = cells, cells + 1
+        m_path, d_path = np.minimum(margin[j], margin[k]), np.minimum(side[j], side[k])
+        a_s = np.concatenate([hs[rows, k], hs[rows, j], ts[rows, j]])
+        a_z = np.concatenate([hz[rows, k], hz[rows, j], tz[rows, j]])
+        b_s = np.concatenate([ts[rows, k], hs[rows, k], ts[rows, k]])
+        b_z = np.concatenate([tz[rows, k], hz[rows, k], tz[rows, k]])
+        m = np.concatenate([margin[k], m_path, m_path])
+        d = np.concatenate([side[k], d_path, d_path])
+        ok = ground.clearance_split(a_s, a_z, b_s, b_z, d) >= m
+        foot_bad[rows, cells] = ~ok.reshape(3, rows.size).all(axis=0)
+    rows, cols = np.nonzero(shank_bad)
+    if rows.size:
+        ok = ground.clearance_split(ks[rows, cols], kz[rows, cols], an_s[rows, cols], an_z[rows, cols],
+                                    side[cols + 1]) >= margin[cols + 1]
+        shank_bad[rows, cols] = ~ok
+    bad = shank_bad | foot_bad[:, :n_t]
+    bad[:, -1] |= foot_bad[:, -1]
     return bad
 
 
@@ -207,6 +270,7 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     """
     n = len(p0_sz)
     t = np.concatenate([[0.0], params.sample_t(), [1.0]])               # ends + T interior samples
+    basis = _bernstein(t)
     n_t = len(t) - 2
     ramp = np.clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
     margin = params.clearance_m * ramp
@@ -218,7 +282,9 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         # inside the flight, and starting there only costs iterations of the same moves
         top = ground.max_over(np.minimum(p0_sz[:, 0], p3_sz[:, 0]), np.maximum(p0_sz[:, 0], p3_sz[:, 0]))
         cp[:, 1:3, 1] = np.maximum(cp[:, 1:3, 1], (top + body.ankle_height_m + params.lift_m)[:, None])
-    mid = 0.5 * (p0_sz + p3_sz)
+    cs, cz = cp[..., 0].copy(), cp[..., 1].copy()
+    mid_s = 0.5 * (p0_sz[:, 0] + p3_sz[:, 0])
+    mid_z = 0.5 * (p0_sz[:, 1] + p3_sz[:, 1])
     s_lo = np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - params.region_s_m
     s_hi = np.maximum(p0_sz[:, 0], p3_sz[:, 0]) + params.region_s_m
     z_top = np.maximum(p0_sz[:, 1], p3_sz[:, 1]) + params.region_height_m
@@ -228,60 +294,55 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     knee_rad = np.full((n, n_t), np.nan)
     reachable = np.zeros((n, n_t), dtype=bool)
     active = np.arange(n)
+    sample = np.arange(n_t)[None, :]
+    sin_tilt, cos_tilt = math.sin(params.max_tilt_rad), math.cos(params.max_tilt_rad)
     for it in range(params.max_iterations + 1):
         if active.size == 0:
             break
-        poses, angles = swing_pose_sz(cp[active], hip_knots_sz[active], pitch_rad[active], k1_s_m[active], t,
-                                      body=body)
-        bad = swing_collides(poses, ground=ground, margin_m=margin, dilation_m=side)
+        p = _poses(cs[active], cz[active], basis, t, pitch_rad[active], hip_knots_sz[active], k1_s_m[active], body)
+        bad = _collisions(p, ground, margin, side)
         clean = ~bad.any(axis=1)
         done = active[clean]
         free[done] = True
         iterations[done] = it
-        hip_rad[done], knee_rad[done], reachable[done] = (a[clean, 1:-1] for a in angles)
-        active, bad, ankle = active[~clean], bad[~clean], poses[0][~clean, 1:-1]
+        hip_rad[done] = p.hip_rad[clean, 1:-1]
+        knee_rad[done] = p.knee_rad[clean, 1:-1]
+        reachable[done] = p.reachable[clean, 1:-1]
+        keep = ~clean
+        active, bad = active[keep], bad[keep]
         if active.size == 0 or it == params.max_iterations:
             iterations[active] = it
             break
+        a_s, a_z = p.ankle_s[keep, 1:-1], p.ankle_z[keep, 1:-1]
         # split at the summit; each colliding half heads from M toward its intersections (§5.2)
-        summit = np.argmax(ankle[..., 1], axis=1)
-        left = np.arange(n_t)[None, :] <= summit[:, None]
-        step = []
+        left = sample <= np.argmax(a_z, axis=1)[:, None]
+        moves = []
         for half in (bad & left, bad & ~left):
             hits = half.sum(axis=1)
-            target = (ankle * half[..., None]).sum(axis=1) / np.maximum(hits, 1)[:, None]
-            direction = _tilt_limited(_unit(target - mid[active]), params.max_tilt_rad)
-            step.append((hits > 0, params.move_m * direction))
-        (hit_l, move_l), (hit_r, move_r) = step
-        rise_l = np.where(hit_l, move_l[:, 1], 0.0)
-        rise_r = np.where(hit_r, move_r[:, 1], 0.0)
-        move_l = np.where(hit_l[:, None], move_l, np.stack([np.zeros_like(rise_r), rise_r], axis=-1))
-        move_r = np.where(hit_r[:, None], move_r, np.stack([np.zeros_like(rise_l), rise_l], axis=-1))
-        cp[active, 1] += move_l
-        cp[active, 2] += move_r
-        inner = cp[active, 1:3]
-        inside = ((inner[..., 0] >= s_lo[active, None]) & (inner[..., 0] <= s_hi[active, None])
-                  & (inner[..., 1] <= z_top[active, None])).all(axis=1)
+            inv = 1.0 / np.maximum(hits, 1)
+            ds = (a_s * half).sum(axis=1) * inv - mid_s[active]
+            dz = (a_z * half).sum(axis=1) * inv - mid_z[active]
+            # lean at most max_tilt from straight up, keeping the side: an intersection below M
+            # (a toe by a riser face just after lift-off) must still lift the curve (§5.2)
+            norm = np.maximum(np.hypot(ds, dz), 1e-12)
+            steep = dz / norm >= cos_tilt
+            step_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt)) * params.move_m
+            step_z = np.where(steep, dz / norm, cos_tilt) * params.move_m
+            moves.append((hits > 0, step_s, step_z))
+        (hit_l, sl, zl), (hit_r, sr, zr) = moves
+        # a half that does not collide rises with the other (§5.2)
+        cs[active, 1] += np.where(hit_l, sl, 0.0)
+        cz[active, 1] += np.where(hit_l, zl, zr)
+        cs[active, 2] += np.where(hit_r, sr, 0.0)
+        cz[active, 2] += np.where(hit_r, zr, zl)
+        inside = ((cs[active, 1] >= s_lo[active]) & (cs[active, 2] <= s_hi[active])
+                  & (cs[active, 2] >= s_lo[active]) & (cs[active, 1] <= s_hi[active])
+                  & (cz[active, 1] <= z_top[active]) & (cz[active, 2] <= z_top[active]))
         iterations[active[~inside]] = it + 1
         active = active[inside]
+    cp = np.stack([cs, cz], axis=-1)
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
 
 
 _TOUCH_M = 1e-9   # rounding slack for a planted sole lying exactly on the ground
-
-
-def _tilt_limited(direction: np.ndarray, max_tilt_rad: float) -> np.ndarray:
-    """Unit directions (m, 2) leaned at most ``max_tilt_rad`` from straight up, keeping their side.
-
-    An intersection below M (a toe near a riser face just after lift-off) would otherwise pull
-    a control point down or sideways; the paper's moves go "upward and outward".
-    """
-    tilt = np.minimum(np.abs(np.arctan2(direction[:, 0], direction[:, 1])), max_tilt_rad)
-    side = np.where(direction[:, 0] < 0, -1.0, 1.0)
-    return np.stack([side * np.sin(tilt), np.cos(tilt)], axis=-1)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.where(norm > 1e-12, v / np.where(norm > 1e-12, norm, 1.0), np.array([0.0, 1.0]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import logging
 import os
 import signal
@@ -73,6 +74,15 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_a: stop.set())
+    recorded = {t.topic for t in info.topics}
+    if options.clock_hz and "clock" in recorded and (options.topics is None or "clock" in options.topics):
+        # Two sources of sim time would fight: --clock replaces the recorded one.
+        _log.info("replay: the recorded 'clock' is left out; --clock publishes sim time")
+        keep = (options.topics if options.topics is not None else frozenset(recorded)) - {"clock"}
+        options = dataclasses.replace(options, topics=keep)
+    if options.topics is not None and not options.topics & recorded:
+        raise ConfigError(f"{args.file}: none of the topics {', '.join(sorted(options.topics))} "
+                          f"is in the recording (it has: {', '.join(sorted(recorded)) or 'none'})")
     pub_addr, sub_addr = busio.broker_addresses(args)
     remap = dict(options.remap)
     topics = sorted({remap.get(t.topic, t.topic) for t in info.topics

@@ -148,3 +148,11 @@ def test_keyboard_step_and_resume_on_a_terminal(tmp_path, procs, broker):
 def test_paused_without_a_terminal_is_an_error(tmp_path):
     proc = _run("replay", str(tmp_path / "x.mcap"), "--paused")
     assert proc.returncode == 2 and "terminal" in proc.stderr
+
+
+def test_replay_of_topics_not_in_the_recording_is_an_error(tmp_path):
+    src = tmp_path / "one.mcap"
+    with BagWriter(src) as writer:
+        writer.write("a/b", b"\x00", log_time_ns=1, publish_time_ns=1)
+    proc = _run("replay", str(src), "--topics", "a/bc")
+    assert proc.returncode == 2 and "none of the topics a/bc" in proc.stderr and "a/b" in proc.stderr

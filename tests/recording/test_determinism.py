@@ -1,9 +1,19 @@
 """Replaying a recorded nav/path and terrain/profile into fresh planner and gait nodes reproduces
-the recorded plan and frames exactly (only wall-clock stamps and measured planning times differ)."""
+the recorded plan and frames exactly (only wall-clock stamps and measured planning times differ).
+
+The planner batches its progressive updates by wall time (``update_period_s``), and the gait's
+first frames depend on how far ahead the plan was known when they were made: with the default
+period two runs can differ by ~1e-4 rad in the first two steps (seen here).  So both runs use a
+period longer than the walk, which makes the update sequence a function of the inputs alone
+(first step, then the whole plan).
+
+Floats are compared to 1e-12 (relative): step energies differ by one ulp between two runs of
+the same planner on the same input now and then (numpy's SIMD reductions depend on array
+alignment); anything a viewer could see, or a real divergence (1e-4 rad above), still fails."""
 
 from __future__ import annotations
 
-import dataclasses
+import math
 import signal
 import sys
 
@@ -14,6 +24,7 @@ from footfall.bus.client import Bus
 from footfall.bus.codec import decode
 from footfall.msg import DiagnosticMsg, Header, PathRequestMsg
 from footfall.recording import iter_messages
+from footfall.recording.decode import to_plain
 
 INPUTS = ["nav/path", "terrain/profile"]
 OUTPUTS = ["planner/footsteps", "gait/frames"]
@@ -26,7 +37,7 @@ def _start_broker(procs):
 
 def _nodes(procs, broker):
     started = []
-    for node, params in (("footstep_planner", ["kind=bfp"]), ("gait_generator", ["rate=0"])):
+    for node, params in (("footstep_planner", ["kind=bfp", "update_period_s=1000"]), ("gait_generator", ["rate=0"])):
         args = ["run", node, *[f"--param={p}" for p in params], *bus_args(broker)]
         started.append(procs(footfall(*args)))
     for proc in started:
@@ -44,21 +55,33 @@ def _wait_done(bus: Bus, agent: str) -> None:
 
 
 def _content(path, topics):
-    """Decoded messages without what depends on the wall clock."""
+    """(topic, message as plain data) without what depends on the wall clock."""
     out = []
     for m in iter_messages(path, topics=set(topics)):
-        msg = decode(m.payload, topic=m.topic)
-        header = dataclasses.replace(msg.header, stamp_ns=0, wall_ns=0)
-        changes = {"header": header}
-        if hasattr(msg, "planning_ms"):
-            changes["planning_ms"] = np.zeros(0)
-        msg = dataclasses.replace(msg, **changes)
-        out.append((m.topic, repr(msg)))
+        body = to_plain(decode(m.payload, topic=m.topic))
+        body["header"].update(stamp_ns=0, wall_ns=0)
+        body.pop("planning_ms", None)
+        out.append((m.topic, body))
     return out
 
 
+def _same(a, b, where="") -> list[str]:
+    """Where ``a`` and ``b`` differ: exact, except floats to 1e-12 relative."""
+    if isinstance(a, float) and isinstance(b, float):
+        return [] if math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12) else [f"{where}: {a!r} != {b!r}"]
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return [f"{where}: keys {sorted(a)} != {sorted(b)}"]
+        return [d for k in a for d in _same(a[k], b[k], f"{where}.{k}")]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: {len(a)} items != {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _same(x, y, f"{where}[{i}]")]
+    return [] if a == b and type(a) is type(b) else [f"{where}: {a!r} != {b!r}"]
+
+
 def _final_plan(content):
-    plans = [text for topic, text in content if topic == "planner/footsteps" and "status='complete'" in text]
+    plans = [body for topic, body in content if topic == "planner/footsteps" and body["status"] == "complete"]
     assert len(plans) == 1
     return plans[0]
 
@@ -99,7 +122,7 @@ def test_replayed_inputs_reproduce_plan_and_frames(tmp_path, procs):
     assert rec.stop()[0] == 0
 
     original, rerun = _content(first, OUTPUTS), _content(second, OUTPUTS)
-    frames = [text for topic, text in original if topic == "gait/frames"]
+    frames = [body for topic, body in original if topic == "gait/frames"]
     assert len(frames) > 100
-    assert [t for topic, t in rerun if topic == "gait/frames"] == frames
-    assert _final_plan(rerun) == _final_plan(original)
+    assert _same([body for topic, body in rerun if topic == "gait/frames"], frames, "frames") == []
+    assert _same(_final_plan(rerun), _final_plan(original), "plan") == []

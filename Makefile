@@ -32,8 +32,11 @@ browser-deps: $(CHROMIUM)
 
 venv: $(STAMP)
 
+# The full pipeline live on the default course (config/terrains/demo_course.yaml): broker,
+# terrain, planner, gait and the browser viewer; a summary of the walk at the end.
+DEMO_ARGS ?=
 demo: $(STAMP)
-	$(VENV)/bin/footfall plan config/terrains/flat.yaml --out out/plan.json
+	$(VENV)/bin/footfall launch launch/demo.yaml $(DEMO_ARGS) --exit-when-done --summary --linger-s 10
 
 test: $(STAMP) $(CHROMIUM)
 	$(PY) -m pytest

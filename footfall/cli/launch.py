@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import threading
 
 from footfall.errors import LaunchError
 
@@ -31,6 +32,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="seconds a process gets between SIGTERM and SIGKILL (default: per node, 5)")
     parser.add_argument("--colour", "--color", choices=["auto", "always", "never"], default="auto",
                         help="colour the per-process log prefixes (default: when stdout is a terminal)")
+    parser.add_argument("--linger-s", type=float, default=0.0,
+                        help="with --exit-when-done: keep running this many seconds after (to look at the viewer)")
     parser.add_argument("--summary", action="store_true",
                         help="print a summary of every walk at the end (steps, efficiency, frames)")
 
@@ -54,11 +57,25 @@ def run(args: argparse.Namespace) -> int:
     watcher = None
     if args.exit_when_done or args.summary:
         from footfall.launch.done import DoneWatcher
-        watcher = DoneWatcher(broker, on_done=(lambda: sup.request_stop("every walk was streamed", 0))
-                              if args.exit_when_done else None, timeout_s=args.timeout_s,
+        def done() -> None:
+            if args.linger_s > 0:
+                print(f"[launch] every walk was streamed; stopping in {args.linger_s:g} s", flush=True)
+                threading.Timer(args.linger_s, sup.request_stop, ("every walk was streamed", 0)).start()
+            else:
+                sup.request_stop("every walk was streamed", 0)
+
+        watcher = DoneWatcher(broker, on_done=done if args.exit_when_done else None, timeout_s=args.timeout_s,
                               on_timeout=lambda: sup.request_stop("--timeout-s reached before every walk was done", 1))
+    def where_to_look() -> None:
+        for cp in checked.processes:
+            if cp.spec.kind == "node" and cp.spec.node == "visualiser":
+                host = cp.params_json.get("host", "127.0.0.1")
+                print(f"[launch] viewer: open http://{host}:{cp.params_json.get('port', 8080)}/", flush=True)
+        print(f"[launch] bus: publishers -> {broker.pub}, subscribers -> {broker.sub} "
+              f"(footfall topic list / examples/walk_agents.py)", flush=True)
+
     try:
-        code = sup.run(on_broker_ready=watcher.start if watcher else None)
+        code = sup.run(on_broker_ready=watcher.start if watcher else None, on_ready=where_to_look)
     except LaunchError as exc:
         print(f"footfall launch: error: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -16,6 +16,7 @@ import statistics
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from footfall.cli import plan_outputs
 from footfall.core.body import Body
 from footfall.core.plan import PlannerConfig, WalkPlan
 from footfall.errors import ConfigError
@@ -65,6 +66,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="step-length levels between 0.30 and 0.90 m (default 13: 5 cm apart)")
     parser.add_argument("--body", default=None, help="humanoid body file (default config/humanoid/default.yaml)")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
+    plan_outputs.add_options(parser)
 
 
 def write_plan(args: argparse.Namespace, run: PlanRun) -> list[pathlib.Path]:
@@ -74,7 +76,7 @@ def write_plan(args: argparse.Namespace, run: PlanRun) -> list[pathlib.Path]:
                             description=run.spec.description)]
 
 
-OUTPUTS: list[Callable[[argparse.Namespace, PlanRun], list[pathlib.Path]]] = [write_plan]
+OUTPUTS: list[Callable[[argparse.Namespace, PlanRun], list[pathlib.Path]]] = [write_plan, plan_outputs.write_animation]
 
 
 def summary(run: PlanRun, written: list[pathlib.Path]) -> str:

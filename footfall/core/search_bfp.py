@@ -182,10 +182,29 @@ def _depth_first(space: _Space, *, budget: int) -> Config | None:
     return extend(())
 
 
+def _prefetch(space: _Space, rings: int) -> None:
+    """Evaluate every configuration within ``rings`` moves of q_init in one model call.
+
+    The best-first search usually ends within a few moves of q_init, and in a walk most of these
+    steps are cached from the previous call, so one batched call replaces several small ones
+    (each model call has a fixed cost of about a millisecond).
+    """
+    q0 = space.initial()
+    if q0 is None:
+        return
+    seen = {q0}
+    ring = [q0]
+    for _ in range(rings):
+        ring = [nq for q in ring for nq in space.neighbours(q) if nq not in seen and not seen.add(nq)]
+    space.score(list(seen))
+
+
 def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
-        init_budget: int = 64, max_expansions: int = 20_000) -> BfpResult:
+        init_budget: int = 64, max_expansions: int = 20_000, prefetch_rings: int = 1) -> BfpResult:
     """FIND_INIT then Fig. 4's best-first search to a local optimum of efficiency."""
     space = _Space(table, lift_um, stance_um, horizon)
+    if prefetch_rings:
+        _prefetch(space, prefetch_rings)
     q0, eff0, visited_init, graph = find_init(space, budget=init_budget)
     if q0 is None:
         return BfpResult(landings_um=None, efficiency_m_kg_per_j=0.0, init_visited=visited_init,

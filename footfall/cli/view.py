@@ -97,6 +97,7 @@ def _serve(paths: list[pathlib.Path], args) -> int:
         viewer.replay_from_start()
 
     viewer = Viewer(host=args.host, port=args.port, scenarios=scenario_names(), on_scenario=pick)
+    viewer.playback.loop = True     # a finished walk plays round and round
     try:
         if len(paths) == 1:
             feed_recording(paths[0], viewer)

@@ -127,7 +127,7 @@ class SceneLayer:
         self._steps[agent] = self.scene.add_batched_meshes_simple(
             name, v, f, batched_wxyzs=geo.quat_wxyz_from_yaw_pitch(steps.yaw_rad, steps.pitch_rad),
             batched_positions=pos, batched_colors=geo.energy_colors(steps.energy_j_per_kg),
-            side="double", cast_shadow=False, lod="off")
+            side="double", cast_shadow=False, receive_shadow=False, lod="off", material="toon3")
 
     def set_swings(self, agent: str, steps: StepsView, current: int, ahead: int = 2) -> None:
         """The swing-ankle Bezier curves of steps ``current .. current + ahead - 1``."""

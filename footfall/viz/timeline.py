@@ -138,6 +138,7 @@ class Playback:
         self.mode: Mode = "live"
         self.view_ns: int = 0
         self.speed = 1.0
+        self.loop = False     # offline viewing: playing past the end starts again at the oldest
 
     def advance(self, wall_dt_s: float, *, oldest_ns: int | None, newest_ns: int | None) -> int:
         """Move the clock by ``wall_dt_s`` of wall time and clamp it to what is buffered."""
@@ -147,7 +148,9 @@ class Playback:
             self.view_ns = newest_ns
         elif self.mode == "playing":
             self.view_ns += int(max(wall_dt_s, 0.0) * self.speed * 1e9)
-            if self.view_ns >= newest_ns:
+            if self.view_ns > newest_ns and self.loop:
+                self.view_ns = oldest_ns
+            elif self.view_ns >= newest_ns and not self.loop:
                 # Caught up with the stream: follow it again.
                 self.view_ns, self.mode = newest_ns, "live"
         self.view_ns = int(min(max(self.view_ns, oldest_ns), newest_ns))

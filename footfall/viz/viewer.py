@@ -24,6 +24,7 @@ from footfall.viz.walk import StepsView
 
 log = logging.getLogger(__name__)
 
+FOLLOW_OFFSET_M = np.array([-2.0, -3.2, 1.6])      # camera from the walker: behind-left, above
 PathRequestFn = Callable[[str, np.ndarray], None]   # (agent, waypoints (m, 2) xy metres)
 ScenarioFn = Callable[[str], None]                  # scenario name (config/terrains/NAME.yaml)
 
@@ -76,6 +77,7 @@ class Viewer:
         self._terrain: tuple[np.ndarray, np.ndarray] | None = None
         self._terrain_dirty = False
         self._stop = threading.Event()
+        self._framed: set[int] = set()
         self._thread: threading.Thread | None = None
         self.panel = None
         if gui:
@@ -265,15 +267,22 @@ class Viewer:
             self.panel.refresh(view_ns)
 
     def _follow(self, pose: Pose) -> None:
-        """Move each browser's camera with the selected pelvis. viser's ``position`` setter
-        translates the camera and its look-at point together, so the user's orbit and zoom
-        are kept and only the target travels with the walker."""
+        """Move each browser's camera with the selected pelvis. A browser seen for the first
+        time is placed behind-left of the walker (FOLLOW_OFFSET_M); after that viser's
+        ``position`` setter translates the camera and its look-at point together, so the
+        user's orbit and zoom are kept and only the target travels with the walker."""
         target = pose.positions_m[0] - (0.0, 0.0, 0.45)
-        for client in self.server.get_clients().values():
+        for client_id, client in self.server.get_clients().items():
             cam = client.camera
             try:
                 look_at = np.asarray(cam.look_at)
             except AssertionError:   # viser asserts until the browser reported its camera once
+                continue
+            if client_id not in self._framed:
+                self._framed.add(client_id)
+                with client.atomic():
+                    cam.position = target + FOLLOW_OFFSET_M
+                    cam.look_at = target
                 continue
             delta = target - look_at
             if np.linalg.norm(delta) > 1e-4:

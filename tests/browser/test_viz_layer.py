@@ -121,6 +121,10 @@ def test_playback_live_pause_scrub_step_and_catch_up():
     assert pb.advance(10.0, **window) == track.newest_ns and pb.mode == "live"
     with pytest.raises(ValueError):
         pb.set_speed(0.0)
+    pb.loop = True
+    pb.scrub(900_000_000)
+    pb.play()
+    assert pb.advance(0.2, **window) == track.oldest_ns and pb.mode == "playing"
 
 
 def test_plan_and_frame_documents_fail_with_the_field_named():
@@ -149,3 +153,24 @@ def test_goal_text_parsing():
     assert parse_goal("2 4").tolist() == [2.0, 4.0]
     for bad in ("", "1", "a, b", "1, 2, 3", "nan 1"):
         assert parse_goal(bad) is None
+
+
+def test_only_the_viewer_imports_viser():
+    """viser is the optional [viz] extra: nothing else in footfall may import it."""
+    import ast
+    import pathlib
+    root = pathlib.Path(__file__).resolve().parents[2]
+    allowed = {root / "nodes" / "visualiser.py", root / "footfall" / "cli" / "view.py"}
+    offenders = []
+    for path in [*(root / "footfall").rglob("*.py"), *(root / "nodes").rglob("*.py")]:
+        if (root / "footfall" / "viz") in path.parents or path in allowed:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            offenders += [f"{path.relative_to(root)}:{node.lineno}" for n in names
+                          if n.split(".")[0] == "viser" or n.startswith("footfall.viz")]
+    assert offenders == []

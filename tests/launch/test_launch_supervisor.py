@@ -66,8 +66,9 @@ def test_a_required_node_exiting_stops_everything(tmp_path, code, expected):
     f = launch_file(tmp_path, node("other", log) + node("boss", log, "--exit", str(code), required="true"))
     with LaunchRun(f) as run:
         assert run.wait() == expected
-        assert f"required boss exited (code {code})" in run.output()
-    assert "other term" in events(log)
+        out = run.output()
+    assert f"stopping: required boss exited (code {code})" in out
+    assert re.search(r"\[launch\] other stopped", out)
 
 
 def test_respawn_with_backoff_until_it_stays_up(tmp_path):
@@ -95,8 +96,9 @@ def test_a_node_that_dies_before_ready_fails_the_launch(tmp_path):
     f = launch_file(tmp_path, node("ok", log) + node("dead", log, "--no-ready", "--exit", "5"))
     with LaunchRun(f) as run:
         assert run.wait() == 1
-        assert "dead exited with code 5 before it was ready" in run.output()
-    assert "ok term" in events(log)
+        out = run.output()
+    assert "dead exited with code 5 before it was ready" in out
+    assert re.search(r"\[launch\] ok stopped", out)
 
 
 def test_ready_timeout_fails_the_launch(tmp_path):

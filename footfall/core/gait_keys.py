@@ -281,12 +281,23 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             # other heel strikes) and ends at K3, pitch ~ progress ** roll_exponent.
             k3_next = np.array([a_st[0] + max(params.toe_off_fraction * length, k2[0] - a_st[0]), 0.0])
             k3_next[1] = _height_for(b_land, k3_next[0], d_load)
-            k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
-            pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
-            stance_t1 = _fixed_leg(stance, body, pitch1=pitch2,
-                                   roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params),
-                                   roll_exp=params.roll_exponent)
-            stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3)
+            toe = stance.toe_sz(body)
+            if toe[1] - float(profile.height_max_at(toe[0])) <= 5e-4:
+                k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
+                pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
+                stance_t1 = _fixed_leg(stance, body, pitch1=pitch2,
+                                       roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params),
+                                       roll_exp=params.roll_exponent)
+                stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3)
+            else:
+                # The toe does not touch (the foot rests on a convex break of the ground): no
+                # push-off roll about it; the foot leaves flat, the back leg within reach.
+                ankle3 = a_st
+                k3_next[1] = min(k3_next[1], _height_for(a_st, k3_next[0], d_max))
+                pitch3 = stance.pitch
+                hip3, knee3, _ = leg_ik(k3_next, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
+                angle3 = float(pitch3 - (hip3 - knee3))
+                stance_t1 = stance_t2 = _fixed_leg(stance, body)
         else:
             stance_t1 = _fixed_leg(stance, body)
         lift_off_s.append(t)

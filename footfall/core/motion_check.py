@@ -7,7 +7,7 @@
 * ``segment_length``: thigh, shank, foot (ankle-heel, ankle-toe) or hip spacing off by > tol;
 * ``planted_moved``: a foot the frame calls planted (in contact, not sliding: flat, or pivoting
   on its toe tip in push-off) moved > tol since the previous frame (its toe; heel and ankle too
-  while the heel is down), or its toe is not on the ground;
+  while the heel is down), or its sole does not touch the ground;
 * ``no_support``: a frame with no planted foot;
 * ``joint_limit`` / ``joint_speed``: angles outside the Body's range, or changing faster than
   ``joint_speed_max_rad_s`` between consecutive frames;
@@ -62,6 +62,25 @@ def path_s_m(path: Path2D, xy: object) -> np.ndarray:
     return s.reshape(p.shape[:-1])
 
 
+def _sole_clearance_m(profile: GroundProfile, path: Path2D, heel: np.ndarray, toe: np.ndarray) -> np.ndarray:
+    """Smallest height of the sole segment (heel -> toe, (n, 3)) above the ground, metres:
+    at its ends and over every profile vertex between them (exact for the polyline ground)."""
+    s_h, s_t = path_s_m(path, heel[:, :2]), path_s_m(path, toe[:, :2])
+    gap = np.minimum(heel[:, 2] - profile.height_max_at(s_h), toe[:, 2] - profile.height_max_at(s_t))
+    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
+    lo, hi = np.minimum(s_h, s_t), np.maximum(s_h, s_t)
+    i0, i1 = np.searchsorted(sv, lo, side="left"), np.searchsorted(sv, hi, side="right")
+    k = int((i1 - i0).max()) if len(lo) else 0
+    if k > 0:
+        idx = i0[:, None] + np.arange(k)
+        inside = idx < i1[:, None]
+        idx = np.minimum(idx, len(sv) - 1)
+        span = np.where(np.abs(s_t - s_h) > 1e-12, s_t - s_h, 1.0)
+        line = heel[:, 2, None] + (sv[idx] - s_h[:, None]) / span[:, None] * (toe[:, 2] - heel[:, 2])[:, None]
+        gap = np.minimum(gap, np.where(inside, line - zv[idx], np.inf).min(axis=1))
+    return gap
+
+
 def _report(out: list, kind: str, bad: np.ndarray, values: np.ndarray, detail: str) -> None:
     frames = np.nonzero(bad.reshape(len(bad), -1).any(axis=1))[0]
     if len(frames):
@@ -112,17 +131,18 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     planted = np.stack([(support == 0) | (support == 1), (support == 0) | (support == 2)], axis=1)
     _report(out, "no_support", ~planted.any(axis=1), np.ones(n), "no foot is planted")
     for leg, base in ((0, 1), (1, 6)):
-        # Planted = in contact without sliding: the toe tip stays put on the ground; while the
-        # heel is down too (a flat foot), heel and ankle stay put as well (push-off pivots on the toe).
+        # Planted = in contact without sliding: the sole touches the ground (a flat foot may rest
+        # on a convex vertex, a pushing-off foot on its toe tip) and the toe tip stays put; while
+        # the heel is down too (a flat foot), heel and ankle stay put as well.
         name = "left" if leg == 0 else "right"
-        sole = pos[:, [base + 3, base + 4]]
-        gap = sole[..., 2] - profile.height_at(path_s_m(path, sole[..., :2]))
-        off = np.abs(gap[:, 1])
-        _report(out, "planted_moved", planted[:, leg] & (off > tol_m), off,
-                f"{name} foot called planted but its toe is off the ground")
+        heel, toe = pos[:, base + 3], pos[:, base + 4]
+        sole_gap = _sole_clearance_m(profile, path, heel, toe)
+        _report(out, "planted_moved", planted[:, leg] & (sole_gap > tol_m), sole_gap,
+                f"{name} foot called planted but its sole is off the ground")
         if n > 1:
-            heel_down = np.abs(gap[:, 0]) <= tol_m
-            move_toe = np.linalg.norm(pos[1:, base + 4] - pos[:-1, base + 4], axis=1)
+            heel_gap = heel[:, 2] - profile.height_max_at(path_s_m(path, heel[:, :2]))
+            heel_down = np.abs(heel_gap) <= tol_m
+            move_toe = np.linalg.norm(toe[1:] - toe[:-1], axis=1)
             move_rest = np.linalg.norm(pos[1:, base + 2: base + 4] - pos[:-1, base + 2: base + 4], axis=2).max(axis=1)
             flat = heel_down[1:] & heel_down[:-1]
             move = np.where(flat, np.maximum(move_toe, move_rest), move_toe)

@@ -63,6 +63,7 @@ class GaitParams:
     knee_standing_rad: float = math.radians(4.0)
     toe_off_ankle_rad: float = math.radians(-16.0)     # back ankle at K3 (toe-off: -15..-25)
     roll_exponent: float = 1.0               # back-foot pitch ~ u**this over the push-off
+    heel_strike_roll_share: float = 0.4     # share of the push-off roll done by the other heel strike
     heel_rise_t1: float = 1.0                # the stance heel rises over this last share of T1
     unroll_fraction: float = 1.0            # the lifted foot is level again at this share of T3
     offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
@@ -82,7 +83,7 @@ class GaitParams:
                      "back_offset_max_leg", "reach_margin_m"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"gait.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("heel_strike_fraction", "toe_off_fraction", "heel_rise_t1", "unroll_fraction",
+        for name in ("heel_strike_fraction", "toe_off_fraction", "heel_rise_t1", "heel_strike_roll_share", "unroll_fraction",
                      "land_blend_start", "offset_fade_b"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"gait.{name} must be in [0, 1], got {getattr(self, name)!r}")

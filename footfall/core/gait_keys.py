@@ -195,14 +195,13 @@ def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: P
 def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, pitch3: float) -> float:
     """Back-foot pitch at K2: a share of the push-off roll, more if the ankle would pass its
     dorsiflexion limit (long strides lift the heel sooner; reconstruction §9)."""
-    share = params.heel_rise_t1 * params.timing.flat.t1
-    nominal = back.pitch + (share / (share + params.timing.flat.t2)) ** params.roll_exponent * (pitch3 - back.pitch)
+    nominal = back.pitch + params.heel_strike_roll_share * (pitch3 - back.pitch)
     toe = back.toe_sz(body)
     pitch = back.pitch + _ROLL_GRID
     dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
     ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
     hip, knee, ok = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(4.0)) & (pitch <= nominal + 1e-12)
+    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (pitch <= nominal + 1e-12)
     return float(pitch[int(np.argmax(fine))]) if fine.any() else nominal
 
 

@@ -211,7 +211,9 @@ def main() -> int:
                      f"{r['count']:,} sent, **{r['lost']} lost**, in order: {r['in_order']} |")
     lines.append(f"| `footfall replay --fast` into `footfall record` | {rep['mps']:,.0f} | "
                  f"{rep['MBps']:.1f} | {rep['count']:,} messages, byte-identical: {rep['identical']} |")
-    lines += ["", "Bar (SPEC §6): the recorder keeps 20,000 messages/s with nothing lost."]
+    lines += ["", "Bar (SPEC §6): the recorder keeps 20,000 messages/s with nothing lost.  The unpaced "
+              "row is limited by the one Python publisher, not by the recorder (its ceiling is higher).  "
+              "The replay's rate is bounded by its echo window (2,000 in flight), by design."]
     text = "\n".join(lines)
     print(text)
     write_section("recording", "Recording and replay", text)

@@ -51,10 +51,11 @@ class GaitNodeParams:
     tick_hz: float = 240.0          # how often due frames are looked for (rate > 0)
     body: str = ""                  # humanoid file; "" = config/humanoid/default.yaml
     check_motion: bool = True       # run the motion checker on every block of frames
+    lookahead_s: float = 0.25       # frames computed ahead of their send time (rate > 0)
 
     def __post_init__(self) -> None:
-        if self.rate < 0 or self.fps <= 0 or self.tick_hz <= 0:
-            raise ValueError("rate must be >= 0, fps and tick_hz > 0")
+        if self.rate < 0 or self.fps <= 0 or self.tick_hz <= 0 or self.lookahead_s < 0:
+            raise ValueError("rate and lookahead_s must be >= 0, fps and tick_hz > 0")
 
 
 class Walk:
@@ -71,6 +72,8 @@ class Walk:
         self.prev_block = None
         self.done = False
         self.violations = 0
+        self.buffer = None      # frames computed, not yet sent (footfall.core.gait.Frames)
+        self.buf_i = 0
         self.reported: set[str] = set()
 
 
@@ -154,6 +157,8 @@ class GaitGeneratorNode(Node):
     def _first_free(self, walk: Walk) -> int:
         """Index of the first step whose foot has not started to move (replaceable)."""
         have = walk.stream.steps
+        if walk.stream.frames_emitted == 0:
+            return 0            # nothing has moved yet
         for j in range(max(0, walk.last_step), len(have) + 1):
             if self._replaceable(walk, j):
                 return j
@@ -222,9 +227,11 @@ class GaitGeneratorNode(Node):
             want = MAX_FRAMES_PER_TICK
         if want == 0:
             return
-        block = walk.stream.next_frames(want)
-        n = len(block)
+        self._fill(agent, walk, want)
+        n = min(want, len(walk.buffer) - walk.buf_i) if walk.buffer is not None else 0
         if n:
+            block = walk.buffer.slice(walk.buf_i, walk.buf_i + n)
+            walk.buf_i += n
             if walk.t0_ns is None:
                 walk.t0_ns = now
             if rate > 0:
@@ -232,12 +239,33 @@ class GaitGeneratorNode(Node):
                 due_ns = walk.t0_ns + (np.arange(walk.sent, walk.sent + n) / (fps * rate)) * 1e9
                 walk.late += int(np.count_nonzero(now - due_ns > 2e9 / self.params.tick_hz))
             self._send_block(agent, walk, block)
-        if walk.stream.finished and not walk.done:
+        drained = walk.buffer is None or walk.buf_i == len(walk.buffer)
+        if walk.stream.finished and drained and not walk.done:
             self._finish(agent, walk)
 
-    def _send_block(self, agent: str, walk: Walk, block) -> None:
+    def _fill(self, agent: str, walk: Walk, want: int) -> None:
+        """Compute frames ahead in blocks (one call per ``lookahead_s``, not per frame), checked
+        as they are made.  Pulled frames fix their steps, so the look-ahead stays short."""
+        left = len(walk.buffer) - walk.buf_i if walk.buffer is not None else 0
+        if left >= want:
+            return
+        if self.params.rate == 0:
+            ahead = MAX_FRAMES_PER_TICK
+        elif walk.t0_ns is None:
+            ahead = 0           # the first frame as soon as possible: it is the request's latency
+        else:
+            ahead = int(self.params.lookahead_s * self.gait.fps)
+        new = walk.stream.next_frames(want - left + ahead)
+        if not len(new):
+            return
         if self.params.check_motion:
-            self._check(agent, walk, block)
+            self._check(agent, walk, new)
+        from footfall.core.gait import Frames
+        rest = walk.buffer.slice(walk.buf_i, len(walk.buffer)) if left else None
+        walk.buffer = Frames.concatenate([rest, new]) if rest is not None else new
+        walk.buf_i = 0
+
+    def _send_block(self, agent: str, walk: Walk, block) -> None:
         pos = block.positions_m[:, _POINT_ORDER]
         for i in range(len(block)):
             frame = JointFrameMsg(

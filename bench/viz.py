@@ -169,6 +169,9 @@ def phase(pub, sub, points, angles, args, *, viewer: bool, browse: bool = False,
         c0, w0 = cpu_s(vis.pid), time.monotonic()
         out.update(publish_crowd(pub, sub, points, angles, agents=args.agents, seconds=args.seconds))
         out["vis_cpu_pct"] = 100.0 * (cpu_s(vis.pid) - c0) / (time.monotonic() - w0)
+        # Let the frames still in flight (broker, sockets) arrive before the count is taken at
+        # stop; a benchmark's pause, not a synchronisation in a test.
+        time.sleep(0.5)
     finally:
         if browser is not None:
             browser.close()
@@ -188,6 +191,7 @@ def main() -> int:
     if args.quick:
         args.seconds = 3.0
     points, angles = crowd_frames(args.agents)
+    load_before = os.getloadavg()[0]
     pub, sub = free_broker()
     broker = start([sys.executable, "-m", "footfall.cli.main", "broker", "--log-level", "WARNING",
                     "--pub-bind", pub, "--sub-bind", sub], ready_fd=True)
@@ -200,6 +204,7 @@ def main() -> int:
                     phase(pub, sub, points, angles, args, viewer=True, browse=True, tmp=t))
     finally:
         stop(broker)
+    load_after = os.getloadavg()[0]
     ok = node["lag_p99_ms"] <= 50.0
     cols = [("bare subscriber", bare), ("visualiser", node)]
     if not args.no_browser:
@@ -213,7 +218,8 @@ def main() -> int:
         f"the core, looped) published through a real broker for {args.seconds:g} s per phase, the",
         "phases one after the other in one run; the visualiser draws at 30 Hz. The last column adds a",
         "headless Chromium on the page: its software WebGL (swiftshader) rendering competes for the",
-        "same 2 cores, which a browser on a GPU would not.",
+        "same 2 cores, which a browser on a GPU would not. Machine load average (1 min) at the",
+        f"start / end: {load_before:.1f} / {load_after:.1f} (other jobs share these 2 cores).",
         "",
         "| | " + " | ".join(name for name, _ in cols) + " |",
         "|---" * (len(cols) + 1) + "|",

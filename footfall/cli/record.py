@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
@@ -31,6 +32,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("give the topics to record, or --all (not both)")
     if args.duration is not None and not args.duration > 0:
         raise ConfigError(f"--duration must be > 0 s, got {args.duration}")
+    parent = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(parent) or not os.access(parent, os.W_OK):
+        raise ConfigError(f"{args.output}: cannot write the recording: {parent} is not a writable directory")
     pub_addr, sub_addr = busio.broker_addresses(args)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -38,10 +42,11 @@ def run(args: argparse.Namespace) -> int:
     subscriber = busio.RawSubscriber(None if args.all else list(args.topics),
                                    pub_addr=pub_addr, sub_addr=sub_addr)
     try:
+        # The broker first: no file is left behind when there is none.
+        subscriber.wait_connected(timeout_s=10.0)
         writer = BagWriter(args.output, schema_for=schema_for,
                            metadata={"recorded_topics": "*" if args.all else " ".join(args.topics)})
         try:
-            subscriber.wait_connected(timeout_s=10.0)
             busio.signal_ready()
             recorder = Recorder(writer, subscriber.recv_batch, peek=busio.peek_header,
                                 settle=subscriber.settle, stop=stop)

@@ -78,7 +78,15 @@ class BagWriter:
         self.closed = False
         # The header (and metadata) reach the disk at once, so even an instant crash leaves
         # a file that reads as an empty, unclosed recording.
-        self._file.flush()
+        try:
+            self._file.flush()
+        except OSError as exc:
+            self.closed = True
+            try:
+                self._file.close()
+            except OSError:
+                pass  # the same failure again; the first one is what we report
+            raise self._write_failed(exc) from None
 
     def _channel(self, topic: str, type_name: str) -> int:
         channel_id = self._channels.get(topic)
@@ -114,10 +122,13 @@ class BagWriter:
 
         ``type_name`` (the header's type) picks the schema when this is the topic's first message.
         """
-        self._writer.add_message(
-            self._channel(topic, type_name), log_time=log_time_ns, data=payload,
-            publish_time=publish_time_ns, sequence=sequence & 0xFFFFFFFF,
-        )
+        try:
+            self._writer.add_message(
+                self._channel(topic, type_name), log_time=log_time_ns, data=payload,
+                publish_time=publish_time_ns, sequence=sequence & 0xFFFFFFFF,
+            )
+        except OSError as exc:  # a full chunk is written here: the disk may be full
+            raise self._write_failed(exc) from None
         self.message_count += 1
         self.payload_bytes += len(payload)
         self._pending += 1
@@ -138,8 +149,15 @@ class BagWriter:
 
         No fsync: a killed process loses nothing the kernel holds; only a power cut would.
         """
-        self._writer.flush()
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            raise self._write_failed(exc) from None
         self._last_flush_ns = time.monotonic_ns()
+
+    def _write_failed(self, exc: OSError) -> ConfigError:
+        return ConfigError(f"{self.path}: writing the recording failed: {exc.strerror or exc} "
+                           f"({self.message_count} messages written before)")
 
     def close(self) -> None:
         """Write the index, statistics and footer: the file is then 'closed cleanly'."""
@@ -148,8 +166,13 @@ class BagWriter:
         self.closed = True
         try:
             self._writer.finish()
+        except OSError as exc:
+            raise self._write_failed(exc) from None
         finally:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError:
+                pass  # already reported by finish()
         _log.info("closed %s: %s messages, %s payload bytes", self.path, self.message_count,
                   self.payload_bytes)
 

@@ -133,3 +133,12 @@ def test_missing_file_is_a_clear_error(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "bag", "info",
                            str(tmp_path / "nope.mcap")], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no such recording" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_full_disk_is_a_clear_error():
+    # /dev/full accepts the open and fails every write with ENOSPC.
+    with pytest.raises(ConfigError, match=r"/dev/full: writing the recording failed: No space left"):
+        writer = BagWriter("/dev/full")
+        for i in range(10_000):
+            writer.write("t", bytes(2000), log_time_ns=i, publish_time_ns=i)
+        writer.close()

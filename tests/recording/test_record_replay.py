@@ -9,8 +9,9 @@ import numpy as np
 
 from footfall.bus.client import Bus
 from footfall.bus.codec import peek_header
-from footfall.msg import ClockMsg
+from footfall.msg import ClockMsg, JointFrameMsg
 from footfall.recording import iter_messages, read_info
+from footfall.recording.schemas import MESSAGES_DIR
 from recproc import bus_args, footfall, publisher, read_line
 
 
@@ -33,6 +34,10 @@ def test_recorder_keeps_20000_per_second_with_nothing_lost(tmp_path, procs, brok
     assert info.closed_cleanly and info.message_count == count
     (frames,) = info.topics
     assert frames.type_name == "JointFrame"
+    # The channel carries the type's schema file from messages/, byte for byte.
+    channel = next(iter_messages(out)).channel
+    assert channel.schema_data == (MESSAGES_DIR / "JointFrame.json").read_bytes()
+    assert channel.metadata == {"type": "JointFrame", "revision": str(JointFrameMsg.REVISION)}
     # The publisher was paced at 20,000/s: the recorded receive times say so too.
     assert 10_000 < frames.rate_hz < 40_000
 

@@ -10,9 +10,10 @@ import numpy as np
 from mcap.reader import make_reader
 from recproc import footfall
 
-from footfall.bus.codec import encode
-from footfall.msg import Header, HeartbeatMsg
+from footfall.bus.codec import decode, encode, peek_header
+from footfall.msg import MESSAGE_TYPES, TOPICS, Header, HeartbeatMsg
 from footfall.recording import BagWriter, iter_messages, schemas
+from footfall.recording.decode import to_plain
 
 
 def _heartbeat(seq: int) -> HeartbeatMsg:
@@ -80,3 +81,29 @@ def test_an_older_revision_of_a_type_decodes_with_defaults(tmp_path):
     assert old["received"] == 0 and old["publishes"] == [] and old["pid"] == 0  # the defaults
     assert newer["received"] == 7 and "added_later" not in newer
     assert newer["header"]["seq"] == 1
+
+
+def test_every_golden_message_records_and_cats(tmp_path):
+    """The committed golden payload of every message type (messages/golden) goes into a
+    recording with its schema and comes out of `bag cat --json` decoded as its type."""
+    topic_of = {info.type.WIRE_NAME: name for name, info in TOPICS.items()}
+    golden = {cls.WIRE_NAME: schemas.MESSAGES_DIR / "golden" / f"{cls.WIRE_NAME}.r{cls.REVISION}.msgpack"
+              for cls in MESSAGE_TYPES}
+    path = tmp_path / "golden.mcap"
+    with BagWriter(path, schema_for=schemas.schema_for) as writer:
+        for i, (name, file) in enumerate(sorted(golden.items())):
+            payload = file.read_bytes()
+            writer.write(topic_of.get(name, f"golden/{name}"), payload, log_time_ns=1000 + i,
+                         publish_time_ns=peek_header(payload).stamp_ns, type_name=name)
+    proc = subprocess.run(footfall("bag", "cat", str(path), "--json"), capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    lines = [json.loads(line) for line in proc.stdout.splitlines()]
+    assert [line["message"]["header"]["type"] for line in lines] == sorted(golden)
+    for line, (name, file) in zip(lines, sorted(golden.items())):
+        assert "$undecodable" not in line["message"]
+        assert line["message"] == json.loads(json.dumps(to_plain(decode(file.read_bytes()))))
+    channels = {m.channel.schema_name: m.channel for m in iter_messages(path)}
+    assert set(channels) == set(golden)
+    for name, channel in channels.items():
+        assert channel.schema_data == (schemas.MESSAGES_DIR / f"{name}.json").read_bytes()

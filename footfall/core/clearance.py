@@ -33,7 +33,7 @@ class GroundQuery:
         edges = self.s0 + self.bin_m * np.arange(self.n_bins + 1)
         z_edges = self.height_at(edges)
         bin_max = np.maximum(z_edges[:-1], z_edges[1:])
-        idx = np.clip(((self.sv - self.s0) // self.bin_m).astype(np.int64), 0, self.n_bins - 1)
+        idx = _clip(((self.sv - self.s0) // self.bin_m).astype(np.int64), 0, self.n_bins - 1)
         np.maximum.at(bin_max, idx, self.zv)
         # a vertex exactly on a bin edge also belongs to the bin before it
         on_edge = (np.abs((self.sv - self.s0) - idx * self.bin_m) < 1e-12) & (idx > 0)
@@ -53,17 +53,17 @@ class GroundQuery:
     def height_at(self, s: np.ndarray) -> np.ndarray:
         """Ground height (right-continuous at risers, flat beyond the ends); shape of ``s``."""
         sv, zv = self.sv, self.zv
-        i = np.clip(np.searchsorted(sv, s, side="right") - 1, 0, len(sv) - 2)
+        i = _clip(np.searchsorted(sv, s, side="right") - 1, 0, len(sv) - 2)
         s0, s1, z0, z1 = sv[i], sv[i + 1], zv[i], zv[i + 1]
         width = s1 - s0
-        t = np.clip((s - s0) / np.where(width > 0.0, width, 1.0), 0.0, 1.0)
+        t = _clip((s - s0) / np.where(width > 0.0, width, 1.0), 0.0, 1.0)
         return np.where(width > 0.0, z0 + t * (z1 - z0), z1)
 
     def max_over(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """An upper bound of the ground height over ``[lo, hi]`` (same shapes), from whole bins."""
         top = self.n_bins - 1
-        i0 = np.clip(np.floor((lo - self.s0) * self._inv_bin), 0, top).astype(np.int64)
-        i1 = np.clip(np.floor((hi - self.s0) * self._inv_bin), 0, top).astype(np.int64)
+        i0 = _clip(np.floor((lo - self.s0) * self._inv_bin), 0, top).astype(np.int64)
+        i1 = _clip(np.floor((hi - self.s0) * self._inv_bin), 0, top).astype(np.int64)
         np.maximum(i1, i0, out=i1)
         level = self._level[i1 - i0]
         base = self._offsets[level]
@@ -119,8 +119,13 @@ class GroundQuery:
             idx = i0[:, None] + np.arange(k)
             inside = idx < i1[:, None]
             idx = np.minimum(idx, len(sv) - 1)
-            probe = np.clip(sv[idx], lo[:, None], hi[:, None])
+            probe = _clip(sv[idx], lo[:, None], hi[:, None])
             zs = np.where(steep[:, None], z_low[:, None], a_z[:, None] + (probe - a_s[:, None]) * slope[:, None])
             gap = np.where(inside, zs - zv[idx], np.inf)
             clearance = np.minimum(clearance, gap.min(axis=1))
         return clearance
+
+
+def _clip(x, lo, hi):
+    """``np.clip`` without its Python-level dispatch (a measurable share of a small batch)."""
+    return np.minimum(np.maximum(x, lo), hi)

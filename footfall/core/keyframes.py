@@ -34,7 +34,7 @@ def double_support_pelvis_sz(back_sz: np.ndarray, front_sz: np.ndarray, *, fract
     ok = (np.abs(dx_back) < reach_m) & (np.abs(dx_front) < reach_m)
     z_back = back_sz[:, 1] + np.sqrt(np.maximum(reach_m**2 - dx_back**2, 0.0))
     z_front = front_sz[:, 1] + np.sqrt(np.maximum(reach_m**2 - dx_front**2, 0.0))
-    return np.stack([s, np.minimum(z_back, z_front)], axis=-1), ok
+    return _pair(s, np.minimum(z_back, z_front)), ok
 
 
 def key_pelvis_sz(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray, *, body: Body, reach_fraction: float,
@@ -65,3 +65,11 @@ def stance_leg_angles(pelvis_sz: np.ndarray, a1: np.ndarray, *, body: Body):
 def rotation_amount_rad(angles_rad: np.ndarray) -> np.ndarray:
     """Total rotation along the last axis, ``sum |diff|`` (rad): the delta-theta of Eq. 3."""
     return np.abs(np.diff(angles_rad, axis=-1)).sum(axis=-1)
+
+
+def _pair(s: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Stack s and z into (..., 2) (cheaper than ``np.stack`` for small arrays)."""
+    out = np.empty(np.shape(s) + (2,))
+    out[..., 0] = s
+    out[..., 1] = z
+    return out

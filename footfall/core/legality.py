@@ -199,10 +199,10 @@ class StepModel:
         """Ground height, the right (or left) limit at a riser; flat beyond the ends."""
         sv, zv = self._sv, self._zv
         i = np.searchsorted(sv, s, side="right" if right else "left") - 1
-        i = np.clip(i, 0, len(sv) - 2)
+        i = _clip(i, 0, len(sv) - 2)
         s0, s1, z0, z1 = sv[i], sv[i + 1], zv[i], zv[i + 1]
         width = s1 - s0
-        t = np.clip((s - s0) / np.where(width > 0.0, width, 1.0), 0.0, 1.0)
+        t = _clip((s - s0) / np.where(width > 0.0, width, 1.0), 0.0, 1.0)
         z = np.where(width > 0.0, z0 + t * (z1 - z0), z1 if right else z0)
         z = np.where(s <= sv[0], zv[0], z)
         return np.where(s >= sv[-1], zv[-1], z)
@@ -374,3 +374,8 @@ class StepModel:
         cand = np.unique(np.round(cand, 9))
         ok, _, _ = self.support(cand)
         return cand[ok]
+
+
+def _clip(x, lo, hi):
+    """``np.clip`` without its Python-level dispatch (a measurable share of a small batch)."""
+    return np.minimum(np.maximum(x, lo), hi)

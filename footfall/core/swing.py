@@ -38,7 +38,8 @@ class SwingParams:
     lift_m: float = 0.06             # start control points this far above the midpoint M
     start_above_ground: bool = True  # ... and at least this far (+ ankle height) above the ground between
     spread_fraction: float = 0.10    # ... and this fraction of |P3 - P0| either side of it
-    move_m: float = 0.03             # distance a control point moves per adjustment
+    move_m: float = 0.03             # distance a control point moves per adjustment, at least ...
+    max_move_m: float = 0.09         # ... and at most (scaled by the deficit; = move_m: the paper's fixed step)
     clearance_m: float = 0.01        # vertical margin the sole and shank keep above the ground
     side_clearance_m: float = 0.005  # horizontal margin from a riser face: below the 7.5 mm a 28 cm
                                      # tread leaves either side of a centred 26.5 cm foot
@@ -102,8 +103,8 @@ def initial_control_points_sz(p0_sz: np.ndarray, p3_sz: np.ndarray, *, spread_fr
     """Start points (reconstruction §5): ``P1,2 = M + (-/+ spread |P3 - P0|, lift)``; (n, 4, 2)."""
     mid = 0.5 * (p0_sz + p3_sz)
     span = np.linalg.norm(p3_sz - p0_sz, axis=-1)
-    p1 = mid + np.stack([-spread_fraction * span, np.full_like(span, lift_m)], axis=-1)
-    p2 = mid + np.stack([spread_fraction * span, np.full_like(span, lift_m)], axis=-1)
+    p1 = mid + _pair(-spread_fraction * span, np.full_like(span, lift_m))
+    p2 = mid + _pair(spread_fraction * span, np.full_like(span, lift_m))
     return np.stack([p0_sz, p1, p2, p3_sz], axis=1)
 
 
@@ -144,9 +145,9 @@ def _poses(cs: np.ndarray, cz: np.ndarray, basis: np.ndarray, t: np.ndarray, pit
     d_raw = np.sqrt(ds * ds + dz * dz)
     d_min, d_max = abs(l1 - l2), l1 + l2
     p.reachable = (d_raw <= d_max + 1e-9) & (d_raw >= d_min - 1e-9)
-    d = np.clip(d_raw, d_min + 1e-12, d_max)
-    p.knee_rad = np.pi - np.arccos(np.clip((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0, 1.0))
-    p.hip_rad = np.arctan2(ds, dz) + np.arccos(np.clip((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0, 1.0))
+    d = _clip(d_raw, d_min + 1e-12, d_max)
+    p.knee_rad = np.pi - np.arccos(_clip((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0, 1.0))
+    p.hip_rad = np.arctan2(ds, dz) + np.arccos(_clip((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0, 1.0))
     p.knee_s = p.hip_s + l1 * np.sin(p.hip_rad)
     p.knee_z = p.hip_z - l1 * np.cos(p.hip_rad)
     return p
@@ -174,10 +175,10 @@ def _hip_path(ankle_s: np.ndarray, ankle_z: np.ndarray, hip_knots_sz: np.ndarray
     lo, hi = np.minimum(s_a, s_b), np.maximum(s_a, s_b)
     k1 = k1_s_m[:, None]
     width = hi - lo
-    behind = np.where(width > 1e-12, np.clip((k1 - lo) / np.maximum(width, 1e-12), 0.0, 1.0), lo < k1)
+    behind = np.where(width > 1e-12, _clip((k1 - lo) / np.maximum(width, 1e-12), 0.0, 1.0), lo < k1)
     p1 = (seg * behind).sum(axis=1, keepdims=True) / total
-    w1 = np.where(p1 > 1e-9, np.clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0), 1.0)
-    w2 = np.where(p1 < 1.0 - 1e-9, np.clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0), 0.0)
+    w1 = np.where(p1 > 1e-9, _clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0), 1.0)
+    w2 = np.where(p1 < 1.0 - 1e-9, _clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0), 0.0)
     k = hip_knots_sz
     hip_s = k[:, None, 0, 0] + w1 * (k[:, None, 1, 0] - k[:, None, 0, 0]) + w2 * (k[:, None, 2, 0] - k[:, None, 1, 0])
     hip_z = k[:, None, 0, 1] + w1 * (k[:, None, 1, 1] - k[:, None, 0, 1]) + w2 * (k[:, None, 2, 1] - k[:, None, 1, 1])
@@ -212,7 +213,7 @@ def swing_pose_sz(control_points_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch
 
 
 def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.ndarray) -> np.ndarray:
-    """Which of the T interior samples collide, (n, T) bool, for poses at T + 2 parameters.
+    """How far each of the T interior samples clears the ground, for poses at T + 2 parameters.
 
     Checked: every interior sole (heel-to-toe) and shank (knee-to-ankle), and the heel and toe
     paths between consecutive poses, lift-off and landing included: the paths close the swept
@@ -222,6 +223,8 @@ def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.nda
     per cell and per shank (its lowest point against the highest ground under its whole span),
     then the exact segment tests only where the bound cannot clear.
     ``margin``, ``side``: (T + 2,) vertical margin and sideways dilation at each pose.
+    Returns the slack (n, T): clearance minus margin, negative where a sample collides (a
+    lower bound where the bound already cleared it).
     """
     n_t = p.ankle_s.shape[1] - 2
     hs, hz, ts, tz = p.heel_s, p.heel_z, p.toe_s, p.toe_z
@@ -229,14 +232,14 @@ def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.nda
     m_cell = np.minimum(margin[a], margin[b])                              # (T + 1,)
     d_cell = np.maximum(side[a], side[b])
     sole_low = np.minimum(hz, tz)
-    foot_bad = (np.minimum(sole_low[:, a], sole_low[:, b])
-                - ground.max_over(np.minimum(hs[:, a], hs[:, b]) - d_cell, np.maximum(ts[:, a], ts[:, b]) + d_cell)
-                ) < m_cell                                                 # (n, T + 1)
+    foot = (np.minimum(sole_low[:, a], sole_low[:, b])
+            - ground.max_over(np.minimum(hs[:, a], hs[:, b]) - d_cell, np.maximum(ts[:, a], ts[:, b]) + d_cell)
+            - m_cell)                                                      # (n, T + 1)
     here = slice(1, -1)
     ks, kz, an_s, an_z = p.knee_s[:, here], p.knee_z[:, here], p.ankle_s[:, here], p.ankle_z[:, here]
-    shank_bad = (np.minimum(kz, an_z) - ground.max_over(np.minimum(ks, an_s) - side[here],
-                                                         np.maximum(ks, an_s) + side[here])) < margin[here]
-    rows, cells = np.nonzero(foot_bad)
+    shank = (np.minimum(kz, an_z) - ground.max_over(np.minimum(ks, an_s) - side[here], np.maximum(ks, an_s) + side[here])
+             - margin[here])
+    rows, cells = np.nonzero(foot < 0)
     if rows.size:
         j, k = cells, cells + 1
         m_path, d_path = np.minimum(margin[j], margin[k]), np.minimum(side[j], side[k])
@@ -246,16 +249,15 @@ def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.nda
         b_z = np.concatenate([tz[rows, k], hz[rows, k], tz[rows, k]])
         m = np.concatenate([margin[k], m_path, m_path])
         d = np.concatenate([side[k], d_path, d_path])
-        ok = ground.clearance_split(a_s, a_z, b_s, b_z, d) >= m
-        foot_bad[rows, cells] = ~ok.reshape(3, rows.size).all(axis=0)
-    rows, cols = np.nonzero(shank_bad)
+        exact = ground.clearance_split(a_s, a_z, b_s, b_z, d) - m
+        foot[rows, cells] = exact.reshape(3, rows.size).min(axis=0)
+    rows, cols = np.nonzero(shank < 0)
     if rows.size:
-        ok = ground.clearance_split(ks[rows, cols], kz[rows, cols], an_s[rows, cols], an_z[rows, cols],
-                                    side[cols + 1]) >= margin[cols + 1]
-        shank_bad[rows, cols] = ~ok
-    bad = shank_bad | foot_bad[:, :n_t]
-    bad[:, -1] |= foot_bad[:, -1]
-    return bad
+        shank[rows, cols] = ground.clearance_split(ks[rows, cols], kz[rows, cols], an_s[rows, cols], an_z[rows, cols],
+                                                   side[cols + 1]) - margin[cols + 1]
+    slack = np.minimum(shank, foot[:, :n_t])
+    slack[:, -1] = np.minimum(slack[:, -1], foot[:, -1])
+    return slack
 
 
 def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch_rad: np.ndarray, *,
@@ -272,7 +274,7 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     t = np.concatenate([[0.0], params.sample_t(), [1.0]])               # ends + T interior samples
     basis = _bernstein(t)
     n_t = len(t) - 2
-    ramp = np.clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
+    ramp = _clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
     margin = params.clearance_m * ramp
     margin[[0, -1]] = -_TOUCH_M                                          # the planted feet touch
     side = params.side_clearance_m * ramp
@@ -296,12 +298,16 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     active = np.arange(n)
     sample = np.arange(n_t)[None, :]
     sin_tilt, cos_tilt = math.sin(params.max_tilt_rad), math.cos(params.max_tilt_rad)
+    t_in = t[1:-1]
+    w_first = 3.0 * (1.0 - t_in) ** 2 * t_in                             # P1's weight at each sample
+    w_second = 3.0 * (1.0 - t_in) * t_in**2                              # P2's
+    max_move = max(params.max_move_m, params.move_m)
     for it in range(params.max_iterations + 1):
         if active.size == 0:
             break
         p = _poses(cs[active], cz[active], basis, t, pitch_rad[active], hip_knots_sz[active], k1_s_m[active], body)
-        bad = _collisions(p, ground, margin, side)
-        clean = ~bad.any(axis=1)
+        slack = _collisions(p, ground, margin, side)
+        clean = (slack >= 0).all(axis=1)
         done = active[clean]
         free[done] = True
         iterations[done] = it
@@ -309,15 +315,16 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         knee_rad[done] = p.knee_rad[clean, 1:-1]
         reachable[done] = p.reachable[clean, 1:-1]
         keep = ~clean
-        active, bad = active[keep], bad[keep]
+        active, slack = active[keep], slack[keep]
         if active.size == 0 or it == params.max_iterations:
             iterations[active] = it
             break
+        bad = slack < 0
         a_s, a_z = p.ankle_s[keep, 1:-1], p.ankle_z[keep, 1:-1]
         # split at the summit; each colliding half heads from M toward its intersections (§5.2)
         left = sample <= np.argmax(a_z, axis=1)[:, None]
         moves = []
-        for half in (bad & left, bad & ~left):
+        for half, weight in ((bad & left, w_first), (bad & ~left, w_second)):
             hits = half.sum(axis=1)
             inv = 1.0 / np.maximum(hits, 1)
             ds = (a_s * half).sum(axis=1) * inv - mid_s[active]
@@ -326,9 +333,14 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
             # (a toe by a riser face just after lift-off) must still lift the curve (§5.2)
             norm = np.maximum(np.hypot(ds, dz), 1e-12)
             steep = dz / norm >= cos_tilt
-            step_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt)) * params.move_m
-            step_z = np.where(steep, dz / norm, cos_tilt) * params.move_m
-            moves.append((hits > 0, step_s, step_z))
+            unit_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt))
+            unit_z = np.where(steep, dz / norm, cos_tilt)
+            # "for some distance": enough to lift the worst sample by its deficit through this
+            # control point's Bernstein weight there, within [move_m, max_move_m]
+            worst = np.argmin(np.where(half, slack, np.inf), axis=1)
+            deficit = -slack[np.arange(active.size), worst]
+            distance = _clip(deficit / np.maximum(weight[worst] * unit_z, 0.05), params.move_m, max_move)
+            moves.append((hits > 0, distance * unit_s, distance * unit_z))
         (hit_l, sl, zl), (hit_r, sr, zr) = moves
         # a half that does not collide rises with the other (§5.2)
         cs[active, 1] += np.where(hit_l, sl, 0.0)
@@ -340,9 +352,22 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
                   & (cz[active, 1] <= z_top[active]) & (cz[active, 2] <= z_top[active]))
         iterations[active[~inside]] = it + 1
         active = active[inside]
-    cp = np.stack([cs, cz], axis=-1)
+    cp = _pair(cs, cz)
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
 
 
-_TOUCH_M = 1e-9   # rounding slack for a planted sole lying exactly on the ground
+_TOUCH_M = 1e-6   # slack for a planted sole lying on the ground (support reads it 1 um in from a riser)
+
+
+def _clip(x, lo, hi):
+    """``np.clip`` without its Python-level dispatch (a measurable share of a small batch)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+def _pair(s: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Stack s and z into (..., 2) (cheaper than ``np.stack`` for small arrays)."""
+    out = np.empty(np.shape(s) + (2,))
+    out[..., 0] = s
+    out[..., 1] = z
+    return out

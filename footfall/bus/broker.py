@@ -104,8 +104,9 @@ class Broker:
 
     def _forward(self) -> None:
         sockets, topics = self._sockets, self._topics
+        recv, forward = sockets.recv_traffic, sockets.forward_pair
         for _ in range(_DRAIN):
-            frames = sockets.recv_traffic()
+            frames = recv()
             if frames is None:
                 return
             if len(frames) != 2:
@@ -115,7 +116,7 @@ class Broker:
             t = topics.get(frame)
             if t is None:
                 if frame[:1] == b"_":          # private (readiness probes): forward, do not track
-                    sockets.forward(frames)
+                    forward(frame, payload)
                     continue
                 t = self._new_topic(frame)
                 if t is None:
@@ -123,9 +124,9 @@ class Broker:
                     continue
             t.messages += 1
             t.bytes += len(payload)
-            if t.latched is None or t.latched:
+            if t.latched is not False:
                 self._observe(t, payload)
-            sockets.forward(frames)
+            forward(frame, payload)
 
     def _new_topic(self, frame: bytes) -> _Topic | None:
         if not frame.endswith(TERMINATOR) or len(frame) < 2 or TERMINATOR in frame[:-1]:
@@ -176,7 +177,7 @@ class Broker:
             if t.cache and frame.startswith(prefix):
                 replay_frame = frame[:-1] + REPLAY_SUFFIX
                 for payload in list(t.cache.values()):
-                    self._sockets.forward((replay_frame, payload))
+                    self._sockets.forward_pair(replay_frame, payload)
 
     # ------------------------------------------------------------------ stats
 
@@ -202,7 +203,7 @@ class Broker:
         header = Header(seq=self._stats_seq, stamp_ns=time.time_ns(), wall_ns=time.time_ns(),
                         frame_id="", agent="")
         self._stats_seq += 1
-        self._sockets.forward((topic_frame(STATS_TOPIC), encode(self.stats(), header=header)))
+        self._sockets.forward_pair(topic_frame(STATS_TOPIC), encode(self.stats(), header=header))
 
 
 def serve(*, pub_bind: str, sub_bind: str, on_ready: Callable[[Broker], None] | None = None,

@@ -31,6 +31,13 @@ DEFAULT_SUB_ADDR = "tcp://127.0.0.1:7601"   # subscribers connect here (broker X
 Again = zmq.Again
 ZMQError = zmq.ZMQError
 
+# Plain ints: pyzmq's send_multipart/recv_multipart and enum flag arithmetic cost more than the
+# socket calls themselves (bench/bus.py); the hot paths below call send/recv directly.
+_NOBLOCK = int(zmq.NOBLOCK)
+_SNDMORE = int(zmq.SNDMORE)
+_RCVMORE = zmq.RCVMORE
+_COPY_LIMIT = 65536       # zero-copy sends above this size
+
 
 def topic_frame(topic: str) -> bytes:
     return topic.encode("ascii") + TERMINATOR
@@ -92,6 +99,7 @@ class NodeSockets:
             raise ValueError(f"cannot connect to broker {pub_addr} / {sub_addr}: {exc}") from None
         self._poller = zmq.Poller()
         self._poller.register(self._sub, zmq.POLLIN)
+        self._frames: dict[str, bytes] = {}
         self.closed = False
 
     def subscribe(self, topic: str) -> None:
@@ -106,11 +114,16 @@ class NodeSockets:
 
     def send(self, topic: str, payload: bytes) -> None:
         """Publish ``payload`` unchanged on ``topic`` (never blocks; queued up to the HWM)."""
-        self._pub.send_multipart((topic_frame(topic), payload), copy=len(payload) < 65536)
+        frame = self._frames.get(topic)
+        if frame is None:
+            frame = self._frames[topic] = topic_frame(topic)
+        self.send_frames(frame, payload)
 
     def send_frames(self, frame: bytes, payload: bytes) -> None:
         """Publish with a pre-built topic frame (raw tools, fuzz tests)."""
-        self._pub.send_multipart((frame, payload), copy=len(payload) < 65536)
+        pub = self._pub
+        pub.send(frame, _SNDMORE)
+        pub.send(payload, 0, copy=len(payload) < _COPY_LIMIT)
 
     def wait(self, timeout_s: float) -> bool:
         """True when a message can be received within ``timeout_s``."""
@@ -118,10 +131,7 @@ class NodeSockets:
 
     def recv_frames(self) -> list[bytes] | None:
         """One multipart message without waiting, or None."""
-        try:
-            return self._sub.recv_multipart(zmq.NOBLOCK)
-        except zmq.Again:
-            return None
+        return _recv_parts(self._sub)
 
     def recv_raw(self, timeout_s: float) -> RawMessage | None:
         """The next footfall message within ``timeout_s`` (foreign frames are skipped)."""
@@ -142,6 +152,17 @@ class NodeSockets:
             if sock is not None and not sock.closed:
                 sock.close(linger=0)
         self.closed = True
+
+
+def _recv_parts(sock: zmq.Socket) -> list[bytes] | None:
+    """All parts of one message without waiting (parts of a message arrive together)."""
+    try:
+        parts = [sock.recv(_NOBLOCK)]
+    except zmq.Again:
+        return None
+    while sock.getsockopt(_RCVMORE):
+        parts.append(sock.recv(0))
+    return parts
 
 
 def to_raw(frames: list[bytes]) -> RawMessage | None:
@@ -184,10 +205,7 @@ class BrokerSockets:
         return self._xsub in events, self._xpub in events
 
     def recv_traffic(self) -> list[bytes] | None:
-        try:
-            return self._xsub.recv_multipart(zmq.NOBLOCK)
-        except zmq.Again:
-            return None
+        return _recv_parts(self._xsub)
 
     def recv_notice(self) -> bytes | None:
         try:
@@ -196,10 +214,19 @@ class BrokerSockets:
             return None
 
     def forward(self, frames: Iterable[bytes]) -> None:
-        try:
-            self._xpub.send_multipart(list(frames), zmq.NOBLOCK)
-        except zmq.Again:   # pragma: no cover - XPUB drops at the HWM rather than blocking
-            pass
+        """Send a message on to the subscribers (XPUB drops at the HWM, it never blocks)."""
+        frames = list(frames)
+        xpub = self._xpub
+        for f in frames[:-1]:
+            xpub.send(f, _SNDMORE)
+        last = frames[-1]
+        xpub.send(last, 0, copy=len(last) < _COPY_LIMIT)
+
+    def forward_pair(self, frame: bytes, payload: bytes) -> None:
+        """``forward`` for the usual two frames, without building a list."""
+        xpub = self._xpub
+        xpub.send(frame, _SNDMORE)
+        xpub.send(payload, 0, copy=len(payload) < _COPY_LIMIT)
 
     def close(self) -> None:
         for sock in (getattr(self, "_xsub", None), getattr(self, "_xpub", None)):

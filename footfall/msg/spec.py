@@ -321,32 +321,6 @@ def make_checker(spec: Spec, struct_lookup: Callable[[str], type]) -> Checker:
     raise ValueError(f"unknown wire kind {spec.kind!r}")
 
 
-# ---------------------------------------------------------------- encoders (python value -> wire value)
-
-def _encode_value(spec: Spec, value: Any) -> Any:
-    kind = spec.kind
-    if kind == "array":
-        arr = np.asarray(value)
-        dt = arr.dtype.newbyteorder("<") if arr.dtype.byteorder == ">" else arr.dtype
-        name = dt.str
-        if name not in spec.dtypes:
-            # Convert to the field's first (canonical) dtype rather than send something unreadable.
-            name = spec.dtypes[0]
-        arr = np.ascontiguousarray(arr, dtype=np.dtype(name))
-        return {"dtype": name, "shape": list(arr.shape), "data": arr.tobytes()}
-    if kind == "list":
-        if spec.items in ("str", "int", "bool"):
-            return list(value)
-        return [to_wire(x) for x in value]
-    if kind == "struct":
-        return to_wire(value)
-    if kind == "float" and value is not None:
-        return float(value)
-    if kind == "int":
-        return int(value)
-    return value
-
-
 # ---------------------------------------------------------------- per-class tables
 
 @dataclass(frozen=True, slots=True)
@@ -389,20 +363,41 @@ def field_table(cls: type) -> tuple[FieldInfo, ...]:
     return table
 
 
+_ENCODERS: dict[type, Callable[[Any], dict[str, Any]]] = {}
+
+
 def to_wire(obj: Any) -> dict[str, Any]:
     """A message or struct as a plain map of MessagePack-ready values (header excluded)."""
-    return {row.name: _encode_value(row.spec, getattr(obj, row.name)) for row in field_table(type(obj))}
+    encoder = _ENCODERS.get(type(obj))
+    if encoder is None:
+        from footfall.msg.fastpath import compile_encoder
+        encoder = _ENCODERS[type(obj)] = compile_encoder(type(obj))
+    return encoder(obj)
 
 
-def from_wire(cls: type, obj: Any, path: str = "", **extra: Any) -> Any:
+_DECODERS: dict[type, Callable[[Any, str, Any], Any]] = {}
+
+
+def from_wire(cls: type, obj: Any, path: str = "", header: Any = None) -> Any:
     """Validate a decoded map and build ``cls``; raises ``InvalidMessage`` naming the field.
 
     Missing fields that have defaults take them (schema evolution: fields are only added, at the
     end, with defaults); unknown keys are ignored so that old readers accept newer writers.
+    ``header`` fills the ``header`` field of message classes.  Runs the generated decoder of
+    footfall.msg.fastpath, which defers to ``from_wire_reference`` whenever in doubt.
     """
+    decoder = _DECODERS.get(cls)
+    if decoder is None:
+        from footfall.msg.fastpath import compile_decoder
+        decoder = _DECODERS[cls] = compile_decoder(cls)
+    return decoder(obj, path, header)
+
+
+def from_wire_reference(cls: type, obj: Any, path: str = "", header: Any = None) -> Any:
+    """The reference decoder: one checker call per field, the authority on what is valid."""
     if type(obj) is not dict:
         raise _fail(path, "type", f"expected a map for {cls.__name__}, got {_describe(obj)}")
-    kwargs = dict(extra)
+    kwargs = {} if header is None else {"header": header}
     prefix = f"{path}." if path else ""
     for row in field_table(cls):
         value = obj.get(row.name, dataclasses.MISSING)

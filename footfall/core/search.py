@@ -6,18 +6,24 @@ The pieces live beside this module:
 - ``search_bfp``: the paper's FIND_INIT + best-first search (§4.2, Fig. 3-4);
 - ``search_exact``: the exact optimum by Dinkelbach + DP over placements, and brute-force
   enumeration for the tests;
+- ``search_lazy``: the same optimum, evaluating only steps that could be in it (opt-in with
+  ``StepTable(lazy_exact=True)``; falls back to ``search_exact`` if its bound ever fails);
 - ``search_whole``: the minimum-energy walk from start to goal in one optimisation.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 from footfall.core.plan import PlannerKind
 from footfall.core.search_bfp import bfp
 from footfall.core.search_exact import build_graph, dinkelbach, enumerate_best
+from footfall.core.search_lazy import BoundBroken, lazy_dinkelbach, supports_lazy
 from footfall.core.search_space import StepTable, to_m, to_um
 from footfall.core.search_whole import WholeResult, plan_whole
+
+log = logging.getLogger(__name__)
 
 __all__ = ["HorizonPlan", "StepTable", "plan_horizon", "enumerate_horizon", "plan_whole",
            "WholeResult", "to_m", "to_um"]
@@ -53,6 +59,17 @@ def plan_horizon(table: StepTable, *, lift_off_um: int, stance_um: int, horizon:
                  kind: PlannerKind) -> HorizonPlan:
     """Plan the next ``horizon`` steps (``kind`` "bfp" or "exact") from (lift-off, stance)."""
     if kind == "exact":
+        if table.lazy_exact and supports_lazy(table.model):
+            try:
+                lazy = lazy_dinkelbach(table, lift_off_um, stance_um, horizon)
+            except BoundBroken as exc:
+                log.warning("lazy exact search disabled for this walk: %s", exc)
+                table.lazy_exact = False
+            else:
+                if lazy is not None:
+                    eff, landings, rounds = lazy
+                    return HorizonPlan(landings_um=tuple(landings), efficiency_m_kg_per_j=eff, depth=horizon,
+                                       reasons=(), work={"lazy_rounds": rounds})
         graph = build_graph(table, lift_off_um, stance_um, horizon)
         found = dinkelbach(graph) if graph.has_final else None
         if found is None:

@@ -156,7 +156,9 @@ def dinkelbach(graph: Graph, *, max_iterations: int = 64) -> tuple[float, list[i
     lam = 0.0
     best: tuple[float, list[int]] | None = None
     for iteration in range(1, max_iterations + 1):
-        found = best_path(graph, [l.gain_m - lam * l.energy for l in graph.layers])
+        with np.errstate(invalid="ignore"):     # 0 * inf for known-illegal steps, masked
+            weights = [np.where(np.isfinite(l.energy), l.gain_m - lam * l.energy, -np.inf) for l in graph.layers]
+        found = best_path(graph, weights)
         if found is None:
             return None
         value, rows = found

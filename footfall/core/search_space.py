@@ -51,10 +51,12 @@ class Entry:
     """Every landing option from one state (lift-off ``a``, stance ``b``), evaluated lazily.
 
     ``landing_um``: (k,) int64 sorted; ``known``, ``legal``: (k,) bool; ``energy``: (k,) float64
-    J/kg (NaN until known); ``reason``: (k,) int64 (the model's reason code, 0 = legal).
+    J/kg (NaN until known); ``reason``: (k,) int64 (the model's reason code, 0 = legal);
+    ``bound``: (k,) lower bounds on the energy (+inf = certainly illegal), when the lazy exact
+    search has computed them.
     """
 
-    __slots__ = ("a_um", "b_um", "landing_um", "known", "legal", "energy", "reason", "complete")
+    __slots__ = ("a_um", "b_um", "landing_um", "known", "legal", "energy", "reason", "complete", "bound")
 
     def __init__(self, a_um: int, b_um: int, landing_um: np.ndarray) -> None:
         k = len(landing_um)
@@ -64,6 +66,7 @@ class Entry:
         self.energy = np.full(k, np.nan)
         self.reason = np.zeros(k, dtype=np.int64)
         self.complete = k == 0
+        self.bound: np.ndarray | None = None   # (k,) lower bounds on energy, for the lazy search
 
 
 class StepTable:
@@ -75,10 +78,14 @@ class StepTable:
     """
 
     def __init__(self, model: object, config: PlannerConfig, *, goal_s_m: float,
-                 span_s_m: tuple[float, float], goal_window_m: float | None = None) -> None:
+                 span_s_m: tuple[float, float], goal_window_m: float | None = None,
+                 lazy_exact: bool = False) -> None:
         levels = config.step_levels_m()
         self.model = model
         self.config = config
+        # opt-in: the exact optimiser skips steps that cannot be in the optimum (search_lazy);
+        # fewer model evaluations, more model calls (see docs/planning.md for when it pays)
+        self.lazy_exact = lazy_exact
         self.levels_um = to_um(levels)
         self.min_um = int(self.levels_um[0])
         self.candidate_min_um = int(to_um(config.candidate_min_step_m))
@@ -167,22 +174,27 @@ class StepTable:
     def complete_entries(self, a_um: np.ndarray, b_um: np.ndarray) -> list[Entry]:
         """Entries of the states ``(a_um[i], b_um[i])`` with every option evaluated (one model call)."""
         entries = [self.entry(int(a), int(b)) for a, b in zip(a_um.tolist(), b_um.tolist())]
-        todo = [e for e in entries if not e.complete]
-        if todo:
-            idx = [np.flatnonzero(~e.known) for e in todo]
-            counts = [len(i) for i in idx]
-            aa = np.repeat(np.array([e.a_um for e in todo], dtype=np.int64), counts)
-            bb = np.repeat(np.array([e.b_um for e in todo], dtype=np.int64), counts)
-            cc = np.concatenate([e.landing_um[i] for e, i in zip(todo, idx)])
-            legal, energy, reason = self._evaluate(aa, bb, cc)
-            start = 0
-            for e, i, k in zip(todo, idx, counts):
-                e.legal[i], e.energy[i] = legal[start:start + k], energy[start:start + k]
-                e.reason[i] = reason[start:start + k]
-                e.known[i] = True
-                e.complete = True
-                start += k
+        self.evaluate_options([(e, np.flatnonzero(~e.known)) for e in entries if not e.complete])
         return entries
+
+    def evaluate_options(self, work: list[tuple[Entry, np.ndarray]]) -> None:
+        """Evaluate the given option indices of each entry (those not known yet) in one model call."""
+        work = [(e, i[~e.known[i]]) for e, i in work]
+        work = [(e, i) for e, i in work if len(i)]
+        if not work:
+            return
+        counts = [len(i) for _, i in work]
+        aa = np.repeat(np.array([e.a_um for e, _ in work], dtype=np.int64), counts)
+        bb = np.repeat(np.array([e.b_um for e, _ in work], dtype=np.int64), counts)
+        cc = np.concatenate([e.landing_um[i] for e, i in work])
+        legal, energy, reason = self._evaluate(aa, bb, cc)
+        start = 0
+        for (e, i), k in zip(work, counts):
+            e.legal[i], e.energy[i] = legal[start:start + k], energy[start:start + k]
+            e.reason[i] = reason[start:start + k]
+            e.known[i] = True
+            e.complete = bool(e.known.all())
+            start += k
 
     def lookup(self, triples: list[tuple[int, int, int]]) -> list[tuple[bool, float, int]]:
         """(legal, energy, reason) of each (a, b, c) triple; unknown ones in one model call."""

@@ -230,3 +230,60 @@ def test_place_on_path_puts_feet_beside_a_curved_path():
         assert (side > 0) == (st.foot == "left")
     straight = place_on_path(plan, Path2D.straight(20.0), hip_width_m=0.2)
     assert all(st.x_m == pytest.approx(st.s_m) for st in straight.steps)
+
+
+@pytest.mark.parametrize("name", ["flat", "upstairs", "fig10a"])
+def test_lazy_exact_equals_eager_and_enumeration_with_fewer_evaluations(name):
+    spec = _spec(name)
+    model = StepModel(spec.profile, BODY)
+    config = PlannerConfig(kind="exact", horizon=3)
+    span = (spec.start_s_m - 1.0, spec.goal_s_m + 1.0)
+    eager = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span)
+    lazy = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span, lazy_exact=True)
+    plan = plan_walk_with(model, config, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m, table=lazy)
+    assert plan.status == "complete", plan.reason
+    _check_walk(plan, spec.profile, BODY)
+    fresh = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span, lazy_exact=True)
+    pos = {"left": plan.initial_left_s_m, "right": plan.initial_right_s_m}
+    for st in plan.steps[:6]:
+        other = "right" if st.foot == "left" else "left"
+        lift, stance = int(to_um(pos[st.foot])), int(to_um(pos[other]))
+        a = plan_horizon(fresh, lift_off_um=lift, stance_um=stance, horizon=3, kind="exact")
+        b = plan_horizon(eager, lift_off_um=lift, stance_um=stance, horizon=3, kind="exact")
+        assert "lazy_rounds" in a.work
+        assert a.efficiency_m_kg_per_j == pytest.approx(b.efficiency_m_kg_per_j, abs=1e-9)
+        assert a.efficiency_m_kg_per_j == pytest.approx(
+            enumerate_horizon(eager, lift_off_um=lift, stance_um=stance, horizon=3)[0], abs=1e-9)
+        pos[st.foot] = st.s_m
+    assert fresh.triples_evaluated < eager.triples_evaluated
+
+
+class _CheapModel:
+    """The real model with every energy halved: below the key-frame bound, which must be caught."""
+
+    def __init__(self, model: StepModel) -> None:
+        self.model, self.body, self.step, self.energy = model, model.body, model.step, model.energy
+
+    def support(self, s_m):
+        return self.model.support(s_m)
+
+    def candidate_positions(self, lo, hi):
+        return self.model.candidate_positions(lo, hi)
+
+    def evaluate_many(self, a, b, c):
+        import dataclasses
+        batch = self.model.evaluate_many(a, b, c)
+        return dataclasses.replace(batch, energy_j_per_kg=batch.energy_j_per_kg * 0.5)
+
+
+def test_lazy_exact_falls_back_when_its_bound_fails(caplog):
+    spec = _spec("flat")
+    model = _CheapModel(StepModel(spec.profile, BODY))
+    config = PlannerConfig(kind="exact", horizon=3)
+    table = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=(0.0, 9.0), lazy_exact=True)
+    start = int(to_um(spec.start_s_m))
+    with caplog.at_level("WARNING"):
+        hp = plan_horizon(table, lift_off_um=start, stance_um=start, horizon=3, kind="exact")
+    assert not table.lazy_exact and "lazy exact search disabled" in caplog.text
+    assert hp.efficiency_m_kg_per_j == pytest.approx(
+        enumerate_horizon(table, lift_off_um=start, stance_um=start, horizon=3)[0], abs=1e-9)

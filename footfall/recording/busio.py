@@ -117,7 +117,7 @@ class RawSubscriber:
         """Block until our subscriptions are live at the broker (``LaunchError`` if none)."""
         self._bus.wait_ready(timeout_s)
 
-    def settle(self, timeout_s: float = 5.0) -> None:
+    def settle(self, timeout_s: float = 2.0) -> None:
         """Return once everything the broker forwarded before now has reached us (a probe
         round trip: the broker forwards in order), so a stop loses nothing in flight."""
         try:

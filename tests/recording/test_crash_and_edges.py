@@ -7,9 +7,10 @@ import json
 import os
 import signal
 import subprocess
+import sys
 
 import numpy as np
-from recproc import bus_args, footfall, publisher, read_line
+from recproc import BROKER_SCRIPT, bus_args, footfall, publisher, read_line
 
 from footfall.bus.client import Bus
 from footfall.bus.codec import peek_header
@@ -156,3 +157,17 @@ def test_replay_of_topics_not_in_the_recording_is_an_error(tmp_path):
         writer.write("a/b", b"\x00", log_time_ns=1, publish_time_ns=1)
     proc = _run("replay", str(src), "--topics", "a/bc")
     assert proc.returncode == 2 and "none of the topics a/bc" in proc.stderr and "a/b" in proc.stderr
+
+
+def test_recorder_stops_cleanly_when_the_broker_is_gone(tmp_path, procs):
+    broker_proc = procs([sys.executable, "-c", BROKER_SCRIPT], ready=False)
+    broker = tuple(read_line(broker_proc.popen.stdout, 20.0).split())
+    out = tmp_path / "orphan.mcap"
+    recorder = procs(footfall("record", "-o", str(out), "--all", *bus_args(broker)))
+    recorder.wait_ready()
+    broker_proc.popen.kill()
+    broker_proc.wait(30.0)
+    code, _out, err = recorder.stop(signal.SIGTERM)
+    assert code == 0, err
+    assert "did not answer the final probe" in err
+    assert read_info(out).closed_cleanly

@@ -40,6 +40,7 @@ class TimedModel:
 
     def __init__(self, model: StepModel) -> None:
         self.model = model
+        self.body, self.step, self.energy = model.body, model.step, model.energy   # for the lazy bound
         self.seconds = 0.0
         self.calls = 0
 
@@ -61,9 +62,9 @@ class TimedModel:
         return self._timed(self.model.support, *args)
 
 
-def _table(model, config, spec) -> StepTable:
-    return StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=(spec.start_s_m - config.max_step_m,
-                                                                         spec.goal_s_m + config.max_step_m))
+def _table(model, config, spec, *, lazy: bool = False) -> StepTable:
+    return StepTable(model, config, goal_s_m=spec.goal_s_m, lazy_exact=lazy,
+                     span_s_m=(spec.start_s_m - config.max_step_m, spec.goal_s_m + config.max_step_m))
 
 
 def _states(plan):
@@ -77,12 +78,12 @@ def _states(plan):
     return out
 
 
-def walk(spec, body, config, *, candidates: bool = True):
+def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False):
     cfg = PlannerConfig(kind=config.kind, horizon=config.horizon, levels=config.levels,
                         terrain_candidates=candidates)
     model = TimedModel(StepModel(spec.profile, body))
     t0 = time.perf_counter()
-    table = _table(model, cfg, spec)
+    table = _table(model, cfg, spec, lazy=lazy)
     build_ms = (time.perf_counter() - t0) * 1e3
     plan = plan_walk_with(model, cfg, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m, table=table)
     total_ms = (time.perf_counter() - t0) * 1e3
@@ -90,12 +91,12 @@ def walk(spec, body, config, *, candidates: bool = True):
     return plan, table, model, planning, total_ms
 
 
-def cold_calls(spec, body, config, states, samples: int) -> list[float]:
+def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = False) -> list[float]:
     picks = states[:: max(1, len(states) // samples)][:samples] if states else []
     out = []
     for lift, stance in picks:
         t0 = time.perf_counter()
-        table = _table(StepModel(spec.profile, body), config, spec)
+        table = _table(StepModel(spec.profile, body), config, spec, lazy=lazy)
         plan_horizon(table, lift_off_um=lift, stance_um=stance, horizon=config.horizon, kind=config.kind)
         out.append((time.perf_counter() - t0) * 1e3)
     return out
@@ -123,6 +124,7 @@ def run(quick: bool) -> str:
     levels_list = [13] if quick else [13, 11, 7]
     samples = 2 if quick else 5
     timing_rows, bars_rows, energy_rows, gap_rows, cand_rows, time_rows = [], [], [], [], [], []
+    lazy_rows = []
     bar_hits = {"bfp": [0, 0], "exact": [0, 0]}
     for name in terrains:
         spec = load_terrain(name)
@@ -135,7 +137,7 @@ def run(quick: bool) -> str:
                 per_step = planning / max(1, len(plan.steps))
                 cold = cold_calls(spec, body, config, _states(plan), samples)
                 cold_med = statistics.median(cold) if cold else float("nan")
-                cells[kind] = (per_step, cold_med, plan)
+                cells[kind] = (per_step, cold_med, plan, table.triples_evaluated, table.model_calls)
                 if levels == 13:
                     energies[kind] = sum(st.energy_j_per_kg for st in plan.steps)
                     walk_bar, cold_bar = BARS[kind]
@@ -152,6 +154,14 @@ def run(quick: bool) -> str:
                     share = 100.0 * model.seconds * 1e3 / total_ms if total_ms > 0 else 0.0
                     time_rows.append(f"| {name} | {kind} | {share:.0f} % | {table.triples_evaluated} | "
                                      f"{table.model_calls} | {table.triples_evaluated / max(1, len(plan.steps)):.0f} |")
+            if levels == 13:
+                config = PlannerConfig(kind="exact", horizon=4, levels=13)
+                plan_l, table_l, model_l, planning_l, _ = walk(spec, body, config, lazy=True)
+                cold_l = cold_calls(spec, body, config, _states(plan_l), samples, lazy=True)
+                _, _, _, eager_triples, eager_calls = cells["exact"]
+                lazy_rows.append(f"| {name} | {cells['exact'][0]:.2f} / {planning_l / max(1, len(plan_l.steps)):.2f} | "
+                                 f"{cells['exact'][1]:.1f} / {statistics.median(cold_l):.1f} | "
+                                 f"{eager_triples} / {table_l.triples_evaluated} | {eager_calls} / {table_l.model_calls} |")
             timing_rows.append(f"| {name} | {levels} | {cells['bfp'][0]:.2f} | {cells['bfp'][1]:.1f} | "
                                f"{cells['exact'][0]:.2f} | {cells['exact'][1]:.1f} | {PAPER_MS[name]} |")
             if levels == 13:
@@ -200,6 +210,13 @@ def run(quick: bool) -> str:
         "| terrain | planner | steps on candidates | without candidates |",
         "|---|---|---|---|",
         *cand_rows,
+        "",
+        "Lazy exact (opt-in, `StepTable(lazy_exact=True)`: key-frame energy bound, only steps that could "
+        "be in the optimum are evaluated) against the eager exact optimiser, K = 13, same optimum:",
+        "",
+        "| terrain | ms per step eager / lazy | cold ms eager / lazy | triples eager / lazy | model calls eager / lazy |",
+        "|---|---|---|---|---|",
+        *lazy_rows,
         "",
         "Where the time goes (K = 13, whole walk): the step model's share of the walk's time (planning and "
         "the one full evaluation of each committed step), step triples it evaluated for the search, its "

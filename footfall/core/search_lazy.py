@@ -70,7 +70,10 @@ def _bounds(table: StepTable, entries: list[Entry]) -> None:
     aa = np.repeat([e.a_um for e in todo], counts).astype(np.int64)
     bb = np.repeat([e.b_um for e in todo], counts).astype(np.int64)
     cc = np.concatenate([e.landing_um for e in todo]) if todo else np.zeros(0, np.int64)
-    lb = keyframe_energy_bound(table.model, aa, bb, cc) if len(cc) else np.zeros(0)
+    try:
+        lb = keyframe_energy_bound(table.model, aa, bb, cc) if len(cc) else np.zeros(0)
+    except (TypeError, AttributeError, ValueError) as exc:     # the key-frame API moved on
+        raise BoundBroken(f"key-frame bound unavailable: {exc}") from None
     start = 0
     for e, k in zip(todo, counts):
         e.bound = lb[start:start + k]

@@ -55,7 +55,7 @@ def _controls(stop: threading.Event) -> contextlib.AbstractContextManager[Contro
     if fd is not None:
         from footfall.recording.keyboard import TerminalControls
 
-        return TerminalControls(fd, stop=stop)
+        return TerminalControls(fd, stop=stop, echo=lambda text: print(text, file=sys.stderr, flush=True))
     return contextlib.nullcontext(Controls(stop))
 
 

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import os
 import select
-import sys
+import logging
 import termios
 import threading
 import tty
 
 from footfall.recording.player import Controls
+
+_log = logging.getLogger(__name__)
 
 HELP = "replay keys: [space] pause/resume  [s] step one message (while paused)  [q] quit"
 
@@ -25,7 +27,8 @@ class TerminalControls(Controls):
         super().__init__(stop)
         self.fd = fd
         self._saved = None
-        self._echo = echo or (lambda text: print(text, file=sys.stderr, flush=True))
+        # The CLI echoes to the terminal; a library user gets log lines.
+        self._echo = echo or (lambda text: _log.info("%s", text))
 
     def __enter__(self) -> TerminalControls:
         self._saved = termios.tcgetattr(self.fd)

@@ -6,9 +6,9 @@ replay and is restored on exit, whatever the exit.
 
 from __future__ import annotations
 
+import logging
 import os
 import select
-import logging
 import termios
 import threading
 import tty

@@ -87,9 +87,11 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
     enough, in initial swing (T3) it hurries ahead of a hip that would leave it behind; so the
     pelvis is not pulled down for the swing leg's sake."""
     # T1 may arrive straight (heel strike); a leg lifting off in T3 keeps its knee bent.
-    reach_t1 = body.leg_m - params.reach_margin_m
-    reach_t3 = float(np.sqrt(body.thigh_m**2 + body.shank_m**2
-                             + 2 * body.thigh_m * body.shank_m * np.cos(params.knee_lift_min_rad)))
+    def reach_for(knee_rad: float) -> float:
+        return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
+
+    reach_t1 = reach_for(params.knee_heel_strike_rad)     # never straighter than at heel strike
+    reach_t3 = reach_for(params.knee_lift_min_rad)
     a3, _, _, _ = _swing_pose(table, r, leg, b, params)
     dist = np.linalg.norm(a3 - hips, axis=1)
     out = b.copy()

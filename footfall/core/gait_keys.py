@@ -57,8 +57,11 @@ class Placement:
     pitch: float
     xy: np.ndarray       # (2,) world ankle xy
     yaw: float
+    ankle: np.ndarray | None = None      # set when the foot is tipped onto its toe (see _settle)
 
     def ankle_sz(self, body: Body) -> np.ndarray:
+        if self.ankle is not None:
+            return self.ankle
         return np.array([self.s, self.ground_z + body.ankle_height_m / np.cos(self.pitch)])
 
     def toe_sz(self, body: Body) -> np.ndarray:
@@ -205,6 +208,39 @@ def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, p
     return float(pitch[int(np.argmax(fine))]) if fine.any() else nominal
 
 
+def _settle(place: Placement, profile: GroundProfile, body: Body) -> Placement:
+    """A foot laid over a convex break of the ground rests on that vertex with its toe in the
+    air; tip it forward about the vertex until the toe touches too, so that the push-off can
+    pivot on the toe (the heel then clears the ground a little)."""
+    toe = place.toe_sz(body)
+    if toe[1] - float(profile.height_max_at(toe[0])) <= 5e-4:
+        return place
+    ankle = place.ankle_sz(body)
+    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, place.pitch)
+    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
+    inside = (sv > ankle[0] + hx) & (sv < toe[0])
+    if not inside.any():
+        return place
+    j = np.nonzero(inside)[0][-1]
+    vertex = np.array([sv[j], zv[j]])
+    lo, hi = place.pitch - np.radians(30.0), place.pitch
+    for _ in range(30):                      # bisection: the toe height above ground vs tip angle
+        mid = 0.5 * (lo + hi)
+        c, s_ = np.cos(mid - place.pitch), np.sin(mid - place.pitch)
+        rel = ankle - vertex
+        a = vertex + np.array([rel[0] * c - rel[1] * s_, rel[0] * s_ + rel[1] * c])
+        tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, mid)
+        gap = a[1] + tz - float(profile.height_max_at(a[0] + tx))
+        lo, hi = (mid, hi) if gap < 0 else (lo, mid)
+    if hi <= place.pitch - np.radians(29.0):
+        return place
+    c, s_ = np.cos(hi - place.pitch), np.sin(hi - place.pitch)
+    rel = ankle - vertex
+    a = vertex + np.array([rel[0] * c - rel[1] * s_, rel[0] * s_ + rel[1] * c])
+    xy = place.xy + (a[0] - place.s) * np.array([np.cos(place.yaw), np.sin(place.yaw)])
+    return Placement(place.side, float(a[0]), place.ground_z, float(hi), xy, place.yaw, ankle=a)
+
+
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
                 initial_right_s_m: float, initial_z_m: float, complete: bool) -> PhaseTable:
     """The phase table of the known ``steps`` (a sequence of plan Footsteps)."""
@@ -217,6 +253,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     places = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
                         init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k], float(yaws[k]))
               for k in range(len(s_all))]
+    places = [_settle(p, profile, body) for p in places]
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
@@ -291,8 +328,11 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             else:
                 # The toe does not touch (the foot rests on a convex break of the ground): no
                 # push-off roll about it; the foot leaves flat, the back leg within reach.
+                # Without push-off the flat back ankle would pass its limit as the pelvis goes on,
+                # so the double support moves the pelvis only a quarter as far.
                 ankle3 = a_st
-                k3_next[1] = min(k3_next[1], _height_for(a_st, k3_next[0], d_max))
+                k3_next[0] = k2[0] + 0.25 * (k3_next[0] - k2[0])
+                k3_next[1] = min(_height_for(b_land, k3_next[0], d_load), _height_for(a_st, k3_next[0], d_max))
                 pitch3 = stance.pitch
                 hip3, knee3, _ = leg_ik(k3_next, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
                 angle3 = float(pitch3 - (hip3 - knee3))

@@ -1,0 +1,195 @@
+"""The gait on every scenario: motion invariants, continuity, Table 1 timing, turning, realism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from footfall.core.gait import GaitParams, generate_frames
+from footfall.core.motion_check import check_motion
+from footfall.core.timing import TimingTable
+from footfall.core.turning import placement_yaws_rad, yaw_steps_rad, wrap_rad
+from footfall.core.path import Path2D
+from test_gait_support import BODY, GEOMETRIC, flat_plan, kinds, scenario, scenario_names
+
+STRICT = ("flat", "curved_180")     # every invariant, joint speeds included
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_every_scenario_keeps_the_geometric_invariants(name):
+    spec, plan, frames = scenario(name)
+    assert len(frames) > 60
+    found = check_motion(frames, spec.profile, spec.path, BODY)
+    assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
+
+
+@pytest.mark.parametrize("name", STRICT)
+def test_level_walks_keep_every_invariant(name):
+    spec, plan, frames = scenario(name)
+    assert check_motion(frames, spec.profile, spec.path, BODY) == []
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_frames_are_continuous_across_step_boundaries(name):
+    spec, plan, frames = scenario(name)
+    step = np.linalg.norm(np.diff(frames.positions_m, axis=0), axis=2)       # (n-1, 11) metres per frame
+    assert step.max() < 0.2                                                   # < 12 m/s for any point
+    # No isolated jump: a point never moves much further in one frame than in the frames
+    # around it (a discontinuity shows up exactly so), step and phase changes included.
+    around = np.maximum(step[:-2], step[2:])
+    assert np.all(step[1:-1] <= 2.5 * around + 0.015), np.argwhere(step[1:-1] > 2.5 * around + 0.015)[:3]
+    boundary = np.nonzero(np.diff(frames.step_index) != 0)[0]
+    assert len(boundary) >= len(plan.steps) - 1
+    assert np.all(np.diff(frames.step_index) >= 0)
+
+
+@pytest.mark.parametrize("name", ["flat", "upstairs", "downhill", "fig10a"])
+def test_phase_durations_follow_table_1(name):
+    spec, plan, frames = scenario(name)
+    table = TimingTable()
+    want = table.phase_durations_s([s.rise_m for s in plan.steps])
+    dt = 1.0 / 60.0
+    for i in range(1, len(plan.steps) - 1):
+        idx = np.nonzero(frames.step_index == i)[0]
+        for phase, column in ((3, 2), (1, 0), (2, 1)):
+            n = int(np.count_nonzero(frames.phase[idx] == phase))
+            assert abs(n * dt - want[i, column]) <= dt + 1e-9, (i, phase, n * dt, want[i, column])
+
+
+def test_table_1_rows_and_blend():
+    table = TimingTable()
+    assert np.allclose(table.phase_durations_s([0.0])[0] / 0.5, [0.54, 0.20, 0.26])
+    up = table.phase_durations_s([0.17])[0]
+    assert np.allclose(up / up.sum(), [0.45, 0.32, 0.23]) and math.isclose(up.sum(), 0.5 * 1.15)
+    half = table.phase_durations_s([-0.085])[0]
+    assert np.allclose(half / half.sum(), [0.515, 0.235, 0.25])
+
+
+def test_turning_never_exceeds_the_threshold_and_a_u_turn_takes_four_rotations_per_foot():
+    spec, plan, frames = scenario("curved_180")
+    s = [plan.initial_left_s_m, plan.initial_right_s_m] + [st.s_m for st in plan.steps]
+    side = [1, -1] + [1 if st.foot == "left" else -1 for st in plan.steps]
+    yaws = placement_yaws_rad(spec.path, s, side)
+    turns = yaw_steps_rad(yaws, np.array(side))
+    assert np.abs(turns).max() <= math.radians(45.0) + 1e-9
+    total = yaws[-1] - yaws[0]
+    assert abs(abs(total) - math.pi) < math.radians(5.0)
+    for foot in (1, -1):
+        rotations = np.abs(turns[np.array(side) == foot]) > math.radians(1.0)
+        assert rotations.sum() >= 4
+    # The feet in the frames: heel -> toe direction of each placed foot never turns while planted.
+    for base, code in ((1, 1), (6, 2)):
+        planted = (frames.support == 0) | (frames.support == code)
+        d = frames.positions_m[:, base + 4, :2] - frames.positions_m[:, base + 3, :2]
+        heading = np.arctan2(d[:, 1], d[:, 0])
+        both = planted[1:] & planted[:-1]
+        assert np.abs(wrap_rad(np.diff(heading)))[both].max() < 1e-3
+
+
+def test_a_sharp_corner_is_split_over_several_steps():
+    path = Path2D([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]])      # 90 degrees at s = 3
+    s = [0.0, 0.0] + [0.6 * (i + 1) for i in range(10)]
+    side = [1, -1] + [(-1) ** i for i in range(10)]
+    yaws = placement_yaws_rad(path, s, side, threshold_rad=math.radians(30.0))
+    turns = yaw_steps_rad(yaws, np.array(side))
+    assert np.abs(turns).max() <= math.radians(30.0) + 1e-9
+    assert math.isclose(yaws[-1], math.pi / 2, abs_tol=1e-9) and math.isclose(yaws[-2], math.pi / 2, abs_tol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["flat", "upstairs", "curved_180"])
+def test_the_walk_starts_and_ends_standing(name):
+    spec, plan, frames = scenario(name)
+    for k in (0, -1):
+        assert frames.support[k] == 0
+    speed = np.linalg.norm(np.diff(frames.positions_m, axis=0), axis=2).max(axis=1) * 60.0
+    assert speed[0] < 0.05 and speed[-1] < 0.05 and speed.max() > 1.0    # at rest (m/s) at both ends
+    last = plan.steps[-1]
+    ankles = frames.positions_m[-1, [3, 8]]
+    assert np.linalg.norm(ankles[:, :2] - [last.x_m, last.y_m], axis=1).min() < 1e-3
+
+
+def _cycle(frames, plan):
+    """Per-step gait events on a level walk (skipping the first and last two steps)."""
+    deg = np.degrees(frames.angles_rad)
+    events = []
+    for i in range(2, len(plan.steps) - 2):
+        front = 0 if plan.steps[i].foot == "left" else 1
+        back = 1 - front
+        idx = np.nonzero(frames.step_index == i)[0]
+        ph = frames.phase[idx]
+        k2, k3 = idx[ph == 2][0], idx[ph == 2][-1] + 1
+        nxt = np.nonzero(frames.step_index == i + 1)[0]
+        joint = lambda leg, j: deg[:, 1 + 3 * leg + j]     # j: 0 hip, 1 knee, 2 ankle
+        events.append({
+            "knee_heel_strike": joint(front, 1)[k2],
+            "knee_loading": joint(front, 1)[np.concatenate([idx[ph == 2], nxt[frames.phase[nxt] == 3]])].max(),
+            "knee_swing_peak": joint(front, 1)[idx[(ph == 3) | (ph == 1)]].max(),
+            "hip_heel_strike": joint(front, 0)[k2],
+            "ankle_late_stance": joint(back, 2)[idx[ph == 1]].max(),
+            "ankle_toe_off": joint(back, 2)[k3],
+        })
+    return events
+
+
+def test_level_gait_cycle_falls_in_normal_adult_ranges():
+    spec, plan, frames = scenario("flat")
+    ranges = {"knee_heel_strike": (0.0, 5.0), "knee_loading": (15.0, 20.0), "knee_swing_peak": (60.0, 70.0),
+              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 25.0), "ankle_toe_off": (-25.0, -15.0)}
+    events = _cycle(frames, plan)
+    assert len(events) >= 5
+    for event in events:
+        for key, (lo, hi) in ranges.items():
+            assert lo <= event[key] <= hi, (key, event[key])
+
+
+def test_stairs_up_bend_the_knee_about_ninety_degrees_in_swing():
+    spec, plan, frames = scenario("upstairs")
+    flat_peak = np.degrees(scenario("flat")[2].angles_rad[:, [2, 5]]).max()
+    on_stairs = [i for i, st in enumerate(plan.steps) if st.rise_m > 0.1]
+    idx = np.isin(frames.step_index, on_stairs) & np.isin(frames.phase, (1, 3))
+    peak = np.degrees(frames.angles_rad[idx][:, [2, 5]]).max()
+    assert peak >= 85.0 and peak > flat_peak + 10.0
+    assert np.degrees(frames.angles_rad[idx][:, [1, 4]]).max() >= 45.0     # and more hip
+
+
+@pytest.mark.parametrize("step_m", [0.45, 0.6, 0.7])
+def test_hand_built_level_plans(step_m):
+    from footfall.core.profile import GroundProfile
+
+    plan = flat_plan(8, step_m=step_m)
+    profile, path = GroundProfile([[-2.0, 0.0], [20.0, 0.0]]), Path2D.straight(20.0)
+    frames = generate_frames(plan, profile, path, BODY)
+    found = check_motion(frames, profile, path, BODY)
+    assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
+    assert frames.positions_m[:, [3, 8], 0].max() == pytest.approx(plan.steps[-1].s_m, abs=1e-9)
+
+
+def test_seeded_random_terrains_keep_the_geometric_invariants():
+    from footfall.core.plan import PlannerConfig
+    from footfall.core.profile import GroundProfile
+    from footfall.core.walk import plan_walk
+    from footfall.terrain.pieces import random_terrain
+
+    rng = np.random.default_rng(20261213)
+    checked = 0
+    for _ in range(6):
+        profile = GroundProfile(random_terrain(rng, length_m=6.0))
+        path = Path2D.straight(profile.s_max_m + 1.0)
+        plan = plan_walk(profile, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=profile.s_max_m - 0.5)
+        frames = generate_frames(plan, profile, path, BODY)
+        found = check_motion(frames, profile, path, BODY)
+        assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
+        checked += len(plan.steps) > 2
+    assert checked >= 3
+
+
+def test_params_are_validated():
+    with pytest.raises(ValueError, match="gait.fps"):
+        GaitParams(fps=0.0)
+    with pytest.raises(ValueError, match="toe_off_fraction"):
+        GaitParams(toe_off_fraction=1.5)
+    with pytest.raises(ValueError, match="sum to 1"):
+        from footfall.core.timing import TimingRow
+        TimingRow(t1=0.5, t2=0.5, t3=0.5)

@@ -151,6 +151,7 @@ class Recorder:
         deadline = None if duration_s is None else started + duration_s
         thread = threading.Thread(target=self._receiver, name="recorder-receive", daemon=True)
         thread.start()
+        next_warning = 0.0
         try:
             while True:
                 if deadline is not None and time.monotonic() >= deadline:
@@ -161,7 +162,10 @@ class Recorder:
                         backlog = self._queued
                         self._queued -= len(batch)
                     self.stats.backlog_max = max(self.stats.backlog_max, backlog)
-                    if backlog > self._backlog_warn:
+                    now = time.monotonic()
+                    if backlog > self._backlog_warn and now >= next_warning:
+                        # Once a second at most: a long stall must not flood the log.
+                        next_warning = now + 1.0
                         self.stats.behind_warnings += 1
                         _log.warning("recorder falling behind: %s messages queued, %s received, "
                                      "%s written", backlog, self.stats.received, self.stats.written)

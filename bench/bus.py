@@ -178,8 +178,7 @@ def _subscriber(mode: str, pub_addr: str, sub_addr: str, control) -> None:
     else:
         codec = RawCodec() if mode.startswith("raw") else FootfallCodec(mode == "footfall_batch")
     bus = None
-    import os
-    if not raw_mode and not os.environ.get("BENCH_RAWSOCK"):
+    if not raw_mode:
         # The real client path: footfall's Bus (replay filter, probes skipped) + validating decode.
         from footfall.bus.client import Bus
         sock.close()
@@ -274,14 +273,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="small runs (smoke test)")
     args = parser.parse_args(argv)
     rounds, n_lat, n_tp = (1, 300, 5_000) if args.quick else (3, 2_000, 50_000)
+    import os
+    load_before = os.getloadavg()[0]
     results: dict[str, list[dict]] = {m: [] for m in ("raw", "footfall", "footfall_batch", "broker_only")}
     for r in range(rounds):
         for mode in results:
             tp = n_tp // BATCH if mode == "footfall_batch" else n_tp
             res = run_once(mode, n_lat if mode in ("raw", "footfall") else 50, tp)
             results[mode].append(res)
-            print(f"round {r + 1} {mode:15s} p50 {res['p50']:8.1f} us  p99 {res['p99']:8.1f} us  "
-                  f"{res['rate']:10.0f} frames/s  ({res['received']}/{res['sent']})", flush=True)
+            lat = (f"p50 {res['p50']:8.1f} us  p99 {res['p99']:8.1f} us  "
+                   if mode in ("raw", "footfall") else " " * 34)
+            print(f"round {r + 1} {mode:15s} {lat}{res['rate']:10.0f} frames/s  "
+                  f"({res['received']}/{res['sent']})", flush=True)
 
     def med(mode: str, key: str) -> float:
         return statistics.median(x[key] for x in results[mode])
@@ -313,8 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{med('broker_only', 'rate'):,.0f}/s.",
         "",
         "Latency includes encoding and decoding on both sides; footfall's decode validates every field. "
-        "The 2-core machine is shared with the other benchmarks and engineers' jobs, so absolute figures "
-        "vary between runs; the ratio is measured side by side.",
+        f"The machine was shared (1-minute load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} "
+        "after, on 2 cores), so absolute figures vary between runs; the ratio is measured side by side.",
     ])
     path = write_section("bus", "Bus: footfall vs raw pyzmq + msgpack", body)
     print(f"ratio p50 {ratio:.2f}; wrote {path}")

@@ -36,6 +36,8 @@ ZMQError = zmq.ZMQError
 _NOBLOCK = int(zmq.NOBLOCK)
 _SNDMORE = int(zmq.SNDMORE)
 _RCVMORE = zmq.RCVMORE
+_EVENTS = zmq.EVENTS
+_POLLIN = int(zmq.POLLIN)
 _COPY_LIMIT = 65536       # zero-copy sends above this size
 
 
@@ -131,6 +133,9 @@ class NodeSockets:
 
     def recv_frames(self) -> list[bytes] | None:
         """One multipart message without waiting, or None."""
+        # EVENTS is cheaper than a failed NOBLOCK recv (an exception) when nothing is queued.
+        if not self._sub.getsockopt(_EVENTS) & _POLLIN:
+            return None
         return _recv_parts(self._sub)
 
     def recv_raw(self, timeout_s: float) -> RawMessage | None:

@@ -109,7 +109,9 @@ def compile_decoder(cls: type) -> Callable[[Any, str, Any], Any]:
              "    if type(obj) is not dict:",
              "        return reference(cls, obj, path, header)",
              "    g = obj.get",
-             "    f8 = []", "    f4 = []"]
+             "    f8 = []", "    f4 = []",
+             "    try:"]
+    body_start = len(lines)
     args = ["header=header"] if has_header else []
     for i, row in enumerate(table):
         ns[f"C{i}"], ns[f"D{i}"] = row.check, row.default
@@ -157,6 +159,13 @@ def compile_decoder(cls: type) -> Callable[[Any, str, Any], Any]:
                           "        else:", f"            v = C{i}(v, {where})"]
         lines.append(f"    a{i} = v")
         args.append(f"{name}=a{i}")
+    # Field checks ran inside `try:`; a later field's error must not hide an earlier array's
+    # non-finite element (finiteness is checked last): then the reference names the first error.
+    lines[body_start:] = ["    " + line for line in lines[body_start:]]
+    lines += ["    except InvalidMessage:",
+              "        if f8 or f4:",
+              "            return reference(cls, obj, path, header)",
+              "        raise"]
     lines += ["    if not (all_finite(f8, F8) and all_finite(f4, F4)):",
               "        return reference(cls, obj, path, header)"]
     if _plain_slots(cls):

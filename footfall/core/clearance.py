@@ -62,15 +62,13 @@ class GroundQuery:
     def max_over(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """An upper bound of the ground height over ``[lo, hi]`` (same shapes), from whole bins."""
         top = self.n_bins - 1
-        i0 = _clip(np.floor((lo - self.s0) * self._inv_bin), 0, top).astype(np.int64)
-        i1 = _clip(np.floor((hi - self.s0) * self._inv_bin), 0, top).astype(np.int64)
-        np.maximum(i1, i0, out=i1)
+        # truncation equals floor wherever the clip to bin 0 does not already apply; queries
+        # beyond the ends land in the end bins, whose maxima hold the flat end heights
+        i0 = np.minimum(np.maximum(((lo - self.s0) * self._inv_bin).astype(np.int64), 0), top)
+        i1 = np.minimum(np.maximum(((hi - self.s0) * self._inv_bin).astype(np.int64), i0), top)
         level = self._level[i1 - i0]
         base = self._offsets[level]
-        out = np.maximum(self._table[base + i0], self._table[base + i1 + 1 - np.left_shift(1, level)])
-        # beyond the ends the ground extends flat at the end heights
-        out = np.where(lo < self.s0, np.maximum(out, self.zv[0]), out)
-        return np.where(hi > self.sv[-1], np.maximum(out, self.zv[-1]), out)
+        return np.maximum(self._table[base + i0], self._table[base + i1 + 1 - np.left_shift(1, level)])
 
     def segments_clear(self, a_sz: np.ndarray, b_sz: np.ndarray, *, margin_m: np.ndarray,
                        dilation_m: np.ndarray) -> np.ndarray:

@@ -128,9 +128,10 @@ def _poses(cs: np.ndarray, cz: np.ndarray, basis: np.ndarray, t: np.ndarray, pit
            hip_knots_sz: np.ndarray, k1_s_m: np.ndarray, body: Body) -> _Poses:
     """The swing law at ``t`` (T,), with t[0] = 0 and t[-1] = 1: control points (n, 4) each."""
     p = _Poses()
-    # explicit sums, not a BLAS product: results must not depend on the batch size
-    p.ankle_s = _combine(cs, basis)
-    p.ankle_z = _combine(cz, basis)
+    # einsum's own loop, not a BLAS product: results must not depend on the batch size
+    n = len(cs)
+    both = np.einsum("nk,tk->nt", np.concatenate([cs, cz]), basis)
+    p.ankle_s, p.ankle_z = both[:n], both[n:]
     tan_p = np.tan(pitch_rad[:, :1] + t[None, :] * (pitch_rad[:, 1:] - pitch_rad[:, :1]))
     sole_z = p.ankle_z - body.ankle_height_m
     p.heel_s = p.ankle_s - body.heel_m
@@ -151,12 +152,6 @@ def _poses(cs: np.ndarray, cz: np.ndarray, basis: np.ndarray, t: np.ndarray, pit
     p.knee_s = p.hip_s + l1 * np.sin(p.hip_rad)
     p.knee_z = p.hip_z - l1 * np.cos(p.hip_rad)
     return p
-
-
-def _combine(c: np.ndarray, basis: np.ndarray) -> np.ndarray:
-    """(n, 4) control coordinates x (T, 4) Bernstein basis -> (n, T), elementwise in a fixed order."""
-    return (c[:, 0:1] * basis[None, :, 0] + c[:, 1:2] * basis[None, :, 1]
-            + c[:, 2:3] * basis[None, :, 2] + c[:, 3:4] * basis[None, :, 3])
 
 
 def _hip_path(ankle_s: np.ndarray, ankle_z: np.ndarray, hip_knots_sz: np.ndarray, k1_s_m: np.ndarray):

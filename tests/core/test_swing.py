@@ -73,7 +73,7 @@ def test_ground_query_bound_and_exact_clearance_against_dense_sampling():
     for _ in range(5):
         profile = random_polyline(rng)
         ground = GroundQuery(profile.vertices_sz)
-        lo = rng.uniform(-1.5, 6.0, 300)
+        lo = rng.uniform(-4.0, 9.0, 300)   # beyond both ends too
         hi = lo + rng.uniform(0.0, 0.6, 300)
         dense = profile.height_max_at(lo[:, None] + (hi - lo)[:, None] * np.linspace(0, 1, 400))
         assert (ground.max_over(lo, hi) >= dense.max(axis=1) - 1e-12).all()

@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         s.setsockopt(zmq.LINGER, 0)
     pub.connect(pub_addr)
     sub.connect(sub_addr)
-    for topic in ("gait/frames", "diagnostics", "planner/footsteps"):
+    for topic in ("gait/frames", "diagnostics", "planner/footsteps", "terrain/mesh"):
         sub.setsockopt(zmq.SUBSCRIBE, frame(topic))
     # Readiness (messages/README.md): a private probe comes back through the broker.
     probe = f"_probe/raw-{os.getpid()}"
@@ -112,6 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     if ready_fd:
         os.write(int(ready_fd), b"ready\n")
         os.close(int(ready_fd))
+
+    # nav/path is a stream topic: send it once the terrain node is up, which its latched
+    # terrain/mesh (re-sent by the broker to every new subscriber) proves.
+    deadline = time.monotonic() + a.timeout_s
+    while not (sub.poll(100) and sub.recv_multipart()[0].startswith(b"terrain/mesh\0")):
+        if time.monotonic() > deadline:
+            print("raw_agent: no terrain node on the bus (no terrain/mesh)", file=sys.stderr)
+            return 1
 
     now = time.time_ns()
     header = {"version": schema("Header")["wire_version"], "type": "PathRequest", "seq": 0, "stamp_ns": now,

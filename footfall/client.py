@@ -28,11 +28,12 @@ import numpy as np
 from footfall.bus.client import Bus
 from footfall.bus.transport import DEFAULT_PUB_ADDR, DEFAULT_SUB_ADDR
 from footfall.errors import FootfallError, MessageError
-from footfall.msg import DiagnosticMsg, FootstepPlanMsg, GroundProfileMsg, JointFrameMsg, PathRequestMsg
+from footfall.msg import (DiagnosticMsg, FootstepPlanMsg, GroundProfileMsg, JointFrameMsg, PathRequestMsg,
+                          TerrainMeshMsg)
 
 DONE_FIELD = "done"           # nodes/gait_generator.py: the walk has been streamed completely
 INVARIANTS_FIELD = "invariants"   # ... a frame broke a motion invariant (reported, not raised)
-_TOPICS = {"terrain/profile": GroundProfileMsg, "planner/footsteps": FootstepPlanMsg,
+_TOPICS = {"terrain/mesh": TerrainMeshMsg, "terrain/profile": GroundProfileMsg, "planner/footsteps": FootstepPlanMsg,
            "gait/frames": JointFrameMsg, "diagnostics": DiagnosticMsg}
 
 
@@ -65,6 +66,8 @@ class Client:
         sub = broker_sub or os.environ.get("FOOTFALL_BROKER_SUB") or DEFAULT_SUB_ADDR
         self.bus = Bus(pub_addr=pub, sub_addr=sub)
         self.agents: dict[str, _Agent] = collections.defaultdict(_Agent)
+        self.terrain: TerrainMeshMsg | None = None      # the latched terrain/mesh, once seen
+        self.ready_timeout_s = ready_timeout_s
         self._ids = itertools.count(int.from_bytes(os.urandom(3), "little") << 16)
         try:
             for topic, cls in _TOPICS.items():
@@ -81,6 +84,7 @@ class Client:
         xy = np.ascontiguousarray(np.asarray(waypoints_xy, dtype="<f8"))
         if xy.ndim != 2 or xy.shape[1] != 2 or len(xy) < 2 or not np.isfinite(xy).all():
             raise ValueError(f"waypoints_xy must be (m >= 2, 2) finite metres, got shape {xy.shape}")
+        self.wait_for_terrain(self.ready_timeout_s)
         request_id = next(self._ids)
         state = self.agents[agent]
         walks_before = state.done
@@ -88,6 +92,18 @@ class Client:
                                                     goal_s_m=None if goal_s_m is None else float(goal_s_m),
                                                     request_id=request_id), header=_header(agent))
         return Walk(self, agent, request_id, xy, walks_before)
+
+    def wait_for_terrain(self, timeout_s: float) -> TerrainMeshMsg:
+        """Block until a terrain node is up (its latched terrain/mesh arrived): a path request is
+        a stream message, lost if no terrain node listens yet."""
+        deadline = time.monotonic() + timeout_s
+        while self.terrain is None:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise ClientTimeout(f"footfall.client: no terrain node on the bus within {timeout_s:g} s "
+                                    f"(no terrain/mesh at {self.bus.sub_addr})")
+            self.pump(min(left, 0.1))
+        return self.terrain
 
     # ------------------------------------------------------------------ receiving
     def pump(self, timeout_s: float) -> bool:
@@ -102,6 +118,9 @@ class Client:
             try:
                 msg = self.bus.decode(raw)
             except MessageError:
+                continue
+            if raw.topic == "terrain/mesh":
+                self.terrain = msg
                 continue
             agent = msg.header.agent
             state = self.agents[agent]

@@ -51,6 +51,9 @@ class CheckedLaunch:
     processes: tuple[CheckedProcess, ...]
 
 
+BROKER_PUBLISHES = {("broker/stats", "BrokerStats")}
+
+
 def available_nodes() -> list[str]:
     """Names usable as ``node:``: the modules of footfall.nodes."""
     try:
@@ -80,9 +83,12 @@ def node_interface(name: str) -> NodeInterface:
     cls = getattr(module, "NODE", None)
     if cls is None:
         raise LookupError(f"footfall.nodes.{name} has no NODE class")
+    # Every node also publishes what its runner adds: diagnostics and heartbeat.
+    publishes = {"diagnostics": "Diagnostic", "heartbeat": "Heartbeat"}
+    publishes.update({t: _type_name(tp) for t, tp in dict(getattr(cls, "publishes", {}) or {}).items()})
     return NodeInterface(
         subscribes={t: _type_name(tp) for t, tp in dict(getattr(cls, "subscribes", {}) or {}).items()},
-        publishes={t: _type_name(tp) for t, tp in dict(getattr(cls, "publishes", {}) or {}).items()},
+        publishes=publishes,
         params_cls=getattr(cls, "Params", None),
     )
 
@@ -199,7 +205,7 @@ def check_launch(spec: LaunchSpec) -> CheckedLaunch:
             publishers.setdefault(topic, (tp, cp))
     for cp in checked:
         for topic, tp in cp.subscribes.items():
-            if topic in spec.external:
+            if topic in spec.external or (topic, tp) in BROKER_PUBLISHES:
                 continue
             if topic not in publishers:
                 if wildcard_publisher:

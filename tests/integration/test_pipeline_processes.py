@@ -186,3 +186,37 @@ def test_a_bad_launch_file_fails_before_any_process_starts(tmp_path, text, messa
         out = run.output()
     assert re.search(message, out), out
     assert "[broker]" not in out and "[launch]" not in out and "Traceback" not in out
+
+
+def test_examples_join_the_pipeline_raw_agent_as_a_required_exec_node(tmp_path):
+    import sys
+    from footfall.launch.testing import free_broker
+    f = tmp_path / "agents.yaml"
+    f.write_text(f"""\
+include:
+  - file: launch/headless.yaml
+    args: {{terrain: flat, agents: 0, rate: 0}}
+nodes:
+  - name: raw_agent
+    exec: ["{sys.executable}", examples/raw_agent.py, --agent, raw0, --to, "4", "0"]
+    publishes: {{nav/path: PathRequest}}
+    subscribes: {{gait/frames: JointFrame, diagnostics: Diagnostic}}
+    ready: fd
+    required: true
+""")
+    pub, sub = free_broker()
+    with LaunchRun(f, "--broker-pub", pub, "--broker-sub", sub) as run:
+        assert run.wait(120) == 0
+        out = run.output()
+    assert "stopping: required raw_agent exited (code 0)" in out
+    assert "[raw_agent] raw_agent raw0: plan complete" in out
+
+
+def test_walk_agents_example_uses_only_the_client(pipeline):
+    import subprocess
+    import sys
+    with pipeline("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=0") as (run, pub, sub):
+        done = subprocess.run([sys.executable, "examples/walk_agents.py", "--agents", "2", "--length-m", "4",
+                               "--broker-pub", pub, "--broker-sub", sub], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count(": complete,") == 2 and done.stdout.count(" frames, ") == 2

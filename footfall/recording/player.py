@@ -116,6 +116,66 @@ def _window(path: str | os.PathLike, options: ReplayOptions) -> Iterator[BagMess
         yield message
 
 
+class _Pass:
+    """One pass over the recording: the schedule's anchors, the clock ticks, the lateness."""
+
+    def __init__(self, options: ReplayOptions, stats: ReplayStats, controls: Controls,
+                 publish_clock: Callable[[int, bool], None] | None, now: Callable[[], float]) -> None:
+        self.options, self.stats, self.controls, self.now = options, stats, controls, now
+        self.publish_clock = publish_clock
+        self.clock_period_ns = int(1e9 / options.clock_hz) if options.clock_hz else 0
+        self.anchor_mono = now()
+        self.anchor_log: int | None = None
+        self.next_clock_ns: int | None = None
+        self.reset = stats.passes > 0      # the first clock of a later pass goes back in time
+
+    def _due(self, log_ns: int) -> float:
+        return self.anchor_mono + (log_ns - self.anchor_log) / 1e9 / self.options.rate
+
+    def _tick(self, sim_ns: int) -> None:
+        self.publish_clock(sim_ns, self.reset)
+        self.reset = False
+        self.stats.clocks += 1
+
+    def wait_for(self, message: BagMessage) -> bool:
+        """Block until ``message`` is due (ticking the clock meanwhile); False when stopped."""
+        controls, options = self.controls, self.options
+        if self.anchor_log is None:
+            self.anchor_log = self.next_clock_ns = message.log_time_ns
+        while not controls.stop.is_set():
+            if controls.paused:
+                stepped = controls.take_step()
+                if not stepped:
+                    controls.poll(0.1)
+                if stepped or not controls.paused:
+                    # A step or a resume: the schedule continues from this message, now.
+                    self.anchor_mono, self.anchor_log = self.now(), message.log_time_ns
+                if stepped:
+                    return True
+                continue
+            if options.fast:
+                if self.clock_period_ns and message.log_time_ns >= self.next_clock_ns:
+                    self._tick(message.log_time_ns)
+                    self.next_clock_ns = message.log_time_ns + self.clock_period_ns
+                return True
+            # Clock ticks due before this message go first, each at its own due time.
+            if self.clock_period_ns and self.next_clock_ns <= message.log_time_ns:
+                wait_s = self._due(self.next_clock_ns) - self.now()
+                if wait_s > 0:
+                    controls.poll(min(wait_s, 0.1))
+                    continue
+                self._tick(self.next_clock_ns)
+                self.next_clock_ns += self.clock_period_ns
+                continue
+            wait_s = self._due(message.log_time_ns) - self.now()
+            if wait_s <= 0:
+                self.stats.late_max_s = max(self.stats.late_max_s, -wait_s)
+                self.stats.late_over_5ms += -wait_s > 0.005
+                return True
+            controls.poll(min(wait_s, 0.1))
+        return False
+
+
 def play(
     path: str | os.PathLike,
     options: ReplayOptions,
@@ -132,62 +192,13 @@ def play(
     controls = controls or Controls()
     remap = dict(options.remap)
     stats = ReplayStats()
-    clock_period_ns = int(1e9 / options.clock_hz) if options.clock_hz else 0
     started = now()
     while not controls.stop.is_set():
-        anchor_mono = now()
-        anchor_log: int | None = None
-        next_clock_ns: int | None = None
-        reset = stats.passes > 0
+        schedule = _Pass(options, stats, controls, publish_clock, now)
         sent_this_pass = 0
         for message in _window(path, options):
-            if anchor_log is None:
-                anchor_log = message.log_time_ns
-                next_clock_ns = anchor_log
-            # Wait for this message's due time, handling pause/step requests meanwhile.
-            while True:
-                if controls.stop.is_set():
-                    break
-                if controls.paused:
-                    stepped = controls.take_step()
-                    if not stepped:
-                        controls.poll(0.1)
-                    if stepped or not controls.paused:
-                        # A step or a resume: the schedule continues from this message, now.
-                        anchor_mono, anchor_log = now(), message.log_time_ns
-                    if stepped:
-                        break
-                    continue
-                if options.fast:
-                    break
-                due = anchor_mono + (message.log_time_ns - anchor_log) / 1e9 / options.rate
-                # Clock ticks due before this message go first, each at its own due time.
-                if clock_period_ns and next_clock_ns is not None and next_clock_ns <= message.log_time_ns:
-                    tick_due = anchor_mono + (next_clock_ns - anchor_log) / 1e9 / options.rate
-                    wait_s = tick_due - now()
-                    if wait_s > 0:
-                        controls.poll(min(wait_s, 0.1))
-                        continue
-                    publish_clock(next_clock_ns, reset)
-                    reset = False
-                    stats.clocks += 1
-                    next_clock_ns += clock_period_ns
-                    continue
-                wait_s = due - now()
-                if wait_s <= 0:
-                    late_s = -wait_s
-                    stats.late_max_s = max(stats.late_max_s, late_s)
-                    stats.late_over_5ms += late_s > 0.005
-                    break
-                controls.poll(min(wait_s, 0.1))
-            if controls.stop.is_set():
+            if not schedule.wait_for(message):
                 break
-            if clock_period_ns and options.fast and (
-                    next_clock_ns is not None and message.log_time_ns >= next_clock_ns):
-                publish_clock(message.log_time_ns, reset)
-                reset = False
-                stats.clocks += 1
-                next_clock_ns = message.log_time_ns + clock_period_ns
             publish(remap.get(message.topic, message.topic), message.payload)
             stats.messages += 1
             stats.payload_bytes += len(message.payload)

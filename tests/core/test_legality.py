@@ -237,3 +237,14 @@ def test_joint_limits_come_from_the_body():
 def test_step_params_reject_bad_values(field, value):
     with pytest.raises(ValueError, match=field.split("_")[0]):
         StepParams(**{field: value})
+
+
+def test_batches_of_any_size_and_broadcast_scalars():
+    model = StepModel(FLAT, BODY)
+    empty = model.evaluate_many([], [], [])
+    assert len(empty) == 0 and empty.control_points_sz.shape == (0, 4, 2)
+    batch = model.evaluate_many(0.0, 0.0, [0.5, 0.6, 0.7])
+    assert batch.legal.all() and batch.control_points_sz.shape == (3, 4, 2)
+    with pytest.raises(ValueError, match="broadcast"):
+        model.evaluate_many([0.0, 1.0], [0.0, 1.0, 2.0], [1.0])
+    assert model.candidate_positions(float("nan"), 3.0).size == 0

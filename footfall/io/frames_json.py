@@ -71,11 +71,11 @@ def write_frames_json(path: str | pathlib.Path, frames: Frames, *, fps: float, b
 def _array(doc: dict, key: str, shape: tuple, where: str) -> np.ndarray:
     if key not in doc:
         raise ConfigError(f"{where}: missing key {key!r}")
+    want = tuple(len(doc["t_s"]) if d == "n" else d for d in shape)
     try:
         arr = np.asarray(doc[key], dtype=np.float64)
     except (TypeError, ValueError):
-        raise ConfigError(f"{where}: {key}: expected numbers") from None
-    want = tuple(len(doc["t_s"]) if d == "n" else d for d in shape)
+        raise ConfigError(f"{where}: {key}: expected numbers in shape {list(want)}") from None
     if arr.shape != want and not (arr.size == 0 and want[0] == 0):
         raise ConfigError(f"{where}: {key}: expected shape {list(want)}, got {list(arr.shape)}")
     if not np.isfinite(arr).all():

@@ -142,3 +142,45 @@ def test_a_full_disk_is_a_clear_error():
         for i in range(10_000):
             writer.write("t", bytes(2000), log_time_ns=i, publish_time_ns=i)
         writer.close()
+
+
+def test_any_truncation_reads_as_a_prefix(tmp_path):
+    """Wherever a recording is cut (a crash at any byte), what reads is a prefix of what was
+    written, and nothing raises past the magic."""
+    rng = np.random.default_rng(21)
+    traffic = _traffic(rng, 1500)
+    full = tmp_path / "full.mcap"
+    _write(full, traffic, chunk_size_bytes=8000)
+    data = full.read_bytes()
+    payloads = [p for _t, p, _l, _pub in traffic]
+    cut_path = tmp_path / "cut.mcap"
+    lengths = set()
+    for cut in sorted(set(rng.integers(8, len(data), size=150).tolist())):
+        cut_path.write_bytes(data[:cut])
+        got = [m.payload for m in iter_messages(cut_path)]
+        assert got == payloads[: len(got)], cut
+        assert not read_info(cut_path).closed_cleanly
+        lengths.add(len(got))
+    assert len(lengths) > 5  # the cuts landed in many different chunks
+
+
+def test_random_damage_is_either_read_or_a_config_error(tmp_path):
+    """Bounded, careful decoding: damaged bytes anywhere never escape as another exception."""
+    rng = np.random.default_rng(22)
+    full = tmp_path / "full.mcap"
+    _write(full, _traffic(rng, 600), chunk_size_bytes=6000)
+    data = full.read_bytes()
+    damaged = tmp_path / "damaged.mcap"
+    outcomes = {"read": 0, "error": 0}
+    for _ in range(150):
+        buf = bytearray(data)
+        for pos in rng.integers(8, len(buf), size=int(rng.integers(1, 4))):
+            buf[pos] = int(rng.integers(256))
+        damaged.write_bytes(bytes(buf))
+        try:
+            read_info(damaged)
+            outcomes["read"] += 1
+        except ConfigError as exc:
+            assert str(damaged) in str(exc) and "\n" not in str(exc)
+            outcomes["error"] += 1
+    assert outcomes["error"] > 10

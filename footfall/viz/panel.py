@@ -157,6 +157,8 @@ class Panel:
             if v.selected in agents:
                 self.agent.value = v.selected
             self._agents_shown = agents
+        if self.follow.value != v.follow:
+            self.follow.value = v.follow
         if oldest is not None and newest > oldest:
             self.scrub.value = round(100.0 * (view_ns - oldest) / (newest - oldest), 1)
         if pose is None:

@@ -40,10 +40,16 @@ class SceneLayer:
         self.server = server
         self.scene = server.scene
         self.scene.set_up_direction("+z")
-        # viser's default environment light washes flat colours out to near white; at half
-        # intensity the energy colours of the footsteps stay readable.
-        self.scene.configure_environment_map("warehouse", environment_intensity=0.45)
+        # No HDR environment map: prefiltering it takes a software-WebGL browser ~15 s before
+        # the first true-colour frame (and washes flat colours out). Plain lights instead: a
+        # sky/ground hemisphere, some ambient, and a key light from behind-left and above so
+        # risers and treads read differently.
+        self.scene.configure_environment_map(None)
         self.scene.configure_fog(20.0, 80.0, enabled=False)
+        self.scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
+                                        ground_color=(120, 100, 80), intensity=1.2)
+        self.scene.add_light_ambient("/lights/ambient", intensity=0.5)
+        self.scene.add_light_directional("/lights/key", intensity=1.5, position=(-3.0, -5.0, 8.0))
         self._terrain: viser.MeshHandle | None = None
         self._terrain_vf: tuple[np.ndarray, np.ndarray] | None = None
         self._legs: dict[str, viser.LineSegmentsHandle] = {}

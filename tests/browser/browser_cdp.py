@@ -86,7 +86,7 @@ class Browser:
                 return reply.get("result", {})
             self.events.append(reply)
 
-    def open(self, url: str, *, width: int = 1280, height: int = 800) -> "Page":
+    def open(self, url: str, *, width: int = 1024, height: int = 640) -> "Page":
         target = self.send("Target.createTarget", {"url": "about:blank"})["targetId"]
         session = self.send("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
         page = Page(self, session)

@@ -1,4 +1,4 @@
-"""Browser tier: one real headless Chromium for the module, a fresh profile, killed after.
+"""Browser tier: one real headless Chromium for the session, a fresh profile, killed after.
 
 Walks are real: a scenario from config/terrains planned by the core planner and animated by the
 core gait, so the page shows what the system would stream.
@@ -18,7 +18,7 @@ from browser_cdp import Browser, non_background_fraction
 SHOTS = pathlib.Path(__file__).resolve().parents[2] / "out" / "browser-shots"   # for a human to look at
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def browser(tmp_path_factory):
     b = Browser(tmp_path_factory.mktemp("chromium-profile"))
     try:
@@ -45,6 +45,30 @@ def real_walk(name: str = "upstairs"):
     frames = generate_frames(plan, spec.profile, spec.path, body)
     assert plan.status == "complete" and len(frames) > 100
     return spec, plan, frames, walk_from_plan(spec, plan, frames)
+
+
+def record_walk(path, walk, *, agent: str = "a0"):
+    """An MCAP recording of one walk as the pipeline would publish it."""
+    from footfall.bus.codec import encode
+    from footfall.msg import POINT_NAMES, Header, JointFrameMsg, TerrainMeshMsg
+    from footfall.recording.writer import BagWriter
+    from footfall.viz.geometry import POINTS
+    view_to_wire = np.array([POINTS.index(n) for n in POINT_NAMES])
+    with BagWriter(path) as bag:
+        v, f = walk.terrain_vertices_m, walk.terrain_faces
+        mesh = TerrainMeshMsg(name="upstairs", vertices=np.asarray(v, "<f8"), faces=np.asarray(f, "<u4"))
+        bag.write("terrain/mesh", encode(mesh, header=Header(agent="", stamp_ns=1)),
+                  log_time_ns=1, publish_time_ns=1, type_name="TerrainMesh")
+        for k, pose in enumerate(walk.poses):
+            msg = JointFrameMsg(t_s=pose.stamp_ns / 1e9, step_index=pose.step_index,
+                                phase=pose.phase, support=pose.support,
+                                pelvis_position_m=pose.positions_m[0], pelvis_rpy_rad=np.zeros(3),
+                                joint_angles_rad=pose.angles_rad,
+                                points_m=np.ascontiguousarray(pose.positions_m[view_to_wire]))
+            stamp = 10**9 + pose.stamp_ns
+            bag.write("gait/frames", encode(msg, header=Header(seq=k, stamp_ns=stamp, wall_ns=stamp,
+                                                               agent=agent)),
+                      log_time_ns=stamp, publish_time_ns=stamp, sequence=k, type_name="JointFrame")
 
 
 def canvas_shot(page, *, min_fraction: float = 0.02, min_leg_px: int = 0,

@@ -71,3 +71,41 @@ def test_static_bad_inputs_are_one_line_errors(tmp_path):
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and expected in lines[0], proc.stderr
         assert "Traceback" not in proc.stderr
+
+
+def test_view_serves_a_recording_to_the_browser(tmp_path, browser):
+    """`footfall view run.mcap`: the server prints its URL (readiness), the page shows the walk
+    playing, SIGTERM stops it with exit code 0."""
+    import os
+    import select
+    import signal
+
+    from conftest import record_walk
+    from footfall.launch.testing import free_tcp_port
+
+    _, _, _, walk = real_walk("upstairs")
+    rec = tmp_path / "run.mcap"
+    record_walk(rec, walk, agent="a3")
+    port = free_tcp_port()
+    proc = subprocess.Popen([sys.executable, "-m", "footfall.cli.main", "view", str(rec),
+                             "--port", str(port)], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True, process_group=0)
+    try:
+        ready, _, _ = select.select([proc.stdout], [], [], 60)
+        line = proc.stdout.readline() if ready else ""
+        assert f"http://127.0.0.1:{port}/" in line, line
+        page = browser.open(f"http://127.0.0.1:{port}/")
+        assert page.wait_for("document.querySelector('canvas')", timeout_s=30)
+        shot = canvas_shot(page, min_leg_px=30)
+        save(shot, "view_recording.png")
+        assert leg_mask(canvas_region(page, shot)).sum() >= 30, "no skeleton on the served page"
+        # the recording's agent is the selected one (a Mantine select: its value is an input's)
+        assert page.wait_for("[...document.querySelectorAll('input')].some(i => i.value === 'a3')",
+                             timeout_s=10)
+        assert page.wait_for("document.body.innerText.includes('playing')", timeout_s=10)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+        code = proc.wait(timeout=20)
+        proc.stdout.close()
+    assert code == 0

@@ -7,11 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import real_walk
-from footfall.bus.codec import encode
-from footfall.msg import (
-    POINT_NAMES, FootstepMsg, FootstepPlanMsg, Header, JointFrameMsg, TerrainMeshMsg,
-)
+from conftest import real_walk, record_walk
+from footfall.msg import POINT_NAMES, FootstepMsg, FootstepPlanMsg, Header, JointFrameMsg
 from footfall.viz.adapt import PlanAccumulator, pose_from_frame
 from footfall.viz.files import walk_from_recording
 from footfall.viz.geometry import POINTS
@@ -116,31 +113,10 @@ def test_progressive_plans_replace_from_their_first_index():
     assert view.index.tolist() == [0] and view.energy_j_per_kg.tolist() == [4.0]
 
 
-def _record(path, walk, spec_mesh):
-    """An MCAP recording of one walk as the pipeline would publish it."""
-    from footfall.recording.writer import BagWriter
-    view_to_wire = np.array([POINTS.index(n) for n in POINT_NAMES])
-    with BagWriter(path) as bag:
-        v, f = spec_mesh
-        mesh = TerrainMeshMsg(name="upstairs", vertices=np.asarray(v, "<f8"), faces=np.asarray(f, "<u4"))
-        bag.write("terrain/mesh", encode(mesh, header=Header(agent="", stamp_ns=1)),
-                  log_time_ns=1, publish_time_ns=1, type_name="TerrainMesh")
-        for k, pose in enumerate(walk.poses):
-            msg = JointFrameMsg(t_s=pose.stamp_ns / 1e9, step_index=pose.step_index,
-                                phase=pose.phase, support=pose.support,
-                                pelvis_position_m=pose.positions_m[0], pelvis_rpy_rad=np.zeros(3),
-                                joint_angles_rad=pose.angles_rad,
-                                points_m=np.ascontiguousarray(pose.positions_m[view_to_wire]))
-            stamp = 10**9 + pose.stamp_ns
-            bag.write("gait/frames", encode(msg, header=Header(seq=k, stamp_ns=stamp, wall_ns=stamp,
-                                                               agent="a0")),
-                      log_time_ns=stamp, publish_time_ns=stamp, sequence=k, type_name="JointFrame")
-
-
 def test_a_recording_becomes_a_walk_and_a_static_page(tmp_path):
     _, _, _, walk = real_walk("upstairs")
     rec = tmp_path / "run.mcap"
-    _record(rec, walk, (walk.terrain_vertices_m, walk.terrain_faces))
+    record_walk(rec, walk)
     back = walk_from_recording(rec)
     assert back.agent == "a0" and len(back.poses) == len(walk.poses)
     assert np.allclose(back.poses[-1].positions_m, walk.poses[-1].positions_m)

@@ -174,11 +174,17 @@ def run(quick: bool) -> str:
         energy_rows.append(f"| {name} | {energies['bfp']:.2f} | {energies['exact']:.2f} | {e_all:.2f} | "
                            f"{100 * (energies['bfp'] / e_all - 1):.1f} % | {whole_ms:.0f} |")
     n = len(terrains)
+    try:
+        load = open("/proc/loadavg").read().split()[:3]
+        load_note = f" Load average at the end of the run: {' / '.join(load)} (1 / 5 / 15 min) on {os.cpu_count()} cores."
+    except OSError:
+        load_note = ""
     return "\n".join([
         f"Horizon n = 4, step lengths 0.30-0.90 m on K levels, terrain-aware candidates on; one process, "
         f"OMP_NUM_THREADS=1. Cold call = fresh step model + empty cache + one call (median of {samples} stances "
         "along the walk); per step = all planning of a walk (cache warm after the first call) / steps. "
-        "The paper's column is its Table 2 (ms per step, Java on a 1.3 GHz CPU, 13 levels)." + (" **--quick**" if quick else ""),
+        "The paper's column is its Table 2 (ms per step, Java on a 1.3 GHz CPU, 13 levels)." + load_note
+        + (" **--quick**" if quick else ""),
         "",
         "| terrain | K | bfp ms/step | bfp cold ms | exact ms/step | exact cold ms | paper ms/step |",
         "|---|---|---|---|---|---|---|",

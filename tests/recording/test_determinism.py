@@ -1,5 +1,6 @@
-"""Replaying a recorded nav/path and terrain/profile into fresh planner and gait nodes reproduces
-the recorded plan and frames exactly (only wall-clock stamps and measured planning times differ).
+"""A headless run (terrain, planner, gait) recorded, then (1) replayed into a fresh recorder:
+the same payloads in the same order, byte for byte; (2) its nav/path and terrain/profile
+replayed into fresh planner and gait nodes: the recorded plan and frames, exactly (only wall-clock stamps and measured planning times differ).
 
 The planner batches its progressive updates by wall time (``update_period_s``), and the gait's
 first frames depend on how far ahead the plan was known when they were made: with the default
@@ -86,7 +87,7 @@ def _final_plan(content):
     return plans[0]
 
 
-def test_replayed_inputs_reproduce_plan_and_frames(tmp_path, procs):
+def test_headless_run_replays_byte_exact_and_reproduces_plan_and_frames(tmp_path, procs):
     first, second = tmp_path / "run.mcap", tmp_path / "rerun.mcap"
     # The original run: terrain, planner and gait nodes, a walk requested on nav/path.
     broker, broker_proc = _start_broker(procs)
@@ -106,6 +107,19 @@ def test_replayed_inputs_reproduce_plan_and_frames(tmp_path, procs):
     broker_proc.stop(signal.SIGTERM)
     inputs = [m.topic for m in iter_messages(first, topics=set(INPUTS))]
     assert inputs == ["nav/path", "terrain/profile"]
+
+    # Byte-exact: the whole headless run replayed (--fast) into a fresh recorder, no nodes.
+    copy = tmp_path / "copy.mcap"
+    broker, broker_proc = _start_broker(procs)
+    rec = procs(footfall("record", "-o", str(copy), *INPUTS, *OUTPUTS, *bus_args(broker)))
+    rec.wait_ready()
+    replay = procs(footfall("replay", str(first), "--fast", *bus_args(broker)))
+    assert replay.wait(60.0)[0] == 0
+    assert rec.stop()[0] == 0
+    broker_proc.stop(signal.SIGTERM)
+    recorded = [(m.topic, m.payload) for m in iter_messages(first)]
+    assert len({t for t, _p in recorded}) == 4 and len(recorded) > 100
+    assert [(m.topic, m.payload) for m in iter_messages(copy)] == recorded
 
     # The rerun: a fresh broker (no cached plan), fresh planner and gait, the inputs replayed.
     broker, _proc = _start_broker(procs)

@@ -5,7 +5,8 @@ walking, RSS per node.  Real processes through `footfall launch`, loopback TCP.
 
 1. Latency: a subscriber sends a nav/path for a new agent (a straight 3 m path beside the
    scenario's, so the terrain node ray-casts it) and times until that agent's first gait/frames
-   message arrives; p50/p99 over 200 requests (bar: p99 <= 20 ms).
+   message arrives; p50/p99 over 200 requests, each once the previous walk was streamed (an
+   idle pipeline; bar: p99 <= 20 ms).
 2. Planner capacity: one footstep_planner process gets N ground profiles at once; steps planned
    per second of wall time / 2 steps/s per walking agent = agents it keeps walking in real time
    (bar: >= 500).  Planner settings are the defaults (bfp, n = 4, 13 levels).
@@ -56,13 +57,14 @@ def node_pids(bus: Bus, names: set[str], timeout_s: float = 5.0) -> dict[str, in
 
 def latency(n: int) -> tuple[list[float], dict[str, float]]:
     pub, sub = free_broker()
-    with LaunchRun("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=1",
+    with LaunchRun("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=0",
                    "--broker-pub", pub, "--broker-sub", sub, cwd=str(ROOT)) as run:
         run.wait_for(r"\[launch\] \d+ processes ready", timeout_s=60)
         with Bus(pub_addr=pub, sub_addr=sub) as bus:
             bus.subscribe("gait/frames")
             bus.subscribe("terrain/profile")
             bus.subscribe("planner/footsteps")
+            bus.subscribe("diagnostics")
             bus.subscribe("heartbeat", HeartbeatMsg)
             bus.wait_ready(10)
             pids = node_pids(bus, {"terrain", "footstep_planner", "gait_generator"})
@@ -88,8 +90,17 @@ def latency(n: int) -> tuple[list[float], dict[str, float]]:
                     seen.setdefault(raw.topic, head.wall_ns)
                     if raw.topic == "gait/frames":
                         break
+                latency_ms = (time.perf_counter() - t0) * 1e3
+                while True:            # an idle pipeline for the next request: wait for this walk's end
+                    raw = bus.recv_raw(10.0)
+                    if raw is None:
+                        raise SystemExit(f"the walk of {agent} did not end within 10 s")
+                    if raw.topic == "diagnostics":
+                        d = bus.decode(raw)
+                        if d.header.agent == agent and d.field == "done":
+                            break
                 if i >= 3:
-                    out.append((time.perf_counter() - t0) * 1e3)
+                    out.append(latency_ms)
                     if {"terrain/profile", "planner/footsteps"} <= set(seen):
                         hops["terrain"].append((seen["terrain/profile"] - now) / 1e6)
                         hops["planner"].append((seen["planner/footsteps"] - seen["terrain/profile"]) / 1e6)
@@ -147,7 +158,8 @@ def main() -> int:
     rate, steps, secs = planner_capacity(n_agents)
     agents_rt = rate / 2.0
     body = f"""Path request to first joint frame at a subscriber ({len(lat)} requests, one at a time, each a
-new agent on a 3 m path the terrain node ray-casts; headless launch, gait at rate 1):
+new agent on a 3 m path the terrain node ray-casts, each sent once the previous walk has been
+streamed; headless launch, gait at rate 0):
 
 | p50 | p99 | max | bar |
 |---|---|---|---|

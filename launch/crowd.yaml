@@ -3,7 +3,8 @@
 #   footfall launch launch/crowd.yaml rate:=0 --exit-when-done --summary
 description: a crowd of 20 agents side by side, two planner shards
 args:
-  terrain: fig10a             # a straight course, so parallel paths cross the same ground
+  scenario: fig10a            # a straight course, so parallel paths cross the same ground
+  terrain: ""                 # or a terrain file; wins if given
   agents: 20
   spacing_m: 0.5              # lateral distance between neighbouring agents' paths
   rate: 1.0
@@ -11,7 +12,7 @@ external: [nav/path]
 nodes:
   - name: terrain
     node: terrain
-    params: {terrain: "{terrain}", agents: "{agents}", agent_spacing_m: "{spacing_m}"}
+    params: {scenario: "{scenario}", terrain: "{terrain}", agents: "{agents}", agent_spacing_m: "{spacing_m}"}
     required: true
   - name: planner_0
     node: footstep_planner

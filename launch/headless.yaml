@@ -1,8 +1,9 @@
 # The whole pipeline without a viewer: terrain -> footstep_planner -> gait_generator.
-#   footfall launch launch/headless.yaml terrain:=upstairs rate:=0 --exit-when-done --summary
+#   footfall launch launch/headless.yaml scenario:=upstairs rate:=0 --exit-when-done --summary
 description: terrain, planner and gait on one scenario, no viewer
 args:
-  terrain: demo_course        # a scenario name (config/terrains/) or a terrain/mesh file
+  scenario: demo_course       # a scenario of config/terrains/ (scenario:=upstairs)
+  terrain: ""                 # or a terrain file: spec YAML, heightmap, mesh (wins if given)
   rate: 1.0                   # gait pacing, x real time; 0 = as fast as possible
   agents: 1                   # agents walking the scenario's path (a0, a1, ...)
   planner: bfp                # bfp (the paper's search) or exact
@@ -10,7 +11,7 @@ external: [nav/path]          # path requests come from outside (footfall.client
 nodes:
   - name: terrain
     node: terrain
-    params: {terrain: "{terrain}", agents: "{agents}"}
+    params: {scenario: "{scenario}", terrain: "{terrain}", agents: "{agents}"}
     required: true
   - name: footstep_planner
     node: footstep_planner

@@ -218,11 +218,12 @@ class GaitGeneratorNode(Node):
             return
         now = self.now_ns()
         fps, rate = self.gait.fps, self.params.rate
-        if rate > 0 and walk.t0_ns is not None:
+        first = walk.t0_ns is None
+        if first:
+            want = 1            # frame 0 alone, at once: it is the request's latency (and t0)
+        elif rate > 0:
             due = int((now - walk.t0_ns) * 1e-9 * rate * fps) + 1
             want = max(0, min(MAX_FRAMES_PER_TICK, due - walk.sent))
-        elif rate > 0:
-            want = 1            # frame 0 now: it fixes t0 of the schedule
         else:
             want = MAX_FRAMES_PER_TICK
         if want == 0:
@@ -242,6 +243,8 @@ class GaitGeneratorNode(Node):
         drained = walk.buffer is None or walk.buf_i == len(walk.buffer)
         if walk.stream.finished and drained and not walk.done:
             self._finish(agent, walk)
+        elif first and n and rate == 0:
+            self._pump(agent)   # as fast as possible: the rest right away
 
     def _fill(self, agent: str, walk: Walk, want: int) -> None:
         """Compute frames ahead in blocks (one call per ``lookahead_s``, not per frame), checked
@@ -249,10 +252,10 @@ class GaitGeneratorNode(Node):
         left = len(walk.buffer) - walk.buf_i if walk.buffer is not None else 0
         if left >= want:
             return
-        if self.params.rate == 0:
-            ahead = MAX_FRAMES_PER_TICK
-        elif walk.t0_ns is None:
+        if walk.t0_ns is None:
             ahead = 0           # the first frame as soon as possible: it is the request's latency
+        elif self.params.rate == 0:
+            ahead = MAX_FRAMES_PER_TICK
         else:
             ahead = int(self.params.lookahead_s * self.gait.fps)
         new = walk.stream.next_frames(want - left + ahead)

@@ -29,7 +29,8 @@ GOAL_MARGIN_M = 0.3     # default goal: this far before the end of a requested p
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TerrainParams:
-    terrain: str = "demo_course"        # spec YAML or scenario name, heightmap (.npy/.png) or mesh file
+    scenario: str = "demo_course"       # a scenario of config/terrains/ (by name)
+    terrain: str = ""                   # a file instead: spec YAML, heightmap (.npy/.png) or mesh; wins if given
     width_m: float = 1.5                # extrusion width of a spec terrain
     cell_m: float = 0.0                 # heightmap cell size (m); required for heightmaps
     height_scale_m: float = 1.0         # heightmap: metres per unit (16-bit PNG: per count)
@@ -69,17 +70,18 @@ class TerrainNode(Node):
         from footfall.terrain.mesh import load_terrain_mesh
 
         p = self.params
+        self.source = p.terrain or p.scenario
         self.mesh = None
         self.spec = None
         self.name_ = ""
         try:
             width = p.width_m + max(0, p.agents - 1) * p.agent_spacing_m
-            self.mesh, self.spec = load_terrain_mesh(p.terrain, width_m=width, cell_m=p.cell_m or None,
+            self.mesh, self.spec = load_terrain_mesh(self.source, width_m=width, cell_m=p.cell_m or None,
                                                      height_scale_m=p.height_scale_m)
-            self.name_ = self.spec.name if self.spec is not None else p.terrain.rsplit("/", 1)[-1].split(".")[0]
+            self.name_ = self.spec.name if self.spec is not None else self.source.rsplit("/", 1)[-1].split(".")[0]
         except (FootfallError, ValueError, OSError) as exc:
             # No crash (issue 5): the node stays up, says why, and answers nothing.
-            self.load_error = f"cannot load terrain {p.terrain!r}: {exc}"
+            self.load_error = f"cannot load terrain {self.source!r}: {exc}"
             self.log.error("%s", self.load_error)
         else:
             self.load_error = ""

@@ -34,6 +34,7 @@ log = logging.getLogger(__name__)
 STATS_TOPIC = "broker/stats"
 MAX_CACHE_ENTRIES = 100_000
 _DRAIN = 2000       # messages forwarded per poll before looking at notices again
+_GIVE_UP = 100      # unreadable headers before a topic of unknown kind counts as a stream
 
 
 @dataclass(slots=True)
@@ -43,6 +44,7 @@ class _Topic:
     bytes: int = 0
     type: str = ""
     latched: bool | None = None          # unknown until a readable header arrives
+    unreadable: int = 0                  # headers that could not be read while still unknown
     cache: dict[str, bytes] = field(default_factory=dict)
     last_count: int = 0
     rate_hz: float = 0.0
@@ -144,6 +146,11 @@ class Broker:
         try:
             header = peek_header(payload)
         except MessageError:
+            if t.latched is None:
+                t.unreadable += 1
+                if t.unreadable >= _GIVE_UP:   # not footfall traffic: stop peeking, never cache
+                    t.latched = False
+                    log.warning("topic %s: %d unreadable headers, treated as a stream", t.name, _GIVE_UP)
             return
         if t.latched is None:
             t.latched, t.type = header.latched, header.type

@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping
 
 from footfall.bus.client import Bus
 from footfall.bus.node import Node, Timer
-from footfall.bus.params import RuntimeParams, split_params
+from footfall.bus.params import split_params
 from footfall.bus.transport import DEFAULT_PUB_ADDR, DEFAULT_SUB_ADDR, RawMessage
 from footfall.errors import ConfigError
 from footfall.msg import (

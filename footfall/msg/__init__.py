@@ -3,7 +3,8 @@
     from footfall.msg import JointFrameMsg, Header, TOPICS
 """
 
-from footfall.msg.spec import InvalidMessage, frozen_array
+from footfall.msg.fields import frozen_array
+from footfall.msg.spec import InvalidMessage
 from footfall.msg.system import (
     DIAGNOSTIC_LEVELS, NODE_STATES, BrokerStatsMsg, ClockMsg, DiagnosticMsg, HeartbeatMsg,
 )

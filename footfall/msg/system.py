@@ -10,7 +10,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from footfall.msg.spec import array, cross_check, f64, i64, items, register_struct, text, u64
+from footfall.msg.fields import array, f64, i64, items, text, u64
+from footfall.msg.spec import cross_check, register_struct
 from footfall.msg.types import DEFAULT_HEADER, Header
 
 DIAGNOSTIC_LEVELS: tuple[str, ...] = ("debug", "info", "warning", "error")

@@ -16,9 +16,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from footfall.msg.spec import (
-    array, boolean, cross_check, f64, frozen_array, i64, items, register_struct, text, u64,
-)
+from footfall.msg.fields import array, boolean, f64, frozen_array, i64, items, text, u64
+from footfall.msg.spec import cross_check, register_struct
 
 WIRE_VERSION = 1
 """The wire format's major version, in every header; a receiver drops any other version."""

@@ -220,3 +220,38 @@ def test_walk_agents_example_uses_only_the_client(pipeline):
                                "--broker-pub", pub, "--broker-sub", sub], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.count(": complete,") == 2 and done.stdout.count(" frames, ") == 2
+
+
+def test_a_scripted_experiment_is_one_launch_file_with_a_replay(tmp_path):
+    """A recorded nav/path replayed into a fresh pipeline drives a whole walk (issue 7's
+    `replay:` entry): the launch ends by itself with --exit-when-done."""
+    from footfall.bus.codec import encode
+    from footfall.launch.testing import free_broker
+    from footfall.msg import ClockMsg, Header, PathRequestMsg
+    from footfall.recording.writer import BagWriter
+
+    bag = tmp_path / "script.mcap"
+    t0 = 1_000_000_000
+    with BagWriter(bag) as w:
+        # a clock first, the request 1.5 s later: the pipeline is up by then (nav/path is a stream)
+        w.write("clock", encode(ClockMsg(stamp_ns=t0), header=Header(stamp_ns=t0)), log_time_ns=t0,
+                publish_time_ns=t0, type_name="Clock")
+        req = PathRequestMsg(waypoints_xy=np.array([[0.0, 0.0], [4.0, 0.0]]), request_id=77)
+        t1 = t0 + 1_500_000_000
+        w.write("nav/path", encode(req, header=Header(agent="scripted", stamp_ns=t1)), log_time_ns=t1,
+                publish_time_ns=t1, type_name="PathRequest")
+    f = tmp_path / "experiment.yaml"
+    f.write_text(f"""\
+include:
+  - file: launch/headless.yaml
+    args: {{terrain: flat, agents: 0, rate: 0}}
+nodes:
+  - name: script
+    replay: {{file: {bag}, rate: 1.0}}
+""")
+    pub, sub = free_broker()
+    with LaunchRun(f, "--exit-when-done", "--summary", "--timeout-s", "60", "--broker-pub", pub,
+                   "--broker-sub", sub) as run:
+        assert run.wait(90) == 0
+        out = run.output()
+    assert "agent scripted: complete" in out and "walk streamed" in out

@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("footfall.cli.record", "record bus topics to an MCAP file (exact payload bytes)"),
     "replay": ("footfall.cli.replay", "replay an MCAP recording onto the bus (rate, loop, --fast, --clock)"),
     "view": ("footfall.cli.view", "open a walk (recording.mcap, or plan.json frames.json) in the browser viewer, or --static out.html"),
+    "figures": ("footfall.cli.figures", "draw the paper's figures (Fig. 2, Table 2, Fig. 10 strips, Fig. 11, joint angles) as PNGs"),
     "terrain": ("footfall.cli.terrain", "check a terrain (spec, heightmap, mesh): summary, --mesh-out, ray-cast --profile-out"),
 }
 

@@ -48,6 +48,8 @@ class AgentWalk:
 
     @property
     def done(self) -> bool:
+        if self.status == "refused":         # the terrain node turned the request down: nothing to stream
+            return True
         return self.status in ("complete", "infeasible") and self.done_after_profile == self.profiles
 
     @property
@@ -150,6 +152,8 @@ class DoneWatcher:
                     agent.planning_ms[step.index] = float(msg.planning_ms[i])
         elif raw.topic == "gait/frames_batch":
             agent.frames += len(msg)
+        elif agent is not None and msg.topic == "terrain/profile" and msg.level == "error":
+            agent.status, agent.reason = "refused", msg.reason
         elif agent is not None and msg.topic == "gait/frames":
             if msg.field == DONE_FIELD:
                 agent.done_after_profile = agent.profiles
@@ -172,7 +176,7 @@ class DoneWatcher:
             steps = len(a.lengths_m)
             ms = sum(a.planning_ms.values()) / max(1, len(a.planning_ms))
             status = a.status or "no plan"
-            extra = f" ({a.reason})" if a.reason and a.status == "infeasible" else ""
+            extra = f" ({a.reason})" if a.reason and a.status in ("infeasible", "refused") else ""
             lines.append(f"  agent {name or '(default)'}: {status}{extra}, {steps} steps, efficiency "
                          f"{a.efficiency:.3f} m*kg/J, planning {ms:.2f} ms/step, {a.frames} frames streamed, "
                          f"walk {'streamed' if a.done else 'NOT finished'}")

@@ -40,10 +40,12 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import yaml
-
 from footfall.errors import ConfigError
-from footfall.io.yamlfile import YamlMap, YamlSeq, check_keys, decode_value, fail, load_yaml, where
+from footfall.io.yamlfile import YamlMap, YamlSeq, check_keys, decode_dataclass, decode_value, fail, load_yaml, where
+from footfall.launch.args import parse_arg_overrides, resolve_args, substitute
+
+__all__ = ["BrokerSpec", "LaunchSpec", "ProcessSpec", "ReplaySpec", "Respawn", "load_launch",
+           "parse_arg_overrides", "resolve_topic"]
 
 ProcessKind = Literal["broker", "node", "exec", "replay"]
 ReadyMode = Literal["fd", "started"]
@@ -60,7 +62,6 @@ _KIND_KEYS = ("node", "exec", "replay")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _NS_RE = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
 _TOPIC_RE = re.compile(r"^/?[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
-_PLACEHOLDER_RE = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -138,26 +139,11 @@ class LaunchSpec:
     processes: tuple[ProcessSpec, ...]
 
 
-def parse_arg_overrides(items: list[str]) -> dict[str, Any]:
-    """``["rate:=0", "terrain:=x.yaml"]`` -> ``{"rate": 0, "terrain": "x.yaml"}`` (YAML scalars)."""
-    out: dict[str, Any] = {}
-    for item in items:
-        name, sep, text = item.partition(":=")
-        if not sep or not _NAME_RE.match(name):
-            raise ConfigError(f"launch argument {item!r}: expected name:=value")
-        try:
-            value = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError:
-            value = text
-        out[name] = value if isinstance(value, (str, int, float, bool)) else text
-    return out
-
-
 def load_launch(path: str | pathlib.Path, overrides: dict[str, Any] | None = None) -> LaunchSpec:
     """Read a launch file (and its includes) into a LaunchSpec; every error is ``file:line: ...``."""
     doc = load_yaml(path, what="launch file")
     top = check_keys(doc if doc is not None else YamlMap(), "", allowed=_TOP_KEYS)
-    args = _resolve_args(top, overrides or {}, strict=True)
+    args = resolve_args(top, overrides or {}, strict=True)
     processes: list[ProcessSpec] = []
     external: dict[str, str] = {}
     _collect(top, args, namespace="", processes=processes, external=external, depth=0, chain=(str(path),))
@@ -174,68 +160,11 @@ def load_launch(path: str | pathlib.Path, overrides: dict[str, Any] | None = Non
                       external=external, processes=tuple(processes))
 
 
-def _resolve_args(top: YamlMap, overrides: dict[str, Any], *, strict: bool) -> dict[str, Any]:
-    declared = top.get("args") or YamlMap()
-    if not isinstance(declared, dict):
-        fail(top, "args", "expected a mapping of argument names to defaults", key="args")
-    values: dict[str, Any] = {}
-    for name, default in declared.items():
-        if not isinstance(name, str) or not _NAME_RE.match(name):
-            fail(declared, f"args.{name}", "an argument name is letters, digits and _", key=name)
-        if default is not None and not isinstance(default, (str, int, float, bool)):
-            fail(declared, f"args.{name}", "a default must be a scalar (text, number, true/false)", key=name)
-        values[name] = default
-    for name, value in overrides.items():
-        if name not in values:
-            if strict:
-                known = ", ".join(values) or "none"
-                raise ConfigError(f"{where(top)}: args: unknown launch argument {name!r} (declared: {known})")
-            continue
-        values[name] = value
-    for name, value in values.items():
-        if value is None:
-            raise ConfigError(f"{where(declared, name)}: args.{name}: required argument; give {name}:=VALUE")
-    return values
-
-
-def substitute(node: Any, args: dict[str, Any]) -> Any:
-    """Replace ``{name}`` placeholders in every string of ``node``, keeping line information."""
-    if isinstance(node, YamlMap):
-        out = YamlMap((k, substitute(v, args)) for k, v in node.items())
-        out.file, out.line = node.file, node.line
-        out.key_lines = getattr(node, "key_lines", {})
-        for key, value in node.items():
-            if isinstance(value, str):
-                out[key] = _substitute_text(value, args, node, key)
-        return out
-    if isinstance(node, YamlSeq):
-        out = YamlSeq(substitute(v, args) for v in node)
-        out.file, out.line = node.file, node.line
-        out.item_lines = getattr(node, "item_lines", [])
-        for i, value in enumerate(node):
-            if isinstance(value, str):
-                out[i] = _substitute_text(value, args, node, i)
-        return out
-    return node
-
-
-def _substitute_text(text: str, args: dict[str, Any], parent: Any, key: Any) -> Any:
-    whole = _PLACEHOLDER_RE.fullmatch(text)
-    for name in _PLACEHOLDER_RE.findall(text):
-        if name not in args:
-            known = ", ".join(args) or "none"
-            fail(parent, str(key), f"{{{name}}} is not a launch argument (declared: {known})", key=key)
-    if whole:
-        return args[whole.group(1)]
-    return _PLACEHOLDER_RE.sub(lambda m: str(args[m.group(1)]), text)
-
-
 def _broker(top: YamlMap, args: dict[str, Any]) -> BrokerSpec:
     node = top.get("broker")
     if node is None:
         return BrokerSpec()
     node = substitute(node, args)
-    from footfall.io.yamlfile import decode_dataclass
     return decode_dataclass(BrokerSpec, node, field="broker")
 
 
@@ -273,7 +202,7 @@ def _collect(top: YamlMap, args: dict[str, Any], *, namespace: str, processes: l
         except ConfigError as exc:
             raise ConfigError(f"{inc_where}: {field_name}: {exc}") from None
         sub_top = check_keys(sub_doc if sub_doc is not None else YamlMap(), "", allowed=_TOP_KEYS)
-        sub_args = _resolve_args(sub_top, dict(inc_args), strict=True)
+        sub_args = resolve_args(sub_top, dict(inc_args), strict=True)
         _collect(sub_top, sub_args, namespace=join_ns(namespace, inc_ns), processes=processes,
                  external=external, depth=depth + 1, chain=chain + (inc_file,))
     nodes = top.get("nodes") or YamlSeq()

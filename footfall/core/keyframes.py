@@ -25,9 +25,11 @@ from footfall.core.body import Body
 from footfall.core.ik import leg_ik
 
 
-def double_support_pelvis_sz(back_sz: np.ndarray, front_sz: np.ndarray, *, fraction: float,
+def double_support_pelvis_sz(back_sz: np.ndarray, front_sz: np.ndarray, *, fraction: float | np.ndarray,
                              reach_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pelvis (n, 2) for ankles ``back_sz``/``front_sz`` (n, 2), and (n,) bool: both within reach."""
+    """Pelvis (n, 2) for ankles ``back_sz``/``front_sz`` (n, 2), and (n,) bool: both within reach.
+
+    ``fraction`` (scalar or (n,)): where the pelvis is from the back ankle to the front one."""
     s = back_sz[:, 0] + fraction * (front_sz[:, 0] - back_sz[:, 0])
     dx_back = s - back_sz[:, 0]
     dx_front = s - front_sz[:, 0]
@@ -41,11 +43,17 @@ def key_pelvis_sz(a0: np.ndarray, a1: np.ndarray, a2: np.ndarray, *, body: Body,
                   heel_strike_fraction: float, toe_off_fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """Pelvis at K0, K1, K2, K3: (n, 4, 2) metres, and (n,) bool: every double support reachable."""
     reach = reach_fraction * body.leg_m
-    k0, ok0 = double_support_pelvis_sz(a0, a1, fraction=toe_off_fraction, reach_m=reach)
-    k2, ok2 = double_support_pelvis_sz(a1, a2, fraction=heel_strike_fraction, reach_m=reach)
-    k3, ok3 = double_support_pelvis_sz(a1, a2, fraction=toe_off_fraction, reach_m=reach)
-    k1 = np.stack([a1[:, 0], a1[:, 1] + reach], axis=-1)
-    return np.stack([k0, k1, k2, k3], axis=1), ok0 & ok2 & ok3
+    n = len(a0)
+    # K0, K2, K3 in one call: (back, front, fraction) = (a0, a1, toe-off), (a1, a2, heel strike), (a1, a2, toe-off)
+    back = np.concatenate([a0, a1, a1])
+    front = np.concatenate([a1, a2, a2])
+    fraction = np.repeat([toe_off_fraction, heel_strike_fraction, toe_off_fraction], n)
+    k023, ok = double_support_pelvis_sz(back, front, fraction=fraction, reach_m=reach)
+    out = np.empty((n, 4, 2))
+    out[:, 0], out[:, 2], out[:, 3] = k023[:n], k023[n:2 * n], k023[2 * n:]
+    out[:, 1, 0] = a1[:, 0]
+    out[:, 1, 1] = a1[:, 1] + reach
+    return out, ok[:n] & ok[n:2 * n] & ok[2 * n:]
 
 
 def legs_within_limits(hip_rad: np.ndarray, knee_rad: np.ndarray, reachable: np.ndarray, *,

@@ -291,13 +291,13 @@ class StepModel:
                                             toe_off_fraction=sp.toe_off_fraction)
         code = np.zeros(todo.size, dtype=np.int64)
         code[~reach_ok] = OUT_OF_REACH
-        # stance leg at K0..K3; swing leg at K0 (back), K2 and K3 (front)
-        st_hip, st_knee, st_reach = kf.stance_leg_angles(pelvis, p1, body=body)
-        sw_ankles = np.stack([p0, p3, p3], axis=1)
-        sw_hip, sw_knee, sw_reach = leg_ik(pelvis[:, [0, 2, 3]], sw_ankles, thigh_m=body.thigh_m,
-                                           shank_m=body.shank_m)
-        limits = (kf.legs_within_limits(st_hip, st_knee, st_reach, body=body).all(axis=1)
-                  & kf.legs_within_limits(sw_hip, sw_knee, sw_reach, body=body).all(axis=1))
+        # one IK call: stance leg at K0..K3, swing leg at K0 (back), K2 and K3 (front)
+        hips = pelvis[:, [0, 1, 2, 3, 0, 2, 3]]
+        ankles = np.stack([p1, p1, p1, p1, p0, p3, p3], axis=1)
+        hip_rad, knee_rad, reach = leg_ik(hips, ankles, thigh_m=body.thigh_m, shank_m=body.shank_m)
+        limits = kf.legs_within_limits(hip_rad, knee_rad, reach, body=body).all(axis=1)
+        st_hip, st_knee = hip_rad[:, :4], knee_rad[:, :4]
+        sw_hip, sw_knee = hip_rad[:, 4:], knee_rad[:, 4:]
         # the flat stance foot at K1 (mid-stance) must be within the ankle limits; in double
         # support a back foot may lift its heel and a front foot its toe, so those are free
         ankle_k1 = pitch3[1, todo] - (st_hip[:, 1] - st_knee[:, 1])

@@ -22,6 +22,7 @@ law; ``swing_pose_sz`` gives the poses this module checked so both sides agree.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -168,15 +169,14 @@ def _hip_path(ankle_s: np.ndarray, ankle_z: np.ndarray, hip_knots_sz: np.ndarray
     total = np.maximum(arc[:, -1:], 1e-12)
     progress = arc / total
     lo, hi = np.minimum(s_a, s_b), np.maximum(s_a, s_b)
-    k1 = k1_s_m[:, None]
-    width = hi - lo
-    behind = np.where(width > 1e-12, _clip((k1 - lo) / np.maximum(width, 1e-12), 0.0, 1.0), lo < k1)
+    # the share of each path segment behind the stance ankle (a vertical one: all or nothing)
+    behind = _clip((k1_s_m[:, None] - lo) / np.maximum(hi - lo, 1e-12), 0.0, 1.0)
     p1 = (seg * behind).sum(axis=1, keepdims=True) / total
-    w1 = np.where(p1 > 1e-9, _clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0), 1.0)
-    w2 = np.where(p1 < 1.0 - 1e-9, _clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0), 0.0)
-    k = hip_knots_sz
-    hip_s = k[:, None, 0, 0] + w1 * (k[:, None, 1, 0] - k[:, None, 0, 0]) + w2 * (k[:, None, 2, 0] - k[:, None, 1, 0])
-    hip_z = k[:, None, 0, 1] + w1 * (k[:, None, 1, 1] - k[:, None, 0, 1]) + w2 * (k[:, None, 2, 1] - k[:, None, 1, 1])
+    w1 = _clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0)[..., None]
+    w2 = _clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0)[..., None]
+    k0, k1, k2 = hip_knots_sz[:, None, 0], hip_knots_sz[:, None, 1], hip_knots_sz[:, None, 2]
+    hip = k0 + w1 * (k1 - k0) + w2 * (k2 - k1)
+    hip_s, hip_z = hip[..., 0], hip[..., 1]
     return hip_s, hip_z
 
 
@@ -266,13 +266,8 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     legal region.
     """
     n = len(p0_sz)
-    t = np.concatenate([[0.0], params.sample_t(), [1.0]])               # ends + T interior samples
-    basis = _bernstein(t)
+    t, basis, margin, side, w_first, w_second = _schedule(params)
     n_t = len(t) - 2
-    ramp = _clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
-    margin = params.clearance_m * ramp
-    margin[[0, -1]] = -_TOUCH_M                                          # the planted feet touch
-    side = params.side_clearance_m * ramp
     cp = initial_control_points_sz(p0_sz, p3_sz, spread_fraction=params.spread_fraction, lift_m=params.lift_m)
     if params.start_above_ground:
         # "slightly above" read relative to the ground in between: on stairs the midpoint lies
@@ -293,9 +288,6 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     active = np.arange(n)
     sample = np.arange(n_t)[None, :]
     sin_tilt, cos_tilt = math.sin(params.max_tilt_rad), math.cos(params.max_tilt_rad)
-    t_in = t[1:-1]
-    w_first = 3.0 * (1.0 - t_in) ** 2 * t_in                             # P1's weight at each sample
-    w_second = 3.0 * (1.0 - t_in) * t_in**2                              # P2's
     max_move = max(params.max_move_m, params.move_m)
     for it in range(params.max_iterations + 1):
         if active.size == 0:
@@ -350,6 +342,24 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     cp = _pair(cs, cz)
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
+
+
+@functools.lru_cache(maxsize=16)
+def _schedule(params: SwingParams):
+    """Per-settings constants: t (T + 2,) with both ends, its Bernstein basis (T + 2, 4), the
+    margin and sideways dilation at each t, and P1's and P2's weights at the T interior samples."""
+    t = np.concatenate([[0.0], params.sample_t(), [1.0]])
+    ramp = _clip(np.minimum(t, 1.0 - t) / params.ramp_fraction, 0.0, 1.0)
+    margin = params.clearance_m * ramp
+    margin[[0, -1]] = -_TOUCH_M                                          # the planted feet touch
+    side = params.side_clearance_m * ramp
+    t_in = t[1:-1]
+    w_first = 3.0 * (1.0 - t_in) ** 2 * t_in
+    w_second = 3.0 * (1.0 - t_in) * t_in**2
+    out = (t, _bernstein(t), margin, side, w_first, w_second)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 _TOUCH_M = 1e-6   # slack for a planted sole lying on the ground (support reads it 1 um in from a riser)

@@ -109,14 +109,22 @@ _VIRIDIS = np.array([(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), 
                     dtype=np.float64)
 
 
+ENERGY_SPAN_J_PER_KG = 2.0   # colour scale: the cheapest step .. at least this much dearer
+
+
 def energy_colors(energy_j_per_kg: np.ndarray, *, lo: float | None = None,
                   hi: float | None = None) -> np.ndarray:
-    """Colour per step, low energy dark purple to high energy yellow-green: (n, 3) uint8."""
+    """Colour per step, low energy dark purple to high energy yellow-green: (n, 3) uint8.
+
+    By default the scale starts at the plan's cheapest step and spans at least
+    ``ENERGY_SPAN_J_PER_KG``, so a flat walk's near-equal steps share one colour instead of
+    having tiny differences stretched over the whole scale.
+    """
     e = np.asarray(energy_j_per_kg, dtype=np.float64).reshape(-1)
     if e.size == 0:
         return np.zeros((0, 3), dtype=np.uint8)
     lo = float(np.nanmin(e)) if lo is None else lo
-    hi = float(np.nanmax(e)) if hi is None else hi
+    hi = max(float(np.nanmax(e)), lo + ENERGY_SPAN_J_PER_KG) if hi is None else hi
     u = np.zeros_like(e) if hi - lo <= 1e-12 else np.clip((e - lo) / (hi - lo), 0.0, 1.0)
     u = np.nan_to_num(u, nan=0.0) * (len(_VIRIDIS) - 1)
     k = np.minimum(u.astype(int), len(_VIRIDIS) - 2)
@@ -207,3 +215,14 @@ def ribbon_mesh(path_xy: np.ndarray, heights_z: np.ndarray, *,
     faces = [(2 * i, 2 * i + 1, 2 * i + 2) for i in range(n - 1)]
     faces += [(2 * i + 1, 2 * i + 3, 2 * i + 2) for i in range(n - 1)]
     return verts.astype(np.float32), np.array(faces, dtype=np.uint32)
+
+
+def srgb_to_linear_u8(rgb: np.ndarray) -> np.ndarray:
+    """sRGB colours (n, 3) uint8 to linear-light uint8.
+
+    viser 1.1.1 treats per-instance colours of batched meshes as linear (single meshes as sRGB),
+    so without this a dark purple marker renders a light magenta; see docs/viewer.md.
+    """
+    c = np.asarray(rgb, dtype=np.float64) / 255.0
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return np.round(lin * 255.0).astype(np.uint8)

@@ -132,8 +132,8 @@ class SceneLayer:
         pos = steps.xyz_m + (0.0, 0.0, MARKER_LIFT_M)
         self._steps[agent] = self.scene.add_batched_meshes_simple(
             name, v, f, batched_wxyzs=geo.quat_wxyz_from_yaw_pitch(steps.yaw_rad, steps.pitch_rad),
-            batched_positions=pos, batched_colors=geo.energy_colors(steps.energy_j_per_kg),
-            side="double", cast_shadow=False, receive_shadow=False, lod="off", material="toon3")
+            batched_positions=pos, batched_colors=geo.srgb_to_linear_u8(geo.energy_colors(steps.energy_j_per_kg)),
+            side="double", cast_shadow=False, receive_shadow=False, lod="off")
 
     def set_swings(self, agent: str, steps: StepsView, current: int, ahead: int = 2) -> None:
         """The swing-ankle Bezier curves of steps ``current .. current + ahead - 1``."""

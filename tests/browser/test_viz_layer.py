@@ -39,12 +39,17 @@ def test_bone_segments_connect_the_published_points():
 def test_energy_colours_are_ordered_and_bounded():
     rng = np.random.default_rng(2)
     e = np.sort(rng.uniform(0.5, 3.0, size=50))
-    c = geo.energy_colors(e)
+    c = geo.energy_colors(e, lo=float(e[0]), hi=float(e[-1]))
     assert c.shape == (50, 3) and c.dtype == np.uint8
     # viridis gets brighter (green rises) with energy
     assert (np.diff(c[:, 1].astype(int)) >= 0).all()
     assert tuple(c[0]) == (68, 1, 84) and tuple(c[-1]) == (170, 220, 50)
     assert geo.energy_colors(np.full(3, 1.0)).tolist() == [[68, 1, 84]] * 3
+    # default scale: cheapest step .. at least ENERGY_SPAN dearer (near-equal steps look equal)
+    near = geo.energy_colors(np.array([2.0, 2.05, 2.1]))
+    assert np.abs(near.astype(int) - near[0]).max() < 30
+    wide = geo.energy_colors(np.array([2.0, 2.0 + geo.ENERGY_SPAN_J_PER_KG]))
+    assert tuple(wide[-1]) == (170, 220, 50)
 
 
 def test_swing_curve_ends_at_the_landing_ankle():
@@ -174,3 +179,10 @@ def test_only_the_viewer_imports_viser():
             offenders += [f"{path.relative_to(root)}:{node.lineno}" for n in names
                           if n.split(".")[0] == "viser" or n.startswith("footfall.viz")]
     assert offenders == []
+
+
+def test_srgb_to_linear_keeps_the_ends_and_darkens_the_middle():
+    c = np.array([[0, 128, 255], [10, 60, 200]], dtype=np.uint8)
+    lin = geo.srgb_to_linear_u8(c)
+    assert lin[0, 0] == 0 and lin[0, 2] == 255 and 50 < lin[0, 1] < 60     # 128 -> ~55
+    assert (lin <= c).all() and lin.dtype == np.uint8

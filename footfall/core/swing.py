@@ -40,7 +40,7 @@ class SwingParams:
     start_above_ground: bool = True  # ... and at least this far (+ ankle height) above the ground between
     spread_fraction: float = 0.10    # ... and this fraction of |P3 - P0| either side of it
     move_m: float = 0.03             # distance a control point moves per adjustment, at least ...
-    max_move_m: float = 0.09         # ... and at most (scaled by the deficit; = move_m: the paper's fixed step)
+    max_move_m: float = 0.06         # ... and at most (scaled by the deficit; = move_m: the paper's fixed step)
     clearance_m: float = 0.01        # vertical margin the sole and shank keep above the ground
     side_clearance_m: float = 0.005  # horizontal margin from a riser face: below the 7.5 mm a 28 cm
                                      # tread leaves either side of a centred 26.5 cm foot

@@ -229,11 +229,11 @@ def _pub(args: argparse.Namespace, bus) -> int:
     next_t = time.monotonic()
     last = b""
     for seq in range(count):
-        while period:      # paced without sleep(): bounded polls on our own subscription
+        while period:      # paced without sleep(): bounded polls, the last millisecond spun
             left = next_t - time.monotonic()
             if left <= 0:
                 break
-            if bus.wait(left):
+            if left > 0.002 and bus.wait(left - 0.0015):
                 bus.recv_nowait()
         next_t += period
         now = time.time_ns()

@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -110,6 +111,26 @@ def test_topic_hz_measures_a_paced_publisher(broker_proc):
     assert hz.returncode == 0, err
     rates = [float(line.split()[2]) for line in out.splitlines() if line.startswith("average rate")]
     assert rates and 150 < rates[-1] < 250
+
+
+def test_topic_hz_is_accurate_at_1khz(broker_proc):
+    hz = subprocess.Popen([sys.executable, "-m", "footfall.cli.main", "topic", *broker_proc.addrs, "hz",
+                           "x/khz", "--count", "3", "--period", "0.5"], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)
+    with Bus(pub_addr=broker_proc.pub, sub_addr=broker_proc.sub) as bus:
+        bus.subscribe("x/khz")
+        bus.wait_ready()
+        msg = ClockMsg(stamp_ns=1)
+        start = time.perf_counter()
+        k = 0
+        while hz.poll() is None and k < 20_000:          # 1 kHz on a deadline schedule (spun, not slept)
+            if time.perf_counter() >= start + k * 1e-3:
+                bus.publish("x/khz", msg, header=Header(seq=k))
+                k += 1
+    out, err = hz.communicate(timeout=30)
+    assert hz.returncode == 0, err
+    rates = [float(line.split()[2]) for line in out.splitlines() if line.startswith("average rate")]
+    assert len(rates) == 3 and abs(rates[-1] - 1000.0) < 30.0, out
 
 
 @pytest.mark.parametrize("args, text", [

@@ -61,21 +61,27 @@ class Client:
     """A connection to the broker that sends path requests and sorts what comes back per agent."""
 
     def __init__(self, *, broker_pub: str | None = None, broker_sub: str | None = None,
-                 ready_timeout_s: float = 10.0) -> None:
+                 ready_timeout_s: float = 10.0, namespace: str = "") -> None:
         pub = broker_pub or os.environ.get("FOOTFALL_BROKER_PUB") or DEFAULT_PUB_ADDR
         sub = broker_sub or os.environ.get("FOOTFALL_BROKER_SUB") or DEFAULT_SUB_ADDR
         self.bus = Bus(pub_addr=pub, sub_addr=sub)
         self.agents: dict[str, _Agent] = collections.defaultdict(_Agent)
         self.terrain: TerrainMeshMsg | None = None      # the latched terrain/mesh, once seen
         self.ready_timeout_s = ready_timeout_s
+        self.namespace = namespace.strip("/")
+        self._base = {self._wire(t): t for t in _TOPICS}     # wire topic -> what it is
         self._ids = itertools.count(int.from_bytes(os.urandom(3), "little") << 16)
         try:
             for topic, cls in _TOPICS.items():
-                self.bus.subscribe(topic, cls)
+                self.bus.subscribe(self._wire(topic), cls)
             self.bus.wait_ready(ready_timeout_s)
         except FootfallError as exc:
             self.bus.close()
             raise ClientTimeout(f"footfall.client: {exc} (is `footfall launch` running?)") from None
+
+    def _wire(self, topic: str) -> str:
+        """A pipeline topic under this client's namespace (diagnostics stays global)."""
+        return f"{self.namespace}/{topic}" if self.namespace and topic != "diagnostics" else topic
 
     # ------------------------------------------------------------------ requests
     def walk(self, agent: str, waypoints_xy, *, start_s_m: float = 0.0,
@@ -88,7 +94,7 @@ class Client:
         request_id = next(self._ids)
         state = self.agents[agent]
         walks_before = state.done
-        self.bus.publish("nav/path", PathRequestMsg(waypoints_xy=xy, start_s_m=float(start_s_m),
+        self.bus.publish(self._wire("nav/path"), PathRequestMsg(waypoints_xy=xy, start_s_m=float(start_s_m),
                                                     goal_s_m=None if goal_s_m is None else float(goal_s_m),
                                                     request_id=request_id), header=_header(agent))
         return Walk(self, agent, request_id, xy, walks_before)
@@ -119,16 +125,17 @@ class Client:
                 msg = self.bus.decode(raw)
             except MessageError:
                 continue
-            if raw.topic == "terrain/mesh":
+            topic = self._base.get(raw.topic, raw.topic)
+            if topic == "terrain/mesh":
                 self.terrain = msg
                 continue
             agent = msg.header.agent
             state = self.agents[agent]
-            if raw.topic == "gait/frames":
+            if topic == "gait/frames":
                 state.frames.append(msg)
-            elif raw.topic == "terrain/profile":
+            elif topic == "terrain/profile":
                 state.profile = msg
-            elif raw.topic == "planner/footsteps":
+            elif topic == "planner/footsteps":
                 for k in [k for k in state.plan_steps if k >= msg.first_index]:
                     del state.plan_steps[k]
                 for step in msg.steps:
@@ -137,8 +144,8 @@ class Client:
                     state.partial = True
                 else:
                     state.plan = msg
-            elif raw.topic == "diagnostics" and agent:
-                if msg.field == DONE_FIELD and msg.topic == "gait/frames":
+            elif topic == "diagnostics" and agent and msg.topic in self._base:
+                if msg.field == DONE_FIELD and self._base[msg.topic] == "gait/frames":
                     state.done += 1
                 elif msg.field == INVARIANTS_FIELD:
                     state.violations.append(msg.reason)

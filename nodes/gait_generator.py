@@ -319,8 +319,9 @@ class GaitGeneratorNode(Node):
         --exit-when-done and the client read these)."""
         log_fn = self.log.error if level == "error" else self.log.info
         log_fn("agent %s: %s", agent, reason)
-        self.publish("diagnostics", DiagnosticMsg(level=level, node=self.name, topic="gait/frames", field=field,
-                                                  reason=reason[:1024], count=count), agent=agent)
+        diag = DiagnosticMsg(level=level, node=self.name, topic=self.resolve("gait/frames"), field=field,
+                             reason=reason[:1024], count=count)
+        self.publish("diagnostics", diag, agent=agent)
 
 
 def _yaw(q_wxyz: np.ndarray) -> float:

@@ -120,8 +120,9 @@ class TerrainNode(Node):
         """An error about one agent's request: on ``diagnostics`` with the agent in the header
         (footfall.client turns it into the exception of that agent's walk)."""
         self.log.error("agent %s: %s", agent, reason)
-        self.publish("diagnostics", DiagnosticMsg(level="error", node=self.name, topic="terrain/profile",
-                                                  field=field, reason=reason[:1024]), agent=agent)
+        diag = DiagnosticMsg(level="error", node=self.name, topic=self.resolve("terrain/profile"), field=field,
+                             reason=reason[:1024])
+        self.publish("diagnostics", diag, agent=agent)
 
     def profile_along(self, path: Path2D) -> GroundProfile:
         """The ground along ``path``: the spec's own profile on the spec's path, else ray cast."""

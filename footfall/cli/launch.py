@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     sup = Supervisor(checked, broker=broker, colour=colour, log_level=args.log_level, grace_s=args.grace_s)
     watcher = None
     if args.exit_when_done or args.summary:
-        from footfall.launch.done import DoneWatcher
+        from footfall.launch.done import DoneWatcher, watched_topics
         def done() -> None:
             if args.linger_s > 0:
                 print(f"[launch] every walk was streamed; stopping in {args.linger_s:g} s", flush=True)
@@ -65,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
                 sup.request_stop("every walk was streamed", 0)
 
         watcher = DoneWatcher(broker, on_done=done if args.exit_when_done else None, timeout_s=args.timeout_s,
-                              on_timeout=lambda: sup.request_stop("--timeout-s reached before every walk was done", 1))
+                              on_timeout=lambda: sup.request_stop("--timeout-s reached before every walk was done", 1),
+                              topics=watched_topics([t for cp in checked.processes for t in cp.publishes]))
     def where_to_look() -> None:
         for cp in checked.processes:
             if cp.spec.kind == "node" and cp.spec.node == "visualiser":

@@ -30,6 +30,23 @@ log = logging.getLogger(__name__)
 
 DONE_FIELD = "done"
 INVARIANTS_FIELD = "invariants"
+WATCHED = ("terrain/profile", "planner/footsteps", "gait/frames", "gait/frames_batch")
+_TYPES = {"terrain/profile": GroundProfileMsg, "planner/footsteps": FootstepPlanMsg,
+          "gait/frames_batch": JointFramesMsg, "diagnostics": DiagnosticMsg}
+
+
+def watched_topics(published: list[str]) -> dict[str, str]:
+    """The wire topics of a launch that the watcher needs: ``ns/gait/frames`` -> ``gait/frames``."""
+    out = {}
+    for topic in published:
+        for base in WATCHED:
+            if topic == base or topic.endswith("/" + base):
+                out[topic] = base
+    return out
+
+
+def _namespace(wire: str, base: str) -> str:
+    return wire[: -len(base)].rstrip("/") if wire.endswith(base) else ""
 
 
 @dataclass
@@ -62,8 +79,11 @@ class DoneWatcher:
     """A thread on the bus; ``on_done`` is called once when every agent's walk was streamed."""
 
     def __init__(self, broker: BrokerSpec, *, on_done: Callable[[], None] | None = None,
-                 timeout_s: float | None = None, on_timeout: Callable[[], None] | None = None) -> None:
+                 timeout_s: float | None = None, on_timeout: Callable[[], None] | None = None,
+                 topics: dict[str, str] | None = None) -> None:
         self.broker = broker
+        # wire topic -> what it is (e.g. "left/gait/frames" -> "gait/frames"): namespaced pipelines
+        self.topics = dict(topics) if topics else {b: b for b in WATCHED}
         self.on_done, self.on_timeout, self.timeout_s = on_done, on_timeout, timeout_s
         self.agents: dict[str, AgentWalk] = {}
         self._stop = threading.Event()
@@ -97,7 +117,7 @@ class DoneWatcher:
             self._ready.set()
             return
         try:
-            for topic in ("terrain/profile", "planner/footsteps", "gait/frames", "gait/frames_batch", "diagnostics"):
+            for topic in [*self.topics, "diagnostics"]:
                 bus.subscribe(topic)
             try:
                 bus.wait_ready(10.0)
@@ -126,21 +146,27 @@ class DoneWatcher:
             callback()
 
     def _handle(self, bus: Bus, raw) -> None:
+        base = self.topics.get(raw.topic, raw.topic)
         try:
-            if raw.topic == "gait/frames":
-                self._agent(peek_header(raw.payload).agent).frames += 1
+            if base == "gait/frames":
+                self._agent(_key(_namespace(raw.topic, base), peek_header(raw.payload).agent)).frames += 1
                 return
-            msg = bus.decode(raw, {"terrain/profile": GroundProfileMsg, "planner/footsteps": FootstepPlanMsg,
-                                   "gait/frames_batch": JointFramesMsg, "diagnostics": DiagnosticMsg}[raw.topic])
+            msg = bus.decode(raw, _TYPES[base])
         except (FootfallError, KeyError) as exc:
             log.debug("done watcher: dropped a message on %s: %s", raw.topic, exc)
             return
-        agent = self._agent(msg.header.agent) if raw.topic != "diagnostics" or msg.header.agent else None
-        if raw.topic == "terrain/profile":
+        if base == "diagnostics":
+            # the nodes name their own wire topic in ``topic``: that gives the namespace
+            diag_base = self.topics.get(msg.topic, msg.topic)
+            agent = self._agent(_key(_namespace(msg.topic, diag_base), msg.header.agent)) if msg.header.agent else None
+        else:
+            agent = self._agent(_key(_namespace(raw.topic, base), msg.header.agent))
+            diag_base = ""
+        if base == "terrain/profile":
             if not raw.replay or agent.profiles == 0:
                 agent.profiles += 1
                 agent.status = ""
-        elif raw.topic == "planner/footsteps":
+        elif base == "planner/footsteps":
             agent.status, agent.reason = msg.status, msg.reason
             for d in (agent.lengths_m, agent.energies, agent.planning_ms):
                 for k in [k for k in d if k >= msg.first_index]:
@@ -150,11 +176,11 @@ class DoneWatcher:
                 agent.energies[step.index] = step.energy_j_per_kg
                 if msg.planning_ms is not None and len(msg.planning_ms) == len(msg.steps):
                     agent.planning_ms[step.index] = float(msg.planning_ms[i])
-        elif raw.topic == "gait/frames_batch":
+        elif base == "gait/frames_batch":
             agent.frames += len(msg)
-        elif agent is not None and msg.topic == "terrain/profile" and msg.level == "error":
+        elif agent is not None and diag_base == "terrain/profile" and msg.level == "error":
             agent.status, agent.reason = "refused", msg.reason
-        elif agent is not None and msg.topic == "gait/frames":
+        elif agent is not None and diag_base == "gait/frames":
             if msg.field == DONE_FIELD:
                 agent.done_after_profile = agent.profiles
             elif msg.field == INVARIANTS_FIELD:
@@ -163,7 +189,7 @@ class DoneWatcher:
         if self.agents and all(a.done for a in self.agents.values()) and self.on_done is not None:
             self._fire(self.on_done)
 
-    def _agent(self, name: str) -> AgentWalk:
+    def _agent(self, name: str) -> AgentWalk:  # name: "ns/agent" in a namespaced pipeline
         walk = self.agents.get(name)
         if walk is None:
             walk = self.agents[name] = AgentWalk()
@@ -185,3 +211,7 @@ class DoneWatcher:
         lines.append(f"  total: {len(self.agents)} agents, {steps} steps, {frames} frames streamed, "
                      f"invariant violations: {self.violations}")
         return "\n".join(lines)
+
+
+def _key(namespace: str, agent: str) -> str:
+    return f"{namespace}/{agent}" if namespace else agent

@@ -255,3 +255,26 @@ nodes:
         assert run.wait(90) == 0
         out = run.output()
     assert "agent scripted: complete" in out and "walk streamed" in out
+
+
+def test_two_namespaced_pipelines_share_one_broker(tmp_path, pipeline):
+    f = tmp_path / "two.yaml"
+    f.write_text("""\
+external: [left/nav/path, right/nav/path]
+include:
+  - {file: launch/headless.yaml, namespace: left, args: {terrain: flat, rate: 0}}
+  - {file: launch/headless.yaml, namespace: right, args: {terrain: flat, rate: 0, agents: 0}}
+""")
+    with pipeline(str(f), "--summary") as (run, pub, sub):
+        with Client(broker_pub=pub, broker_sub=sub, namespace="right") as client:
+            walk = client.walk("a0", [[0.0, 0.0], [4.0, 0.0]])
+            plan = walk.plan(timeout_s=60)
+            frames = list(walk.frames(timeout_s=30))
+        run.wait_for(r"\[left/gait_generator\] .*agent a0: walk streamed", timeout_s=60)
+        run.terminate()
+        assert run.wait() == 0
+        out = run.output()
+    assert plan.status == "complete" and frames
+    # same agent id, two pipelines: right/a0 walked the client's 4 m, left/a0 the scenario's 7.7 m
+    assert plan.steps[-1].s_m <= 3.75 and frames[-1].pelvis_position_m[0] < 4.0
+    assert "agent left/a0: complete" in out and "agent right/a0: complete" in out

@@ -179,6 +179,8 @@ class GaitStream:
         self._complete = False
         self._next_frame = 0
         self._table: gait_keys.PhaseTable | None = None
+        self._stale = True
+        self._resume_from = 0          # first step whose rows must be built again
 
     @property
     def steps(self) -> tuple[Footstep, ...]:
@@ -202,9 +204,11 @@ class GaitStream:
         """Append steps (in order); ``complete`` marks the last one as the end of the walk."""
         if self._complete and steps:
             raise InfeasibleError("gait stream: the walk was marked complete; use replace_future_steps")
+        if steps and self._table is not None:
+            self._resume_from = min(self._resume_from, max(len(self._steps) - 1, 0))
         self._steps.extend(steps)
         self._complete = self._complete or complete
-        self._table = None
+        self._stale = True
 
     def replace_future_steps(self, from_index: int, steps: Sequence[Footstep], *, complete: bool = False) -> None:
         """Replace steps ``from_index``.. with ``steps``; the motion already pulled stays as it was."""
@@ -219,7 +223,8 @@ class GaitStream:
         del self._steps[from_index:]
         self._steps.extend(steps)
         self._complete = complete
-        self._table = None
+        self._resume_from = min(self._resume_from, max(from_index - 1, 0))
+        self._stale = True
 
     def next_frames(self, max_frames: int) -> Frames:
         """Up to ``max_frames`` frames that are known by now (possibly none)."""
@@ -238,9 +243,13 @@ class GaitStream:
                                   params=self._params)
 
     def _current_table(self) -> "gait_keys.PhaseTable":
-        if self._table is None:
+        if self._table is None or self._stale:
             left, right, z = self._initial
+            resume = (self._table, self._resume_from) if self._table is not None and self._resume_from > 0 else None
             self._table = gait_keys.build_table(self._steps, profile=self._profile, path=self._path,
                                                 body=self._body, params=self._params, initial_left_s_m=left,
-                                                initial_right_s_m=right, initial_z_m=z, complete=self._complete)
+                                                initial_right_s_m=right, initial_z_m=z, complete=self._complete,
+                                                resume=resume)
+            self._stale = False
+            self._resume_from = len(self._steps)
         return self._table

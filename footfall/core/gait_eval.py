@@ -192,29 +192,34 @@ def _deficit_m(hips: np.ndarray, ankle: np.ndarray, reach: float) -> np.ndarray:
 
 
 def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Body, params) -> None:
-    """Fill ``table.lower``: per phase, key-frame lowering at both ends and a mid-phase bump."""
-    if getattr(table, "prepared", False):
+    """Fill ``table.lower``: per phase, key-frame lowering at both ends and a mid-phase bump.
+
+    Incremental: rows prepared before (a stream's table extended by a step) are kept; a row's
+    start lowering is the previous row's end lowering, so rows depend only on rows before them.
+    """
+    m0, m, k = table.prepared_rows, len(table), params.lowering_samples
+    if m0 >= m:
         return
-    m, k = len(table), params.lowering_samples
-    u = np.tile(np.linspace(0.0, 1.0, k), m)
-    seg = np.repeat(np.arange(m), k)
+    rows = np.arange(m0, m)
+    u = np.tile(np.linspace(0.0, 1.0, k), len(rows))
+    seg = np.repeat(rows, k)
     ue = _ease(u, table.ease[seg])
     pelvis, yaw = _pelvis(table, seg, ue, path=path, body=body, lowered=False)
     hips = _hips(pelvis, yaw, 0.5 * body.hip_width_m)
     ankle, _, _, _, _, _, _ = _feet(table, seg, ue, u, profile=profile, body=body, params=params, hips=hips)
-    deficit = _deficit_m(hips, ankle,
-                         body.leg_m - params.reach_margin_m).max(axis=1).reshape(m, k)
+    deficit = _deficit_m(hips, ankle, body.leg_m - params.reach_margin_m).max(axis=1).reshape(len(rows), k)
     deficit = np.where(deficit > 0.0, deficit + 1e-4, 0.0)
-    ue = ue.reshape(m, k)
-    lower = np.zeros((m, 3))
+    ue = ue.reshape(len(rows), k)
+    lower = np.zeros((len(rows), 3))
     lower[:, 1] = deficit[:, -1]
     lower[1:, 0] = deficit[:-1, -1]
-    lower[0, 0] = deficit[0, 0]
+    lower[0, 0] = table.end_deficit[m0 - 1] if m0 > 0 else deficit[0, 0]
     lin = lower[:, 0, None] * (1.0 - ue) + lower[:, 1, None] * ue
     bump = np.sin(np.pi * ue[:, 1:-1])
     lower[:, 2] = np.maximum(((deficit[:, 1:-1] - lin[:, 1:-1]) / np.maximum(bump, 1e-3)).max(axis=1), 0.0)
-    table.lower = lower
-    table.prepared = True
+    table.lower[m0:] = lower
+    table.end_deficit[m0:] = deficit[:, -1]
+    table.prepared_rows = m
 
 
 def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfile, path: Path2D, body: Body,

@@ -78,9 +78,22 @@ class PhaseTable:
                "pitch_ll", "unroll_b", "land_b", "ankle_off")
 
     def __init__(self, rows: list[dict], *, horizon_s: float, end_s: float,
-                 lift_off_s: list[float], final_start_s: list[float], k1_s: list[float]) -> None:
+                 lift_off_s: list[float], final_start_s: list[float], k1_s: list[float],
+                 prefix: "PhaseTable | None" = None, prefix_rows: int = 0, snapshots: list | None = None) -> None:
+        # ``rows`` come after the first ``prefix_rows`` rows of ``prefix`` (a stream's growing walk).
+        keep = prefix_rows if prefix is not None else 0
         for name in self.COLUMNS:
-            setattr(self, name, np.array([row[name] for row in rows], dtype=np.float64))
+            new = np.array([row[name] for row in rows], dtype=np.float64)
+            if keep:
+                old = np.asarray(getattr(prefix, name), dtype=np.float64)[:keep]
+                new = np.concatenate([old, new.reshape((-1,) + old.shape[1:])])
+            setattr(self, name, new)
+        self.snapshots = snapshots if snapshots is not None else []
+        # Rows whose pelvis lowering is known already (footfall.core.gait_eval.prepare).
+        self.prepared_rows = min(keep, getattr(prefix, "prepared_rows", 0)) if keep else 0
+        self.end_deficit = np.zeros(len(self.t0))
+        if self.prepared_rows:
+            self.end_deficit[:self.prepared_rows] = prefix.end_deficit[:self.prepared_rows]
         self.ease = self.ease.astype(np.int64)
         self.mode = self.mode.astype(np.int64)
         self.phase = self.phase.astype(np.int8)
@@ -241,9 +254,36 @@ def _settle(place: Placement, profile: GroundProfile, body: Body) -> Placement:
     return Placement(place.side, float(a[0]), place.ground_z, float(hi), xy, place.yaw, ankle=a)
 
 
+def _seat(place: Placement, profile: GroundProfile, path: Path2D, body: Body) -> Placement:
+    """Raise a placed foot whose heel or toe would sink into the ground where the foot is not
+    aligned with the path (a heading still turning, paper §5.4) on a slope: the ground under a
+    point is the profile at its nearest path point, so a yawed foot meets a different height."""
+    from footfall.core.motion_check import path_s_m
+
+    ankle = place.ankle_sz(body)
+    f = np.array([np.cos(place.yaw), np.sin(place.yaw)])
+    ankle_xy = place.xy + (ankle[0] - place.s) * f
+    pts = []
+    for x in (-body.heel_m, 0.0, body.toe_m):
+        dx, dz = rotate_sz(x, -body.ankle_height_m, place.pitch)
+        pts.append((ankle_xy + dx * f, ankle[1] + dz))
+    s = path_s_m(path, np.array([p[0] for p in pts]))
+    lift = max(float(profile.height_max_at(si)) - z for si, (_, z) in zip(s, pts))
+    if lift <= 2e-4:
+        return place
+    return Placement(place.side, place.s, place.ground_z, place.pitch, place.xy, place.yaw,
+                     ankle=ankle + np.array([0.0, lift]))
+
+
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
-                initial_right_s_m: float, initial_z_m: float, complete: bool) -> PhaseTable:
-    """The phase table of the known ``steps`` (a sequence of plan Footsteps)."""
+                initial_right_s_m: float, initial_z_m: float, complete: bool,
+                resume: "tuple[PhaseTable, int] | None" = None) -> PhaseTable:
+    """The phase table of the known ``steps`` (a sequence of plan Footsteps).
+
+    ``resume = (table, i)``: ``table`` was built (same settings) from the same steps before
+    index ``i``; its rows before step ``i`` are kept and only the rest is built, so a stream
+    that receives a step at a time does a constant amount of work per step.
+    """
     half = 0.5 * body.hip_width_m
     s_all = [initial_left_s_m, initial_right_s_m] + [float(st.s_m) for st in steps]
     side_all = [1, -1] + [1 if st.foot == "left" else -1 for st in steps]
@@ -253,7 +293,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     places = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
                         init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k], float(yaws[k]))
               for k in range(len(s_all))]
-    places = [_settle(p, profile, body) for p in places]
+    places = [_seat(_settle(p, profile, body), profile, path, body) for p in places]
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
@@ -275,20 +315,23 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         return PhaseTable(rows, horizon_s=end if complete else 0.0, end_s=end, lift_off_s=[], final_start_s=[],
                           k1_s=[])
 
-    # S: standing -> the first lift-off (the lifted foot leaves flat: there is no push-off yet).
-    first_side = side_all[2]
-    c0, a0 = current[-first_side], current[first_side]
-    k3 = np.array([c0.s + 0.12 * (float(steps[0].s_m) - c0.s), 0.0])
-    k3[1] = min(_height_for(c0.ankle_sz(body), k3[0], d_stand), _height_for(a0.ankle_sz(body), k3[0], d_stand))
-    yaw_prev = 0.5 * (a0.yaw + c0.yaw)
-    rows.append(_row(t, params.start_time_s, EASE_SMOOTH, 2, 0, c0.ankle_sz(body), stand, k3,
-                     (yaw_prev, yaw_prev), {first_side: _fixed_leg(a0, body), -first_side: _fixed_leg(c0, body)}, body=body))
-    t += params.start_time_s
-    roll_pitch, roll_ankle = a0.pitch, a0.ankle_sz(body)
-    hip0, knee0, _ = leg_ik(k3, roll_ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    roll_angle = float(a0.pitch - (hip0 - knee0))
+    snapshots: list = []
+    prefix, prefix_rows, start_i = None, 0, 0
+    if resume is not None and 0 < resume[1] <= len(resume[0].snapshots) and resume[0].snapshots[resume[1] - 1]:
+        prefix, start_i = resume
+        (cur_l, cur_r, k3, roll_pitch, roll_ankle, roll_angle, yaw_prev, t, prefix_rows, n_lift, n_final,
+         n_k1) = prefix.snapshots[start_i - 1]
+        current = {1: cur_l, -1: cur_r}
+        lift_off_s = list(prefix._lift_off_s[:n_lift])
+        final_start_s = list(prefix._final_start_s[:n_final])
+        k1_s = list(prefix._k1_s[:n_k1])
+        snapshots = list(prefix.snapshots[:start_i])
+    else:
+        t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = _start_row(rows, current, side_all, steps, body,
+                                                                         params, stand, d_stand)
 
-    for i, step in enumerate(steps):
+    for i in range(start_i, len(steps)):
+        step = steps[i]
         side = side_all[2 + i]
         lift, stance, land = current[side], current[-side], places[2 + i]
         t1, t2, t3 = durations[i]
@@ -355,7 +398,11 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             t += t2
             yaw_prev = yaw_k2
             k3, roll_pitch, roll_ankle, roll_angle = k3_next, pitch3, ankle3, angle3
-        elif complete:
+            snapshots.append((current[1], current[-1], k3, roll_pitch, roll_ankle, roll_angle, yaw_prev, t,
+                              prefix_rows + len(rows), len(lift_off_s), len(final_start_s), len(k1_s)))
+        else:
+            snapshots.append(None)           # the walk may go on from here: nothing to resume from
+        if not more and complete:
             end_pose = _standing(land, stance, body, d_stand)
             yaw_end = 0.5 * (land.yaw + stance.yaw)
             rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
@@ -363,7 +410,25 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             t += t2 + t3
     horizon = t if complete else k1_s[-1]
     return PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
-                      k1_s=k1_s)
+                      k1_s=k1_s, prefix=prefix, prefix_rows=prefix_rows, snapshots=snapshots)
+
+
+def _start_row(rows: list, current: dict, side_all: list, steps, body: Body, params, stand: np.ndarray,
+               d_stand: float):
+    """S: standing -> the first lift-off (the lifted foot leaves flat: there is no push-off yet).
+
+    Appends the row; returns the time, K3 pose, pelvis yaw and the lifted foot's pitch, ankle
+    and ankle angle at lift-off."""
+    first_side = side_all[2]
+    c0, a0 = current[-first_side], current[first_side]
+    k3 = np.array([c0.s + 0.12 * (float(steps[0].s_m) - c0.s), 0.0])
+    k3[1] = min(_height_for(c0.ankle_sz(body), k3[0], d_stand), _height_for(a0.ankle_sz(body), k3[0], d_stand))
+    yaw = 0.5 * (a0.yaw + c0.yaw)
+    rows.append(_row(0.0, params.start_time_s, EASE_SMOOTH, 2, 0, c0.ankle_sz(body), stand, k3, (yaw, yaw),
+                     {first_side: _fixed_leg(a0, body), -first_side: _fixed_leg(c0, body)}, body=body))
+    ankle = a0.ankle_sz(body)
+    hip0, knee0, _ = leg_ik(k3, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    return params.start_time_s, k3, yaw, a0.pitch, ankle, float(a0.pitch - (hip0 - knee0))
 
 
 def _standing(a: Placement, b: Placement, body: Body, radius: float) -> np.ndarray:

@@ -6,7 +6,7 @@ the topic table) keep their last message per (topic, agent); when a subscription
 (XPUB verbose), every cached message the new subscription matches is sent at once, marked as a
 replay (topic frame ``topic\\0L``), so a late joiner gets the terrain, profile, plan, model and
 skeleton without anyone sleeping.  XPUB cannot address one subscriber, so existing subscribers
-of the same topic see the replay too; receivers drop a replay identical to what they already hold
+of the same topic see the replay too; receivers keep a replay only when they hold nothing yet
 (footfall.bus.client.ReplayFilter).
 
 The broker does not validate payloads (receivers do); it only peeks at headers of latched topics

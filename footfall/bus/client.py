@@ -41,13 +41,15 @@ class Received:
 
 
 class ReplayFilter:
-    """Drops a broker cache replay that is byte-identical to what this receiver already holds
-    for that (topic, agent); live messages always pass.  Costs one dict lookup per message on a
-    stream topic; headers are peeked only on latched topics."""
+    """Accepts a broker cache replay only when this receiver holds nothing yet for that
+    (topic, agent): replays exist for late joiners, and a replay may arrive after a newer live
+    message (the broker answers subscriptions asynchronously) or be a copy meant for another
+    subscriber.  Live messages always pass.  Costs one dict lookup per message on a stream topic;
+    headers are peeked only on latched topics and replays."""
 
     def __init__(self) -> None:
         self._latched: dict[str, bool] = {}
-        self._last: dict[tuple[str, str], bytes] = {}
+        self._held: set[tuple[str, str]] = set()
 
     def accept(self, raw: RawMessage) -> bool:
         flag = self._latched.get(raw.topic)
@@ -57,14 +59,14 @@ class ReplayFilter:
             header = peek_header(raw.payload)
         except MessageError:
             return True          # the decoder will count and report it
-        if flag is None:
+        if flag is None and not raw.replay:
             self._latched[raw.topic] = header.latched
         if not header.latched:
             return True
         key = (raw.topic, header.agent)
-        if raw.replay and self._last.get(key) == raw.payload:
+        if raw.replay and key in self._held:
             return False
-        self._last[key] = raw.payload
+        self._held.add(key)
         return True
 
 

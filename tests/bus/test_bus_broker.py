@@ -149,3 +149,17 @@ def test_large_latched_mesh_round_trips_through_the_cache(broker):
     late = broker.client("terrain/mesh")
     got = late.recv(10.0)
     assert got.raw.replay and np.array_equal(got.msg.vertices, v) and np.array_equal(got.msg.faces, f)
+
+
+def test_replay_filter_keeps_a_replay_only_for_state_not_yet_held():
+    from footfall.bus import RawMessage, ReplayFilter
+    from footfall.bus.codec import encode
+    v1 = encode(sample(GroundProfileMsg), header=_h("a1", True, 1))
+    v2 = encode(sample(GroundProfileMsg), header=_h("a1", True, 2))
+    other = encode(sample(GroundProfileMsg), header=_h("a2", True, 1))
+    f = ReplayFilter()
+    assert f.accept(RawMessage("terrain/profile", v2, 0, False))      # live v2
+    assert not f.accept(RawMessage("terrain/profile", v1, 0, True))   # an older replay: dropped
+    assert not f.accept(RawMessage("terrain/profile", v2, 0, True))   # a copy of what we hold
+    assert f.accept(RawMessage("terrain/profile", other, 0, True))    # another agent: new state
+    assert f.accept(RawMessage("terrain/profile", v1, 0, False))      # live always passes

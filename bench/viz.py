@@ -83,6 +83,19 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def session_cpu_s(sid: int) -> float:
+    """CPU seconds of every process in session ``sid`` (Chromium and its GPU/renderer children)."""
+    total = 0.0
+    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == sid:
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
 def crowd_frames(agents: int) -> tuple[np.ndarray, np.ndarray]:
     """A real walk (flat, planned and animated by the core) as wire points, offset per agent:
     (frames, 11, 3) points in wire order and (frames, 7) angles."""
@@ -181,12 +194,99 @@ def phase(pub, sub, points, angles, args, *, viewer: bool, browse: bool = False,
     return out
 
 
+class GaitWatch:
+    """A subscriber thread on gait/frames: the gait generator's own lateness per frame (header
+    wall time minus its scheduled stamp) and the frames per agent."""
+
+    def __init__(self, pub: str, sub: str) -> None:
+        import threading
+        self.late_ms: list[float] = []
+        self.agents: dict[str, int] = {}
+        self._stop = threading.Event()
+        self._ready = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(pub, sub), daemon=True)
+        self._thread.start()
+        if not self._ready.wait(15):
+            raise RuntimeError("gait/frames watcher not ready")
+
+    def _run(self, pub: str, sub: str) -> None:
+        bus = Bus(pub_addr=pub, sub_addr=sub)
+        try:
+            bus.subscribe("gait/frames", JointFrameMsg)
+            bus.wait_ready(10)
+            self._ready.set()
+            while not self._stop.is_set():
+                raw = bus.recv_raw(0.05)
+                if raw is None:
+                    continue
+                from footfall.bus.codec import peek_header
+                h = peek_header(raw.payload)
+                self.late_ms.append((h.wall_ns - h.stamp_ns) / 1e6)
+                self.agents[h.agent] = self.agents.get(h.agent, 0) + 1
+        finally:
+            bus.close()
+
+    def stop(self) -> dict:
+        self._stop.set()
+        self._thread.join(10)
+        lat = np.array(self.late_ms) if self.late_ms else np.array([np.nan])
+        return {"gait_frames": len(self.late_ms), "gait_agents": len(self.agents),
+                "gait_late_p50_ms": float(np.percentile(lat, 50)),
+                "gait_late_p99_ms": float(np.percentile(lat, 99))}
+
+
+def crowd_phase(pub: str, sub: str, args, *, viewer: bool, browse: bool = False,
+                tmp: pathlib.Path) -> dict:
+    """launch/crowd.yaml (20 agents, two planner shards, one gait generator) on our broker,
+    one whole walk, optionally with the visualiser and a browser on its page."""
+    from footfall.launch.testing import LaunchRun
+    out: dict = {}
+    vis = browser = None
+    stats = tmp / "crowd_vis.json"
+    if viewer:
+        port = free_tcp_port()
+        vis = start([sys.executable, "-m", "footfall.cli.main", "run", "visualiser", "--log-level",
+                     "WARNING", "--param", f"port={port}", "--param", f"stats_out={stats}",
+                     "--broker-pub", pub, "--broker-sub", sub], ready_fd=True)
+        if browse:
+            from browser_cdp import Browser
+            browser = Browser(tmp / f"crowd-profile-{time.monotonic_ns()}")
+            page = browser.open(f"http://127.0.0.1:{port}/")
+            page.wait_for("document.querySelector('canvas')", timeout_s=30)
+            page.screenshot()
+    watch = GaitWatch(pub, sub)
+    try:
+        c0, w0 = (cpu_s(vis.pid), time.monotonic()) if vis else (0.0, time.monotonic())
+        b0 = session_cpu_s(browser.proc.pid) if browser else 0.0
+        run = LaunchRun(str(ROOT / "launch" / "crowd.yaml"), "--no-broker", "--broker-pub", pub,
+                        "--broker-sub", sub, "--exit-when-done", cwd=str(ROOT))
+        try:
+            out["launch_exit"] = run.wait(timeout_s=180)
+        finally:
+            run.close()
+        if browser:
+            out["browser_cpu_pct"] = 100.0 * (session_cpu_s(browser.proc.pid) - b0) / (time.monotonic() - w0)
+        if vis:
+            out["vis_cpu_pct"] = 100.0 * (cpu_s(vis.pid) - c0) / (time.monotonic() - w0)
+            time.sleep(0.5)   # frames in flight reach the visualiser before it counts (bench only)
+    finally:
+        out.update(watch.stop())
+        if browser is not None:
+            browser.close()
+        if vis is not None:
+            stop(vis)
+    if viewer:
+        out.update(json.loads(stats.read_text()))
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="3 s phases (smoke)")
     ap.add_argument("--agents", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--no-browser", action="store_true")
+    ap.add_argument("--no-crowd", action="store_true", help="skip the launch/crowd.yaml phases")
     args = ap.parse_args()
     if args.quick:
         args.seconds = 3.0
@@ -202,6 +302,13 @@ def main() -> int:
             node = phase(pub, sub, points, angles, args, viewer=True, tmp=t)
             view = (node if args.no_browser else
                     phase(pub, sub, points, angles, args, viewer=True, browse=True, tmp=t))
+            crowd = None
+            if (ROOT / "launch" / "crowd.yaml").exists() and not args.no_crowd:
+                crowd = [("crowd alone", crowd_phase(pub, sub, args, viewer=False, tmp=t)),
+                         ("crowd + visualiser", crowd_phase(pub, sub, args, viewer=True, tmp=t))]
+                if not args.no_browser:
+                    crowd.append(("crowd + visualiser + Chromium",
+                                  crowd_phase(pub, sub, args, viewer=True, browse=True, tmp=t)))
     finally:
         stop(broker)
     load_after = os.getloadavg()[0]
@@ -243,6 +350,31 @@ def main() -> int:
         "Updates per agent stay at or below the display rate: newer frames replace older ones in",
         "bounded buffers; nothing queues.",
     ])
+    if crowd is not None:
+        def crow(label, fmt):
+            return f"| {label} | " + " | ".join(fmt(c) for _, c in crowd) + " |"
+
+        def opt(key, f):
+            return lambda c: f.format(c[key]) if key in c else "-"
+        md += "\n".join([
+            "", "",
+            "**The crowd launch** (`launch/crowd.yaml`: 20 agents on fig10a, two planner shards, one",
+            "gait generator at real time; one whole walk per run, on the same broker). Gait lateness =",
+            "each frame's header wall time minus its scheduled stamp, seen by a separate subscriber: a",
+            "gait generator slowed by the viewer would show here.",
+            "",
+            "| | " + " | ".join(name for name, _ in crowd) + " |",
+            "|---" * (len(crowd) + 1) + "|",
+            crow("gait frames seen (agents)", lambda c: f"{c['gait_frames']} ({c['gait_agents']})"),
+            crow("gait lateness p50 / p99 (ms)",
+                 lambda c: f"{c['gait_late_p50_ms']:.2f} / {c['gait_late_p99_ms']:.2f}"),
+            crow("visualiser CPU (% of one core)", opt("vis_cpu_pct", "{:.0f}")),
+            crow("Chromium CPU, all its processes (%)", opt("browser_cpu_pct", "{:.0f}")),
+            crow("visualiser lag p50 / p99 (ms)", lambda c: f"{c['lag_p50_ms']:.2f} / {c['lag_p99_ms']:.2f}"
+                 if "lag_p50_ms" in c else "-"),
+            crow("frames the visualiser received", opt("frames", "{}")),
+            crow("launch exit code", opt("launch_exit", "{}")),
+        ]) + "\n"
     print(md)
     write_section("viz", "Visualiser under a crowd", md)
     return 0

@@ -18,6 +18,7 @@ The table depends only on the steps known so far, so a stream and a batch build 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,8 +40,8 @@ def reach_m(knee_rad: float, body: Body) -> float:
 
 
 def _height_for(anchor_sz: np.ndarray, s: float, radius: float) -> float:
-    ds = min(abs(s - anchor_sz[0]), radius)
-    return float(anchor_sz[1] + np.sqrt(radius * radius - ds * ds))
+    ds = min(abs(float(s) - float(anchor_sz[0])), radius)
+    return float(anchor_sz[1]) + math.sqrt(radius * radius - ds * ds)
 
 
 def rotate_sz(x: object, z: object, pitch: object):
@@ -150,17 +151,17 @@ def knee_for_reach_rad(r: float, body: Body) -> float:
     """Knee flexion (rad) that puts the ankle ``r`` from the hip (law of cosines)."""
     l1, l2 = body.thigh_m, body.shank_m
     c = (r * r - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+    return math.acos(min(1.0, max(-1.0, float(c))))
 
 
 def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndarray, k0: np.ndarray,
          k1: np.ndarray, yaw: tuple[float, float], legs: dict[int, dict], body: Body) -> dict:
     # The pivot leg's length is interpolated through its knee angle, not linearly: near a
     # straight knee a linear length change would snap the knee (flexion ~ sqrt of shortening).
-    r0 = knee_for_reach_rad(float(np.hypot(*(k0 - pivot))), body)
-    r1 = knee_for_reach_rad(float(np.hypot(*(k1 - pivot))), body)
-    th0 = np.arctan2(k0[0] - pivot[0], k0[1] - pivot[1])
-    th1 = np.arctan2(k1[0] - pivot[0], k1[1] - pivot[1])
+    r0 = knee_for_reach_rad(math.hypot(k0[0] - pivot[0], k0[1] - pivot[1]), body)
+    r1 = knee_for_reach_rad(math.hypot(k1[0] - pivot[0], k1[1] - pivot[1]), body)
+    th0 = math.atan2(k0[0] - pivot[0], k0[1] - pivot[1])
+    th1 = math.atan2(k1[0] - pivot[0], k1[1] - pivot[1])
     row = {"t0": t0, "dur": dur, "ease": ease, "phase": phase, "step": step, "pivot": pivot,
            "r": (r0, r1), "th": (th0, th1), "yaw": yaw, "lower": (0.0, 0.0, 0.0)}
     for key in _LEG_KEYS:
@@ -260,6 +261,9 @@ def _seat(place: Placement, profile: GroundProfile, path: Path2D, body: Body) ->
     point is the profile at its nearest path point, so a yawed foot meets a different height."""
     from footfall.core.motion_check import path_s_m
 
+    heading = float(path.heading_at(place.s))
+    if abs(float(turning.wrap_rad(place.yaw - heading))) < 1e-9:
+        return place                         # aligned with the path: its profile is the foot's ground
     ankle = place.ankle_sz(body)
     f = np.array([np.cos(place.yaw), np.sin(place.yaw)])
     ankle_xy = place.xy + (ankle[0] - place.s) * f

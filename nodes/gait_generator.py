@@ -40,6 +40,7 @@ _POINT_ORDER = np.array([POINTS.index(name) for name in POINT_NAMES])   # core o
 _PHASES = ("T1", "T2", "T3")
 _SUPPORTS = ("double", "left", "right")
 MAX_FRAMES_PER_TICK = 100_000
+MAX_WAITING_PLANS = 1000         # plan messages kept per request while its profile is missing
 DONE_FIELD = "done"              # Diagnostic.field when a walk has been streamed completely
 INVARIANTS_FIELD = "invariants"  # ... when a frame would break a motion invariant
 
@@ -90,14 +91,27 @@ class GaitGeneratorNode(Node):
         self.gait = GaitParams(fps=self.params.fps)
         self.profiles: dict[tuple[str, int], GroundProfileMsg] = {}
         self.walks: dict[str, Walk] = {}
+        # Profile and plan come from two publishers, so a plan may arrive first: it waits here.
+        self.waiting: dict[tuple[str, int], list[FootstepPlanMsg]] = {}
 
     # ------------------------------------------------------------------ inputs
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:
-        self.profiles[(msg.header.agent, msg.request_id)] = msg
+        key = (msg.header.agent, msg.request_id)
+        self.profiles[key] = msg
+        for plan in self.waiting.pop(key, []):      # plans that came in before their profile
+            self.on_footsteps(plan, "planner/footsteps")
 
     def on_footsteps(self, msg: FootstepPlanMsg, topic: str) -> None:
         agent = msg.header.agent
         walk = self.walks.get(agent)
+        if (agent, msg.plan_id) not in self.profiles and (walk is None or walk.plan_id != msg.plan_id):
+            queue = self.waiting.setdefault((agent, msg.plan_id), [])
+            if len(queue) < MAX_WAITING_PLANS:
+                queue.append(msg)
+            else:
+                self.report(f"agent {agent!r}: plans of request {msg.plan_id} wait for a terrain/profile that "
+                            f"does not come", topic=topic, field="plan_id", cause=f"noprofile:{agent}:{msg.plan_id}")
+            return
         steps = [s.to_core() for s in msg.steps]
         final = msg.status != "planning"
         if walk is not None and walk.plan_id == msg.plan_id:

@@ -217,3 +217,17 @@ def test_gait_continues_a_replanned_walk_without_repeating_or_skipping_a_step():
     pos = np.array([f.points_m for f in frames])
     assert np.abs(np.diff(pos, axis=0)).max() < 0.1   # no jump at the junction
     assert any(d.field == "done" for d in h.diagnostics())
+
+
+def test_a_plan_that_arrives_before_its_profile_waits_for_it():
+    spec, body, plan = offline("flat")
+    planner = NodeHarness(FootstepPlannerNode, params={"update_period_s": 0.0}).start()
+    planner.feed("terrain/profile", profile_msg(spec), agent="a0")
+    h = NodeHarness(GaitGeneratorNode, params={"rate": 0.0, "check_motion": False}).start()
+    for m in planner.published("planner/footsteps"):
+        h.feed("planner/footsteps", m, agent="a0")
+    assert frames_of(h) == []
+    h.feed("terrain/profile", profile_msg(spec), agent="a0")
+    want = generate_frames(plan, spec.profile, spec.path, body, params=GaitParams())
+    assert len(frames_of(h)) == len(want)
+    assert [f.step_index for f in frames_of(h)] == want.step_index.tolist()

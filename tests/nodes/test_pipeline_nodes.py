@@ -231,3 +231,25 @@ def test_a_plan_that_arrives_before_its_profile_waits_for_it():
     want = generate_frames(plan, spec.profile, spec.path, body, params=GaitParams())
     assert len(frames_of(h)) == len(want)
     assert [f.step_index for f in frames_of(h)] == want.step_index.tolist()
+
+
+def test_terrain_from_a_mesh_file_finds_the_stairs_by_ray_casting(tmp_path):
+    import trimesh
+    rng = np.random.default_rng(5)
+    rises = rng.uniform(0.12, 0.19, size=3)
+    parts, z = [trimesh.creation.box(extents=(1.0, 2.0, 0.1), transform=trimesh.transformations.translation_matrix((0.5, 0, -0.05)))], 0.0
+    for i, rise in enumerate(rises):
+        z += rise
+        x0 = 1.0 + 0.3 * i
+        parts.append(trimesh.creation.box(extents=(4.0 - x0, 2.0, z),
+                                          transform=trimesh.transformations.translation_matrix(((x0 + 4.0) / 2, 0, z / 2))))
+    path = tmp_path / "stairs.stl"
+    trimesh.util.concatenate(parts).export(path)
+    h = NodeHarness(TerrainNode, params={"terrain": str(path), "agents": 0}).start()
+    assert len(h.published("terrain/mesh")) == 1
+    h.feed("nav/path", PathRequestMsg(waypoints_xy=np.array([[0.1, 0.0], [3.9, 0.0]])), agent="m")
+    (prof,) = h.published("terrain/profile")
+    risers = GroundProfile(prof.vertices_sz).risers()
+    assert len(risers) == 3
+    assert np.allclose(risers[:, 0], [0.9, 1.2, 1.5], atol=0.01)          # s along the path (starts at x = 0.1)
+    assert np.allclose(risers[:, 2] - risers[:, 1], rises, atol=0.005)

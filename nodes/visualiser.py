@@ -69,6 +69,7 @@ class VisualiserNode(Node):
         self._lags_ms = np.full(LAG_WINDOW, np.nan)
         self._lag_i = 0
         self.frames = 0
+        self.terrain_name = ""
         self.viewer = Viewer(host=p.host, port=p.port, display_hz=p.display_hz,
                              track_capacity=max(2, int(p.history_s * 60)),
                              scenarios=scenario_names(), on_path_request=self._queue_path,
@@ -79,6 +80,7 @@ class VisualiserNode(Node):
 
     # inputs ---------------------------------------------------------------------------------
     def on_mesh(self, msg: TerrainMeshMsg, topic: str) -> None:
+        self.terrain_name = msg.name
         self.feed.handle(msg)
 
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:
@@ -116,6 +118,10 @@ class VisualiserNode(Node):
             self.log.warning("scenario %s: %s", name, exc)
             return
         agent = self.viewer.selected or "a0"
+        if self.terrain_name and self.terrain_name != spec.name:
+            self.viewer.notify(f"Scenario {spec.name}", f"sent its path for {agent}; the terrain node "
+                               f"serves '{self.terrain_name}' (launch with scenario:={spec.name} "
+                               "to walk that terrain)")
         with self._requests_lock:
             self._requests.append((agent, np.asarray(spec.path.waypoints_xy, dtype="<f8"), spec.name,
                                    spec.start_s_m, spec.goal_s_m))

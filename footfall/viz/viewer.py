@@ -288,6 +288,11 @@ class Viewer:
             if np.linalg.norm(delta) > 1e-4:
                 cam.position = np.asarray(cam.position) + delta
 
+    def notify(self, title: str, body: str) -> None:
+        """A short message in every connected browser."""
+        for client in self.server.get_clients().values():
+            client.add_notification(title, body, auto_close_seconds=8.0)
+
     def snapshot(self, agent: str) -> Pose | None:
         """The newest pose of ``agent`` (a copy), or None."""
         with self._lock:

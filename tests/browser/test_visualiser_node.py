@@ -7,7 +7,7 @@ from conftest import real_walk
 from footfall.bus.codec import encode
 from footfall.bus.fake import NodeHarness
 from footfall.msg import (
-    POINT_NAMES, FootstepMsg, FootstepPlanMsg, GroundProfileMsg, Header, JointFrameMsg,
+    POINT_NAMES, FootstepPlanMsg, GroundProfileMsg, Header, JointFrameMsg,
     TerrainMeshMsg,
 )
 from footfall.viz.geometry import POINTS

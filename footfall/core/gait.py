@@ -181,6 +181,7 @@ class GaitStream:
         self._table: gait_keys.PhaseTable | None = None
         self._stale = True
         self._resume_from = 0          # first step whose rows must be built again
+        self._buffer: tuple[int, Frames] = (0, Frames.empty())      # (first frame index, frames ahead)
 
     @property
     def steps(self) -> tuple[Footstep, ...]:
@@ -223,6 +224,7 @@ class GaitStream:
         del self._steps[from_index:]
         self._steps.extend(steps)
         self._complete = complete
+        self._buffer = (0, Frames.empty())          # frames ahead may belong to the replaced steps
         self._resume_from = min(self._resume_from, max(from_index - 1, 0))
         self._stale = True
 
@@ -234,13 +236,22 @@ class GaitStream:
             last = int(math.floor(table.end_s * fps + 1e-9))
         else:
             last = int(math.ceil(table.horizon_s * fps - 1e-9)) - 1
-        stop = min(last + 1, self._next_frame + max(0, int(max_frames)))
-        if stop <= self._next_frame:
+        start = self._next_frame
+        stop = min(last + 1, start + max(0, int(max_frames)))
+        if stop <= start:
             return Frames.empty()
-        idx = np.arange(self._next_frame, stop)
+        # Frames are evaluated ahead in blocks of up to a second (one vectorised call instead of
+        # many small ones) and served from the buffer: each frame depends only on the phase
+        # table rows before the horizon, which new steps never change.
+        first, buf = self._buffer
+        if not (first <= start and stop <= first + len(buf)):
+            ahead = min(last + 1, start + max(stop - start, int(round(self._params.fps))))
+            buf = gait_eval.evaluate(table, np.arange(start, ahead), profile=self._profile, path=self._path,
+                                     body=self._body, params=self._params)
+            first = start
+            self._buffer = (first, buf)
         self._next_frame = stop
-        return gait_eval.evaluate(table, idx, profile=self._profile, path=self._path, body=self._body,
-                                  params=self._params)
+        return buf.slice(start - first, stop - first)
 
     def _current_table(self) -> "gait_keys.PhaseTable":
         if self._table is None or self._stale:

@@ -272,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="small runs (smoke test)")
     args = parser.parse_args(argv)
-    rounds, n_lat, n_tp = (1, 300, 5_000) if args.quick else (3, 2_000, 50_000)
+    rounds, n_lat, n_tp = (1, 300, 5_000) if args.quick else (5, 1_000, 30_000)
     import os
     load_before = os.getloadavg()[0]
     results: dict[str, list[dict]] = {m: [] for m in ("raw", "footfall", "footfall_batch", "broker_only")}
@@ -290,6 +290,10 @@ def main(argv: list[str] | None = None) -> int:
         return statistics.median(x[key] for x in results[mode])
 
     ratio = med("footfall", "p50") / med("raw", "p50")
+    # Load on the shared machine drifts: the ratio of each round (raw and footfall run back to
+    # back) is the fairer figure; both are reported.
+    round_ratios = [f["p50"] / r["p50"] for f, r in zip(results["footfall"], results["raw"])]
+    round_ratio = statistics.median(round_ratios)
     lost = {m: sum(x["sent"] - x["received"] for x in v) for m, v in results.items()}
     rows = [
         "| path | p50 latency | p99 latency | throughput (frames/s) | lost |",
@@ -310,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *rows,
         "",
-        f"**p50 latency ratio footfall / raw: {ratio:.2f}** (bar: ≤ 1.5). "
+        f"**p50 latency ratio footfall / raw: {ratio:.2f}** (median of per-round ratios "
+        f"{round_ratio:.2f}: {', '.join(f'{x:.2f}' for x in round_ratios)}; bar: ≤ 1.5). "
         f"Bar ≥ 50,000 joint frames/s through the broker: single messages "
         f"{med('footfall', 'rate'):,.0f}/s, blocks {med('footfall_batch', 'rate'):,.0f}/s, broker forwarding "
         f"{med('broker_only', 'rate'):,.0f}/s.",
@@ -320,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         "after, on 2 cores), so absolute figures vary between runs; the ratio is measured side by side.",
     ])
     path = write_section("bus", "Bus: footfall vs raw pyzmq + msgpack", body)
-    print(f"ratio p50 {ratio:.2f}; wrote {path}")
+    print(f"ratio p50 {ratio:.2f} (per round {round_ratio:.2f}); wrote {path}")
     return 0
 
 

@@ -1,7 +1,9 @@
 """The broker: an XSUB/XPUB forwarder with a last-value cache for latched topics (SPEC §1).
 
 Publishers connect to the XSUB side, subscribers to the XPUB side; every node knows one address
-and there is no discovery.  Latched topics (the header's ``latched`` flag, set by publishers from
+and there is no discovery.  Forwarding runs in C (``zmq.proxy_steerable`` in a thread, see
+footfall.bus.transport.BrokerSockets); this module reads the proxy's capture copy to cache and
+count, and answers subscriptions by publishing replays through the broker itself.  Latched topics (the header's ``latched`` flag, set by publishers from
 the topic table) keep their last message per (topic, agent); when a subscription notice arrives
 (XPUB verbose), every cached message the new subscription matches is sent at once, marked as a
 replay (topic frame ``topic\\0L``), so a late joiner gets the terrain, profile, plan, model and
@@ -9,14 +11,15 @@ skeleton without anyone sleeping.  XPUB cannot address one subscriber, so existi
 of the same topic see the replay too; receivers keep a replay only when they hold nothing yet
 (footfall.bus.client.ReplayFilter).
 
-The broker does not validate payloads (receivers do); it only peeks at headers of latched topics
-to learn the agent.  Counters go out on ``broker/stats`` every ``stats_period_s`` and at once to a
+The broker does not validate payloads (receivers do) and forwards malformed frames too (it counts
+them; receivers ignore them); it only peeks at headers of latched topics to learn the agent.  Counters go out on ``broker/stats`` every ``stats_period_s`` and at once to a
 new subscriber of that topic.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -32,6 +35,7 @@ from footfall.msg import BrokerStatsMsg, Header
 log = logging.getLogger(__name__)
 
 STATS_TOPIC = "broker/stats"
+_STATS_FRAME = topic_frame(STATS_TOPIC)
 MAX_CACHE_ENTRIES = 100_000
 _DRAIN = 2000       # messages forwarded per poll before looking at notices again
 _GIVE_UP = 100      # unreadable headers before a topic of unknown kind counts as a stream
@@ -71,6 +75,28 @@ class Broker:
         self._stats_seq = 0
         self._started = time.monotonic()
         self._stop = threading.Event()
+        self._early: list[list[bytes]] = []
+        try:
+            self._handshake()
+        except BaseException:
+            self._sockets.close()
+            raise
+
+    def _handshake(self, timeout_s: float = 10.0) -> None:
+        """Prove the inject socket's subscription from the XSUB has arrived (a PUB drops what
+        it sends before that): send a private probe until the capture shows it forwarded.
+        Whatever else is captured meanwhile is kept for ``run``."""
+        frame, token = b"_broker/probe" + TERMINATOR, os.urandom(8)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self._sockets.inject(frame, token)
+            if not self._sockets.poll(0.02):
+                continue
+            while (parts := self._sockets.recv_captured()) is not None:
+                if parts == [frame, token]:
+                    return
+                self._early.append(parts)
+        raise ValueError("broker: its own inproc publisher never connected")
 
     # ------------------------------------------------------------------ loop
 
@@ -79,16 +105,16 @@ class Broker:
         self._stop.set()
 
     def run(self, *, poll_s: float = 0.05) -> None:
-        """Forward until ``stop()``; closes the sockets on the way out."""
+        """Cache, count and answer subscriptions until ``stop()``; closes the sockets after."""
         next_stats = time.monotonic() + self.stats_period_s
         try:
+            for parts in self._early:
+                self._handle(parts)
+            self._early.clear()
             while not self._stop.is_set():
                 timeout = min(poll_s, max(0.0, next_stats - time.monotonic()))
-                traffic, notices = self._sockets.poll(timeout)
-                if notices:
-                    self._handle_notices()
-                if traffic:
-                    self._forward()
+                if self._sockets.poll(timeout):
+                    self._drain()
                 now = time.monotonic()
                 if now >= next_stats:
                     self._update_rates(now - next_stats + self.stats_period_s)
@@ -102,33 +128,38 @@ class Broker:
     def close(self) -> None:
         self._sockets.close()
 
-    # ------------------------------------------------------------------ traffic
+    # ------------------------------------------------------------------ captured traffic
 
-    def _forward(self) -> None:
-        sockets, topics = self._sockets, self._topics
-        recv, forward = sockets.recv_traffic, sockets.forward_pair
+    def _drain(self) -> None:
+        recv, handle = self._sockets.recv_captured, self._handle
         for _ in range(_DRAIN):
-            frames = recv()
-            if frames is None:
+            parts = recv()
+            if parts is None:
                 return
-            if len(frames) != 2:
-                self.malformed += 1
-                continue
-            frame, payload = frames
-            t = topics.get(frame)
+            handle(parts)
+
+    def _handle(self, parts: list[bytes]) -> None:
+        """One captured message: traffic ``[topic, payload]`` or a subscription notice."""
+        if len(parts) == 2:
+            frame, payload = parts
+            t = self._topics.get(frame)
             if t is None:
-                if frame[:1] == b"_":          # private (readiness probes): forward, do not track
-                    forward(frame, payload)
-                    continue
+                # Private topics (probes), our own replays and stats: forwarded, not counted.
+                if frame[:1] == b"_" or frame.endswith(REPLAY_SUFFIX) or frame == _STATS_FRAME:
+                    return
                 t = self._new_topic(frame)
                 if t is None:
                     self.malformed += 1
-                    continue
+                    return
             t.messages += 1
             t.bytes += len(payload)
             if t.latched is not False:
                 self._observe(t, payload)
-            forward(frame, payload)
+        elif len(parts) == 1 and parts[0][:1] in (b"\x00", b"\x01"):
+            if parts[0][:1] == b"\x01":
+                self._on_subscribe(parts[0][1:])
+        else:
+            self.malformed += 1
 
     def _new_topic(self, frame: bytes) -> _Topic | None:
         if not frame.endswith(TERMINATOR) or len(frame) < 2 or TERMINATOR in frame[:-1]:
@@ -166,17 +197,10 @@ class Broker:
 
     # ------------------------------------------------------------------ subscriptions
 
-    def _handle_notices(self) -> None:
-        while True:
-            notice = self._sockets.recv_notice()
-            if notice is None:
-                return
-            if notice[:1] != b"\x01":
-                continue   # an unsubscription
-            prefix = notice[1:]
-            self._replay(prefix)
-            if prefix and topic_frame(STATS_TOPIC).startswith(prefix):
-                self._send_stats()
+    def _on_subscribe(self, prefix: bytes) -> None:
+        self._replay(prefix)
+        if prefix and _STATS_FRAME.startswith(prefix):
+            self._send_stats()
 
     def _replay(self, prefix: bytes) -> None:
         """Send every cached message whose topic frame the new subscription matches."""
@@ -184,7 +208,7 @@ class Broker:
             if t.cache and frame.startswith(prefix):
                 replay_frame = frame[:-1] + REPLAY_SUFFIX
                 for payload in list(t.cache.values()):
-                    self._sockets.forward_pair(replay_frame, payload)
+                    self._sockets.inject(replay_frame, payload)
 
     # ------------------------------------------------------------------ stats
 
@@ -210,7 +234,7 @@ class Broker:
         header = Header(seq=self._stats_seq, stamp_ns=time.time_ns(), wall_ns=time.time_ns(),
                         frame_id="", agent="")
         self._stats_seq += 1
-        self._sockets.forward_pair(topic_frame(STATS_TOPIC), encode(self.stats(), header=header))
+        self._sockets.inject(_STATS_FRAME, encode(self.stats(), header=header))
 
 
 def serve(*, pub_bind: str, sub_bind: str, on_ready: Callable[[Broker], None] | None = None,

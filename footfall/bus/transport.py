@@ -14,9 +14,10 @@ rather than dropped.
 from __future__ import annotations
 
 import logging
+import os
+import threading
 import time
 from dataclasses import dataclass
-from typing import Iterable
 
 import zmq
 
@@ -180,64 +181,90 @@ def to_raw(frames: list[bytes]) -> RawMessage | None:
 
 
 class BrokerSockets:
-    """The broker's XSUB (publishers connect) and XPUB (subscribers connect), bound.
+    """The broker's sockets: XSUB (publishers connect) and XPUB (subscribers connect), bound,
+    forwarded by ``zmq.proxy_steerable`` in a thread of its own (C speed, GIL released), with a
+    copy of everything it forwards in both directions on an unbounded inproc capture socket.
+
+    The broker logic reads the capture (traffic ``[topic, payload]`` and single-frame
+    subscription notices) in Python, off the forwarding path, and sends cache replays and its
+    stats through an inproc PUB connected to the XSUB, so they reach subscribers like any message.
 
     The XSUB subscribes to everything at once, so every publisher sends everything to the
-    broker: the broker can cache latched topics before anyone asks, count every topic, and no
+    broker: latched topics are cached before anyone asks, every topic is counted, and no
     subscription ever has to travel upstream (no slow-joiner race at the publishers).
     """
 
     def __init__(self, *, pub_bind: str, sub_bind: str, hwm: int = DEFAULT_HWM) -> None:
-        self._xsub = _socket(zmq.XSUB, hwm=hwm)
-        self._xpub = _socket(zmq.XPUB, hwm=hwm)
-        self._xpub.setsockopt(zmq.XPUB_VERBOSE, 1)   # every subscription notice, not only the first
+        self._owned: list[zmq.Socket] = []
+        self._thread: threading.Thread | None = None
+        xsub, xpub = self._make(zmq.XSUB, hwm), self._make(zmq.XPUB, hwm)
+        xpub.setsockopt(zmq.XPUB_VERBOSE, 1)   # every subscription notice, not only the first
         try:
-            self._xsub.bind(pub_bind)
-            self._xpub.bind(sub_bind)
+            xsub.bind(pub_bind)
+            xpub.bind(sub_bind)
         except zmq.ZMQError as exc:
             self.close()
             raise ValueError(f"cannot bind {pub_bind} / {sub_bind}: {exc}") from None
-        self.pub_addr = self._xsub.getsockopt_string(zmq.LAST_ENDPOINT)
-        self.sub_addr = self._xpub.getsockopt_string(zmq.LAST_ENDPOINT)
-        self._xsub.send(b"\x01")
-        self._poller = zmq.Poller()
-        self._poller.register(self._xsub, zmq.POLLIN)
-        self._poller.register(self._xpub, zmq.POLLIN)
+        self.pub_addr = xsub.getsockopt_string(zmq.LAST_ENDPOINT)
+        self.sub_addr = xpub.getsockopt_string(zmq.LAST_ENDPOINT)
+        name = f"inproc://footfall-broker-{os.getpid()}-{id(self):x}"
+        xsub.bind(name + "-inject")
+        xsub.send(b"\x01")
+        self._capture = self._make(zmq.PULL, 0)          # 0 = unbounded: the proxy never waits
+        self._capture.bind(name + "-capture")
+        capture_out = self._make(zmq.PUSH, 0)
+        capture_out.connect(name + "-capture")
+        self._control = self._make(zmq.PAIR, hwm)
+        self._control.bind(name + "-control")
+        control_in = self._make(zmq.PAIR, hwm)
+        control_in.connect(name + "-control")
+        self._inject = self._make(zmq.PUB, hwm)
+        self._inject.connect(name + "-inject")
+        self._proxy_sockets = (xsub, xpub, capture_out, control_in)
+        self._thread = threading.Thread(target=self._run_proxy, name="footfall-broker-proxy",
+                                        daemon=True)
+        self._thread.start()
 
-    def poll(self, timeout_s: float) -> tuple[bool, bool]:
-        """(traffic waiting, subscription notices waiting) within ``timeout_s``."""
-        events = dict(self._poller.poll(max(0, int(timeout_s * 1000.0 + 0.999))))
-        return self._xsub in events, self._xpub in events
+    def _make(self, kind: int, hwm: int) -> zmq.Socket:
+        sock = _socket(kind, hwm=hwm)
+        self._owned.append(sock)
+        return sock
 
-    def recv_traffic(self) -> list[bytes] | None:
-        return _recv_parts(self._xsub)
-
-    def recv_notice(self) -> bytes | None:
+    def _run_proxy(self) -> None:
+        xsub, xpub, capture, control = self._proxy_sockets
         try:
-            return self._xpub.recv(zmq.NOBLOCK)
-        except zmq.Again:
-            return None
-
-    def forward(self, frames: Iterable[bytes]) -> None:
-        """Send a message on to the subscribers (XPUB drops at the HWM, it never blocks)."""
-        frames = list(frames)
-        xpub = self._xpub
-        for f in frames[:-1]:
-            xpub.send(f, _SNDMORE)
-        last = frames[-1]
-        xpub.send(last, 0, copy=len(last) < _COPY_LIMIT)
-
-    def forward_pair(self, frame: bytes, payload: bytes) -> None:
-        """``forward`` for the usual two frames, without building a list."""
-        xpub = self._xpub
-        xpub.send(frame, _SNDMORE)
-        xpub.send(payload, 0, copy=len(payload) < _COPY_LIMIT)
-
-    def close(self) -> None:
-        for sock in (getattr(self, "_xsub", None), getattr(self, "_xpub", None)):
-            if sock is not None and not sock.closed:
+            zmq.proxy_steerable(xsub, xpub, capture, control)
+        except zmq.ZMQError as exc:   # pragma: no cover - context terminated under us
+            log.debug("broker proxy ended: %s", exc)
+        finally:
+            for sock in self._proxy_sockets:    # owned by this thread from the start
                 sock.close(linger=0)
 
+    def poll(self, timeout_s: float) -> bool:
+        """True when captured traffic or notices are waiting within ``timeout_s``."""
+        return bool(self._capture.poll(max(0, int(timeout_s * 1000.0 + 0.999)), zmq.POLLIN))
+
+    def recv_captured(self) -> list[bytes] | None:
+        """One captured message (all its frames) without waiting, or None."""
+        return _recv_parts(self._capture)
+
+    def inject(self, frame: bytes, payload: bytes) -> None:
+        """Publish through the broker itself (replays, stats)."""
+        self._inject.send(frame, _SNDMORE)
+        self._inject.send(payload, 0, copy=len(payload) < _COPY_LIMIT)
+
+    def close(self) -> None:
+        if self._thread is not None and self._thread.is_alive():
+            self._control.send(b"TERMINATE")
+            self._thread.join(10.0)
+        proxy_owned = set(map(id, getattr(self, "_proxy_sockets", ())))
+        for sock in self._owned:
+            if id(sock) not in proxy_owned and not sock.closed:
+                sock.close(linger=0)
+        if self._thread is None:                 # the proxy never started: close its sockets too
+            for sock in self._owned:
+                if not sock.closed:
+                    sock.close(linger=0)
 
 
 def parse_broker_spec(text: str) -> tuple[str, str]:

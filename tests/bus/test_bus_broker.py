@@ -72,10 +72,10 @@ def test_existing_subscriber_drops_replays_it_already_holds(broker):
     assert first.recv(5.0).raw.replay is False
     second = broker.client("terrain/profile")          # triggers a replay to both
     assert second.recv(5.0).raw.replay is True
-    pub.publish("echo/in", ClockMsg(stamp_ns=1), header=_h())
-    marker = broker.client("terrain/profile", "echo/in")
-    assert marker.recv(5.0).raw.replay                # the cached profile
-    assert first.recv(0.3) is None                     # two replays came, both identical: dropped
+    third = broker.client("terrain/profile")           # and another replay to all three
+    assert third.recv(5.0).raw.replay                  # sent once to every subscriber of the topic
+    assert first.recv(0.3) is None                     # first held it already: both replays dropped
+    assert second.recv(0.3) is None
 
 
 def test_raw_subscribers_without_dedupe_see_the_replay(broker):

@@ -136,3 +136,25 @@ def test_started_mode_and_every_process_exiting_ends_the_launch(tmp_path):
     with LaunchRun(f) as run:
         assert run.wait() == 0
         assert "stopping: every process has exited" in run.output()
+
+
+def test_ctrl_c_stops_everything_with_exit_0(tmp_path):
+    import signal
+    log = tmp_path / "log"
+    f = launch_file(tmp_path, node("a", log) + node("b", log))
+    with LaunchRun(f) as run:
+        run.wait_for(r"2 processes ready")
+        run.proc.send_signal(signal.SIGINT)
+        assert run.wait() == 0
+        out = run.output()
+    assert "stopping: received SIGINT" in out
+    assert out.index("[launch] b stopped") < out.index("[launch] a stopped")
+
+
+def test_check_prints_the_wiring_and_starts_nothing(tmp_path):
+    log = tmp_path / "log"
+    f = launch_file(tmp_path, node("a", log))
+    with LaunchRun(f, "--check") as run:
+        assert run.wait() == 0
+        out = run.output()
+    assert "ok, 1 processes" in out and not log.exists()

@@ -7,17 +7,18 @@ args:
   rate: 1.0                   # gait pacing, x real time; 0 = as fast as possible
   agents: 1                   # agents walking the scenario's path (a0, a1, ...)
   planner: bfp                # bfp (the paper's search) or exact
+  use_sim_time: false         # true: nodes follow the `clock` topic (a replay with --clock)
 external: [nav/path]          # path requests come from outside (footfall.client, the viewer)
 nodes:
   - name: terrain
     node: terrain
-    params: {scenario: "{scenario}", terrain: "{terrain}", agents: "{agents}"}
+    params: {scenario: "{scenario}", terrain: "{terrain}", agents: "{agents}", use_sim_time: "{use_sim_time}"}
     required: true
   - name: footstep_planner
     node: footstep_planner
-    params: {kind: "{planner}"}
+    params: {kind: "{planner}", use_sim_time: "{use_sim_time}"}
     respawn: true
   - name: gait_generator
     node: gait_generator
-    params: {rate: "{rate}"}
+    params: {rate: "{rate}", use_sim_time: "{use_sim_time}"}
     required: true

@@ -222,7 +222,8 @@ class Walk:
 
     def reroute(self, waypoints_xy, *, goal_s_m: float | None = None) -> "Walk":
         """A new path from where the agent is: the walked part of this path (up to two steps past
-        the step in motion, which the planner keeps), then ``waypoints_xy``."""
+        the step in motion, which the planner keeps), then ``waypoints_xy``.  After the walk has
+        ended, the new walk starts standing at the furthest foot's place."""
         from footfall.core.path import Path2D
 
         st = self._state
@@ -235,7 +236,9 @@ class Walk:
         walked = [p for p, s in zip(path.waypoints_xy, path.cumulative_s_m) if s < s_cut]
         xy = np.vstack([walked, path.point_at(s_cut)[None], ahead])
         keep_rows = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-6])
-        return self.client.walk(self.agent, xy[keep_rows], goal_s_m=goal_s_m)
+        # A walk that has ended starts again standing where it stopped (the front foot's place).
+        start = max((s.s_m for _, s in known), default=0.0) if st.done > self._walks_before else 0.0
+        return self.client.walk(self.agent, xy[keep_rows], start_s_m=start, goal_s_m=goal_s_m)
 
 
 def _header(agent: str):

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from browser_cdp import non_background_fraction
-from conftest import canvas_region, canvas_shot, dismiss_notifications, leg_mask, save
+from browser_helpers import canvas_region, canvas_shot, dismiss_notifications, leg_mask, save
 from footfall.bus.client import Bus
 from footfall.launch.testing import LaunchRun, free_broker, free_tcp_port
 from footfall.msg import Header, JointFrameMsg, PathRequestMsg

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from conftest import canvas_region, canvas_shot, leg_mask, real_walk, save
+from browser_helpers import canvas_region, canvas_shot, leg_mask, real_walk, record_walk, save
 from browser_cdp import non_background_fraction
 
 
@@ -80,7 +80,7 @@ def test_view_serves_a_recording_to_the_browser(tmp_path, browser):
     import select
     import signal
 
-    from conftest import record_walk
+
     from footfall.launch.testing import free_tcp_port
 
     _, _, _, walk = real_walk("upstairs")

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import real_walk, record_walk
+from browser_helpers import real_walk, record_walk
 from footfall.msg import POINT_NAMES, FootstepMsg, FootstepPlanMsg, Header, JointFrameMsg
 from footfall.viz.adapt import PlanAccumulator, pose_from_frame
 from footfall.viz.files import walk_from_recording

@@ -3,7 +3,7 @@ with a real viser server on a free port."""
 
 import numpy as np
 
-from conftest import real_walk
+from browser_helpers import real_walk
 from footfall.bus.codec import encode
 from footfall.bus.fake import NodeHarness
 from footfall.msg import (

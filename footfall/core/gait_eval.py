@@ -90,7 +90,7 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
     def reach_for(knee_rad: float) -> float:
         return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
 
-    reach_t1 = reach_for(params.knee_heel_strike_rad)     # never straighter than at heel strike
+    reach_t1 = reach_for(params.knee_swing_min_rad)       # the swing knee stays this bent until it lands
     reach_t3 = reach_for(params.knee_lift_min_rad)
     a3, _, _, _ = _swing_pose(table, r, leg, b, params)
     dist = np.linalg.norm(a3 - hips, axis=1)

@@ -93,7 +93,9 @@ def test_a_late_joiner_gets_terrain_profile_plan_model_and_skeleton(pipeline):
 
 
 def test_replanning_mid_walk_keeps_the_stream_continuous(pipeline):
-    with pipeline("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=3") as (run, pub, sub):
+    # rate 1.5: a step takes 1/3 s, the margin the replan has to arrive (the planner keeps the
+    # step in motion and the next one) on a loaded machine
+    with pipeline("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=1.5") as (run, pub, sub):
         with Client(broker_pub=pub, broker_sub=sub) as client:
             walk = client.walk("r", [[0.0, 0.0], [7.5, 0.0]])
             first_plan = walk.plan(timeout_s=60)

@@ -130,3 +130,18 @@ def test_a_recording_becomes_a_walk_and_a_static_page(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static", str(out),
                            "--agent", "nobody", str(rec)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no agent 'nobody'" in proc.stderr
+
+
+def test_a_scenario_planned_in_process_becomes_a_page(tmp_path):
+    out = tmp_path / "curve.html"
+    proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static", str(out),
+                           "--scenario", "curved_180", "--fps", "20"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    frames = int(proc.stdout.split(" frames")[0].rsplit(" ", 1)[1])
+    assert frames > 100 and out.stat().st_size > 100_000
+    for argv, expected in ((["--scenario", "nosuch"], "no such terrain file or scenario"),
+                           (["--scenario", "flat", "x.mcap"], "not both")):
+        proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static",
+                               str(out), *argv], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2 and expected in proc.stderr and "Traceback" not in proc.stderr

@@ -64,6 +64,8 @@ def _swing_pose(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, param
     # swing: the foot keeps rising after toe-off instead of dropping back to the curve.
     g_off = _smooth(b / params.offset_fade_b)
     a_sz = bez + table.off0[r, leg] * (1.0 - g_off)[:, None] + table.off1[r, leg] * g1[:, None]
+    # A smooth rise over the whole swing where the sole would graze the ground (set by prepare).
+    a_sz[:, 1] += table.swing_lift[r, leg] * np.sin(np.pi * b)
     pl = table.pitch_ll[r, leg]
     p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)      # provisional; evaluate() sets the final pitch
     lift_s, land_s = table.lift_s[r, leg], table.land_s[r, leg]
@@ -218,8 +220,61 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
     bump = np.sin(np.pi * ue[:, 1:-1])
     lower[:, 2] = np.maximum(((deficit[:, 1:-1] - lin[:, 1:-1]) / np.maximum(bump, 1e-3)).max(axis=1), 0.0)
     table.lower[m0:] = lower
+    _swing_lifts(table, rows, seg, ue, u, hips, profile=profile, body=body, params=params)
     table.end_deficit[m0:] = deficit[:, -1]
     table.prepared_rows = m
+
+
+def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shank: np.ndarray, body: Body):
+    """The swing foot's pitch: from its toe-off pitch to a neutral ankle, then onto its landing
+    pitch, always inside the ankle's range (1 degree margin)."""
+    g0 = _smooth(b / table.unroll_b[r, leg])
+    lb = table.land_b[r, leg]
+    g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
+    want = (1.0 - g0) * table.pitch_ll[r, leg, 0] + g0 * shank
+    p = (1.0 - g1) * want + g1 * table.pitch_ll[r, leg, 1]
+    margin = np.radians(1.0)
+    return np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
+
+
+def _swing_lifts(table: PhaseTable, rows: np.ndarray, seg: np.ndarray, ue: np.ndarray, u: np.ndarray,
+                 hips: np.ndarray, *, profile: GroundProfile, body: Body, params) -> None:
+    """Per swing (its T3 and T1 rows together) the height of a ``sin(pi t)`` rise of the ankle
+    that keeps the sole (at its provisional pitch) off the ground at every sample, so that the
+    per-frame clearance lift rarely has anything left to do (it would jump at a riser)."""
+    ue = ue.reshape(-1)
+    for leg in (0, 1):
+        sw = np.nonzero(table.mode[seg, leg] == SWING)[0]
+        if not len(sw):
+            continue
+        r = seg[sw]
+        b01 = table.b01[r, leg]
+        tau = b01[:, 0] + ue[sw] * (b01[:, 1] - b01[:, 0])
+        b = tau * tau * (3.0 - 2.0 * tau)
+        b = _reach_limited(table, r, leg, b, b01, hips[sw, leg], body, params)
+        a3, fy, _, a_sz = _swing_pose(table, r, leg, b, params)
+        d = a3 - hips[sw, leg]
+        c, s_ = np.cos(fy), np.sin(fy)
+        d_u, d_l = d[:, 0] * c + d[:, 1] * s_, -d[:, 0] * s_ + d[:, 1] * c
+        hip_rad, knee_rad, _ = leg_ik(np.zeros((len(sw), 2)), np.stack([d_u, -np.hypot(d_l, d[:, 2])], axis=-1),
+                                      thigh_m=body.thigh_m, shank_m=body.shank_m)
+        p = _swing_pitch(table, r, leg, b, hip_rad - knee_rad, body)
+        hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
+        tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+        need = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
+                            np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
+        ratio = np.where(need > 0.0, (need + 0.005) / np.maximum(np.sin(np.pi * b), 0.2), 0.0)
+        per_row = np.zeros(len(table))
+        np.maximum.at(per_row, r, ratio)
+        # One value per swing: the T3 row and the T1 row that follows it share it.
+        swing_rows = np.unique(r)
+        for row in swing_rows:
+            partner = row + 1 if table.phase[row] == 3 else row - 1
+            if 0 <= partner < len(table) and table.mode[partner, leg] == SWING:
+                value = max(per_row[row], per_row[partner], table.swing_lift[partner, leg])
+                table.swing_lift[row, leg] = table.swing_lift[partner, leg] = value
+            else:
+                table.swing_lift[row, leg] = max(per_row[row], table.swing_lift[row, leg])
 
 
 def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfile, path: Path2D, body: Body,
@@ -258,15 +313,8 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
             # range.  It need not follow the planner's foot pose exactly (push-off roll, landing
             # blend), so the ankle is lifted where the sole would touch the ground.
             r, b = seg[sw], swing_b[sw, leg]
-            g0 = _smooth(b / table.unroll_b[r, leg])
-            lb = table.land_b[r, leg]
-            g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
-            margin = np.radians(1.0)
             for _ in range(2):
-                shank = hip_rad[sw] - knee_rad[sw]
-                want = (1.0 - g0) * table.pitch_ll[r, leg, 0] + g0 * shank     # toe-off pitch -> neutral ankle
-                p = (1.0 - g1) * want + g1 * table.pitch_ll[r, leg, 1]
-                p = np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
+                p = _swing_pitch(table, r, leg, b, hip_rad[sw] - knee_rad[sw], body)
                 pitch[sw, leg] = p
                 a_sz = sagittal[sw, leg]
                 hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)

@@ -59,8 +59,13 @@ class VisualiserNode(Node):
     Params = VisualiserParams
 
     def setup(self) -> None:
+        from footfall.errors import ConfigError
         from footfall.terrain.spec import scenario_names
-        from footfall.viz.viewer import Viewer
+        try:
+            from footfall.viz.viewer import Viewer
+        except ImportError as exc:
+            raise ConfigError(f"visualiser: needs viser, the optional [viz] extra "
+                              f"(pip install -e '.[viz]'): {exc}") from None
 
         p = self.params
         self._requests: collections.deque = collections.deque(maxlen=MAX_PENDING_REQUESTS)

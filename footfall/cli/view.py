@@ -54,7 +54,15 @@ def _load(paths: list[pathlib.Path], args):
     return walk_from_files(*paths)
 
 
+def _require_viser() -> None:
+    try:
+        import viser  # noqa: F401  (the optional [viz] extra)
+    except ImportError:
+        raise ConfigError("the viewer needs viser: pip install -e '.[viz]'") from None
+
+
 def run(args) -> int:
+    _require_viser()
     paths = _check_inputs(args)
     if not args.fps > 0:
         raise ConfigError(f"--fps must be > 0, got {args.fps}")

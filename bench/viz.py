@@ -7,7 +7,7 @@ Through a real broker, with a real headless Chromium connected to the page:
   side in one run, once with a bare draining subscriber and once with the visualiser (+ browser),
   and its achieved rate and tick lateness are compared.
 
-    .venv/bin/python bench/viz.py [--quick] [--agents 20] [--seconds 10] [--no-browser]
+    .venv/bin/python bench/viz.py [--quick] [--agents 20] [--seconds 6] [--no-browser] [--no-crowd]
 """
 
 from __future__ import annotations
@@ -284,7 +284,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="3 s phases (smoke)")
     ap.add_argument("--agents", type=int, default=20)
-    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--no-browser", action="store_true")
     ap.add_argument("--no-crowd", action="store_true", help="skip the launch/crowd.yaml phases")
     args = ap.parse_args()

@@ -209,7 +209,12 @@ class Runner:
             self._timers_unstarted = False
         for t in self.timers:
             if t.due(now):
+                skipped = t.skipped
                 t.advance(now)
+                if t.skipped > skipped:   # fell behind by whole periods: say so once per timer
+                    self.report(f"timer {t.name} fell behind and skipped {t.skipped - skipped} "
+                                f"tick(s) (period {t.period_ns / 1e9:g} s)", level="warning",
+                                cause=f"timer:{t.name}")
                 t.callback()
         mono = self._mono()
         if self._heartbeat.due(mono):

@@ -63,6 +63,16 @@ def test_broker_and_node_processes_talk_and_stop_cleanly(broker_proc, spawn):
     assert "Traceback" not in err
 
 
+def test_topic_list_names_publishers_from_heartbeats(broker_proc, spawn):
+    node = spawn("run", "tests.bus.echo_node:EchoNode", *broker_proc.addrs, "--name", "lister",
+                 "--param", "heartbeat_period_s=0.2")
+    listing = _footfall("topic", *broker_proc.addrs, "list", "--wait", "0.6")
+    assert listing.returncode == 0, listing.stderr
+    row = next(line for line in listing.stdout.splitlines() if line.startswith("heartbeat "))
+    assert "Heartbeat" in row and "stream" in row and row.endswith("lister")
+    assert node.terminate()[0] == 0
+
+
 def test_late_node_gets_latched_state_published_before_it_started(broker_proc, spawn):
     with Bus(pub_addr=broker_proc.pub, sub_addr=broker_proc.sub) as bus:
         bus.subscribe("echo/out")

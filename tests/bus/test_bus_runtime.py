@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import select
+import threading
 
 import msgpack
 import pytest
@@ -71,6 +74,8 @@ def test_timers_keep_a_deadline_schedule_and_count_lateness():
     h.advance(0.55, step_s=0.55)                       # a stall of 5 periods: one late tick, rest skipped
     assert t.ticks == 11 and t.late_ticks == 1 and t.skipped == 4
     assert [m.stamp_ns for m in h.published("echo/ticks")] == list(range(1, 12))
+    (late,) = [d for d in h.diagnostics() if "fell behind" in d.reason]
+    assert "skipped 4 tick(s)" in late.reason
 
 
 def test_heartbeat_every_period_with_counters():
@@ -171,3 +176,26 @@ def test_fake_bus_loops_back_exact_topics():
     got = bus.recv()
     assert got.topic == "a/b" and got.msg.stamp_ns == 2 and bus.recv() is None
     assert [r.topic for r in bus.sent] == ["a/bc", "a/b"]
+
+
+def test_run_node_in_a_thread_stops_on_request_with_exit_code_0(broker):
+    from footfall.bus import run_node
+
+    class StopOnFirst(Node):
+        subscribes = {"stop/now": ClockMsg}
+
+        def on_now(self, msg, topic):
+            self.request_stop()
+
+    result = {}
+    r, w = os.pipe()
+    thread = threading.Thread(target=lambda: result.setdefault("code", run_node(
+        StopOnFirst, name="stopper", broker_pub=broker.pub_addr, broker_sub=broker.sub_addr,
+        ready_fd=w, handle_signals=False)))
+    thread.start()
+    assert select.select([r], [], [], 20)[0] and os.read(r, 16) == b"ready\n"
+    os.close(r)
+    pub = broker.client()
+    pub.publish("stop/now", ClockMsg(stamp_ns=1))
+    thread.join(20)
+    assert not thread.is_alive() and result["code"] == 0

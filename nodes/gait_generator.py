@@ -73,6 +73,7 @@ class Walk:
         self.prev_block = None
         self.done = False
         self.violations = 0
+        self.body_pending = False
         self.buffer = None      # frames computed, not yet sent (footfall.core.gait.Frames)
         self.buf_i = 0
         self.reported: set[str] = set()
@@ -145,8 +146,8 @@ class GaitGeneratorNode(Node):
                             initial_right_s_m=initial[1], initial_z_m=initial[2])
         walk = Walk(plan_id=msg.plan_id, stream=stream, profile=profile, path=path, initial=initial)
         self.walks[agent] = walk
+        walk.body_pending = True        # skeleton and model go out right after frame 0 (latency)
         self._apply(agent, walk, 0, steps, final)
-        self._publish_body(agent)
 
     def _apply(self, agent: str, walk: Walk, first: int, steps: list[Footstep], final: bool) -> None:
         """Steps ``first..`` from a plan of the walk's own plan_id; steps in motion stay."""
@@ -254,6 +255,9 @@ class GaitGeneratorNode(Node):
                 due_ns = walk.t0_ns + (np.arange(walk.sent, walk.sent + n) / (fps * rate)) * 1e9
                 walk.late += int(np.count_nonzero(now - due_ns > 2e9 / self.params.tick_hz))
             self._send_block(agent, walk, block)
+            if walk.body_pending:
+                walk.body_pending = False
+                self._publish_body(agent)
         drained = walk.buffer is None or walk.buf_i == len(walk.buffer)
         if walk.stream.finished and drained and not walk.done:
             self._finish(agent, walk)

@@ -131,11 +131,17 @@ class Broker:
     # ------------------------------------------------------------------ captured traffic
 
     def _drain(self) -> None:
-        recv, handle = self._sockets.recv_captured, self._handle
+        recv, handle, topics = self._sockets.recv_captured, self._handle, self._topics
         for _ in range(_DRAIN):
             parts = recv()
             if parts is None:
                 return
+            if len(parts) == 2:                 # the common case inline: a known stream topic
+                t = topics.get(parts[0])
+                if t is not None and t.latched is False:
+                    t.messages += 1
+                    t.bytes += len(parts[1])
+                    continue
             handle(parts)
 
     def _handle(self, parts: list[bytes]) -> None:

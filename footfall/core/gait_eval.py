@@ -263,7 +263,16 @@ def _swing_lifts(table: PhaseTable, rows: np.ndarray, seg: np.ndarray, ue: np.nd
         tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
         need = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
                             np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
-        ratio = np.where(need > 0.0, (need + 0.005) / np.maximum(np.sin(np.pi * b), 0.2), 0.0)
+        # What the terrain adds over level ground at the higher end of the swing: a toe that
+        # merely brushes a level floor is left to the per-frame lift (continuous there); a riser
+        # or a bump in the way is not.
+        ends = table.ctrl[r, leg][:, [0, 3], 1] - body.ankle_height_m
+        level = np.maximum(ends.max(axis=1) - np.minimum(a_sz[:, 1] + hz, a_sz[:, 1] + tz), 0.0)
+        need = need - level
+        # Grazes under a centimetre are left to the per-frame lift (it is continuous there).
+        # Only the middle of the swing (the ends are the lift-off and landing, handled per frame).
+        bump = np.sin(np.pi * b)
+        ratio = np.where((need > 0.01) & (bump > 0.5), (need + 0.002) / np.maximum(bump, 0.5), 0.0)
         per_row = np.zeros(len(table))
         np.maximum.at(per_row, r, ratio)
         # One value per swing: the T3 row and the T1 row that follows it share it.

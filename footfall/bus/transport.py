@@ -17,7 +17,7 @@ import logging
 import os
 import threading
 import time
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import zmq
 
@@ -40,6 +40,7 @@ _RCVMORE = zmq.RCVMORE
 _EVENTS = zmq.EVENTS
 _POLLIN = int(zmq.POLLIN)
 _COPY_LIMIT = 65536       # zero-copy sends above this size
+_UNSEEN = object()
 
 
 def topic_frame(topic: str) -> bytes:
@@ -75,10 +76,10 @@ def _socket(kind: int, *, hwm: int) -> zmq.Socket:
     return sock
 
 
-@dataclass(frozen=True, slots=True)
-class RawMessage:
+class RawMessage(NamedTuple):
     """A message as it came off the wire: ``topic`` (no terminator), the exact payload bytes, the
-    wall-clock receive time (ns since the epoch), and whether it was a broker cache replay."""
+    wall-clock receive time (ns since the epoch), and whether it was a broker cache replay.
+    (A NamedTuple: built for every message received, it must be cheap.)"""
 
     topic: str
     payload: bytes
@@ -103,6 +104,7 @@ class NodeSockets:
         self._poller = zmq.Poller()
         self._poller.register(self._sub, zmq.POLLIN)
         self._frames: dict[str, bytes] = {}
+        self._splits: dict[bytes, tuple[str, bool] | None] = {}
         self.closed = False
 
     def subscribe(self, topic: str) -> None:
@@ -149,9 +151,22 @@ class NodeSockets:
                 if left <= 0 or not self.wait(left):
                     return None
                 continue
-            raw = to_raw(frames)
+            raw = self.to_raw(frames)
             if raw is not None:
                 return raw
+
+    def to_raw(self, frames: list[bytes]) -> RawMessage | None:
+        """``to_raw`` with the topic frames seen so far remembered (they repeat)."""
+        if len(frames) != 2:
+            return None
+        split = self._splits.get(frames[0], _UNSEEN)
+        if split is _UNSEEN:
+            if len(self._splits) > 4096:      # bounded: a stream of random topics cannot grow it
+                self._splits.clear()
+            split = self._splits[frames[0]] = split_topic_frame(frames[0])
+        if split is None:
+            return None
+        return RawMessage(split[0], frames[1], time.time_ns(), split[1])
 
     def close(self) -> None:
         for sock in (getattr(self, "_pub", None), getattr(self, "_sub", None)):

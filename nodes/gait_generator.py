@@ -74,6 +74,7 @@ class Walk:
         self.done = False
         self.violations = 0
         self.body_pending = False
+        self.rejected: set[int] = set()     # plan ids of replans that came too late
         self.buffer = None      # frames computed, not yet sent (footfall.core.gait.Frames)
         self.buf_i = 0
         self.reported: set[str] = set()
@@ -99,6 +100,10 @@ class GaitGeneratorNode(Node):
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:
         key = (msg.header.agent, msg.request_id)
         self.profiles[key] = msg
+        walk = self.walks.get(msg.header.agent)
+        keep = {msg.request_id, walk.plan_id if walk is not None else msg.request_id}
+        for old in [k for k in self.profiles if k[0] == msg.header.agent and k[1] not in keep]:
+            del self.profiles[old]          # bounded: the walk's profile and the newest one
         for plan in self.waiting.pop(key, []):      # plans that came in before their profile
             self.on_footsteps(plan, "planner/footsteps")
 
@@ -118,6 +123,8 @@ class GaitGeneratorNode(Node):
         if walk is not None and walk.plan_id == msg.plan_id:
             if not walk.done:
                 self._apply(agent, walk, msg.first_index, steps, final)
+        elif walk is not None and msg.plan_id in walk.rejected:
+            return       # a replan that came too late: its final whole plan must not restart the walk
         elif walk is not None and msg.first_index > 0 and not walk.done:
             self._continue_on_new_path(agent, walk, msg, steps, final)
         elif msg.first_index == 0:
@@ -198,6 +205,7 @@ class GaitGeneratorNode(Node):
         if msg.first_index < self._first_free(walk) or msg.first_index > len(walk.stream.steps):
             self.report(f"agent {agent!r}: replan from step {msg.first_index} came too late (the gait is past it)",
                         topic="planner/footsteps", field="first_index", cause=f"late:{agent}:{msg.plan_id}")
+            walk.rejected.add(msg.plan_id)
             return
         profile, path = found
         kept = list(walk.stream.steps[:msg.first_index])

@@ -253,3 +253,35 @@ def test_terrain_from_a_mesh_file_finds_the_stairs_by_ray_casting(tmp_path):
     assert len(risers) == 3
     assert np.allclose(risers[:, 0], [0.9, 1.2, 1.5], atol=0.01)          # s along the path (starts at x = 0.1)
     assert np.allclose(risers[:, 2] - risers[:, 1], rises, atol=0.005)
+
+
+def test_a_replan_that_comes_too_late_is_reported_and_does_not_restart_the_walk():
+    spec, body, plan = offline("flat")
+    planner = NodeHarness(FootstepPlannerNode).start()
+    planner.feed("terrain/profile", profile_msg(spec), agent="a0")
+    h = NodeHarness(GaitGeneratorNode, params={"rate": 1.0, "check_motion": False}).start()
+    h.feed("terrain/profile", profile_msg(spec), agent="a0")
+    h.feed("planner/footsteps", planner.published("planner/footsteps")[-1], agent="a0")
+    h.advance(2.0, step_s=1 / 60)                      # the gait is well into step 3 by now
+    # a replan computed from old progress (step 0 in motion): keeps steps 0..1 only
+    stale = NodeHarness(FootstepPlannerNode).start()
+    stale.feed("terrain/profile", profile_msg(spec), agent="a0")
+    frame = JointFrameMsg(t_s=0.4, step_index=0, phase="T3", support="right", pelvis_position_m=np.zeros(3),
+                          pelvis_rpy_rad=np.zeros(3), joint_angles_rad=np.zeros(7), points_m=np.zeros((11, 3)))
+    stale.feed("gait/progress", frame, agent="a0")
+    shorter = dataclasses.replace(profile_msg(spec, request_id=4), goal_s_m=spec.goal_s_m - 2.0)
+    n = len(stale.published("planner/footsteps"))
+    stale.feed("terrain/profile", shorter, agent="a0")
+    h.feed("terrain/profile", shorter, agent="a0")
+    replan = stale.published("planner/footsteps")[n:]
+    assert replan[0].first_index == 2
+    for m in replan:
+        h.feed("planner/footsteps", m, agent="a0")
+    assert any("came too late" in d.reason for d in h.diagnostics())
+    h.advance(10.0, step_s=1 / 60)
+    idx = [f.step_index for f in frames_of(h)]
+    assert step_runs_of(idx) == sorted(set(idx)) and idx[-1] == len(plan.steps) - 1   # the old walk, to its end
+
+
+def step_runs_of(indices):
+    return [k for i, k in enumerate(indices) if i == 0 or k != indices[i - 1]]

@@ -20,7 +20,7 @@ import numpy as np
 class GroundQuery:
     """Precomputed lookups over one profile's vertices ``profile_sz`` (m, 2), metres."""
 
-    __slots__ = ("sv", "zv", "bin_m", "s0", "n_bins", "_table", "_offsets", "_level", "_inv_bin")
+    __slots__ = ("sv", "zv", "bin_m", "s0", "n_bins", "_table", "_offsets", "_level", "_inv_bin", "risers_s")
 
     def __init__(self, profile_sz: np.ndarray, *, bin_m: float = 0.02) -> None:
         p = np.asarray(profile_sz, dtype=np.float64)
@@ -49,6 +49,12 @@ class GroundQuery:
         spans = np.arange(1, self.n_bins + 1)
         self._level = np.floor(np.log2(spans)).astype(np.int64)        # table level per span - 1
         self._inv_bin = 1.0 / self.bin_m
+        self.risers_s = self.sv[:-1][np.diff(self.sv) == 0.0]                # (k,) s of every riser
+
+    def riser_between(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Is there a riser strictly inside ``(lo, hi)``?  Bool, same shape."""
+        r = self.risers_s
+        return np.searchsorted(r, hi, side="left") > np.searchsorted(r, lo, side="right")
 
     def height_at(self, s: np.ndarray) -> np.ndarray:
         """Ground height (right-continuous at risers, flat beyond the ends); shape of ``s``."""

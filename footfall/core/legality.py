@@ -10,11 +10,12 @@ has lift_off == stance).  It is legal when (issue 2, "The model"):
 3. the rise is below 0.40 m (Eq. 2's domain) and ``max_rise_m``, the drop below ``max_drop_m``;
 4. both legs reach their ankles within the Body's joint limits at the key frames
    (footfall/core/keyframes.py), the flat stance foot within the ankle limits;
-5. a collision-free swing exists (footfall/core/swing.py) and stays within the swing leg's reach
+5. neither shank enters the ground at a key frame;
+6. a collision-free swing exists (footfall/core/swing.py) and stays within the swing leg's reach
    and joint limits.
 
 Everything is vectorised over steps (``evaluate_many``); the swing, the costly part, runs only
-for the steps that pass 1-4.
+for the steps that pass 1-5.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ from footfall.core.ik import leg_ik
 from footfall.core.profile import GroundProfile
 from footfall.core.swing import SwingParams, adjust_swing, swing_pose_sz
 
+_TOUCH_M = 1e-6   # a planted shank may touch a riser's edge (rounding), never enter it
+
 REASONS: tuple[str, ...] = (
     "legal",
     "not a finite position",
@@ -46,9 +49,12 @@ REASONS: tuple[str, ...] = (
     "joint limit at a key frame",
     "no collision-free swing",
     "swing out of reach or joint limits",
+    "a shank hits the ground at a key frame",
 )
+# codes are stable: new reasons are only ever appended
 LEGAL, NOT_FINITE, LIFT_OFF_UNSUPPORTED, STANCE_UNSUPPORTED, LANDING_UNSUPPORTED, TOO_SHORT, \
-    RISE_TOO_HIGH, DROP_TOO_DEEP, OUT_OF_REACH, JOINT_LIMIT, SWING_COLLISION, SWING_LIMIT = range(len(REASONS))
+    RISE_TOO_HIGH, DROP_TOO_DEEP, OUT_OF_REACH, JOINT_LIMIT, SWING_COLLISION, SWING_LIMIT, \
+    SHANK_COLLISION = range(len(REASONS))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -303,6 +309,11 @@ class StepModel:
         ankle_k1 = pitch3[1, todo] - (st_hip[:, 1] - st_knee[:, 1])
         within = (ankle_k1 >= body.ankle_min_rad) & (ankle_k1 <= body.ankle_max_rad)
         code[(code == LEGAL) & ~(limits & within)] = JOINT_LIMIT
+        # both shanks at every key frame stay out of the ground (a front leg landing just past
+        # a riser, its pelvis far behind, would lean its shank through the riser's edge)
+        knee = hips + body.thigh_m * np.stack([np.sin(hip_rad), -np.cos(hip_rad)], axis=-1)
+        shanks_clear = self._ground.segments_clear(knee, ankles, margin_m=-_TOUCH_M, dilation_m=0.0).all(axis=1)
+        code[(code == LEGAL) & ~shanks_clear] = SHANK_COLLISION
         go = np.nonzero(code == LEGAL)[0]
         if go.size:
             pitches = np.stack([pitch3[0, todo[go]], pitch3[2, todo[go]]], axis=-1)

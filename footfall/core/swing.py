@@ -38,6 +38,7 @@ class SwingParams:
 
     lift_m: float = 0.06             # start control points this far above the midpoint M
     start_above_ground: bool = True  # ... and at least this far (+ ankle height) above the ground between
+    box_start_at_risers: bool = True  # ... and above the end points when a riser lies between them
     spread_fraction: float = 0.10    # ... and this fraction of |P3 - P0| either side of it
     move_m: float = 0.03             # distance a control point moves per adjustment, at least ...
     max_move_m: float = 0.06         # ... and at most (scaled by the deficit; = move_m: the paper's fixed step)
@@ -54,7 +55,7 @@ class SwingParams:
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if field.name == "start_above_ground":
+            if field.name in ("start_above_ground", "box_start_at_risers"):
                 if not isinstance(value, bool):
                     raise ValueError(f"swing.{field.name} must be true or false, got {value!r}")
                 continue
@@ -72,8 +73,15 @@ class SwingParams:
                 raise ValueError(f"swing.{name} must be >= 0, got {getattr(self, name)!r}")
 
     def sample_t(self) -> np.ndarray:
-        """(samples,) interior Bezier parameters; the end points are the checked placements."""
-        return np.linspace(0.0, 1.0, self.samples + 2)[1:-1]
+        """(samples,) interior Bezier parameters, half uniform and half cosine spacing.
+
+        The curve bends most near its ends, where the margins ramp to zero and the swept paths
+        between samples must follow it closely: uniform spacing left 0.37 mm of penetration
+        on random terrains, full cosine spacing cost extra adjustments.  The end points are
+        the checked placements.
+        """
+        k = np.arange(1, self.samples + 1) / (self.samples + 1)
+        return 0.5 * k + 0.25 * (1.0 - np.cos(np.pi * k))
 
 
 @dataclass(frozen=True, slots=True)
@@ -262,8 +270,8 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     ``k1_s_m`` (n,): the stance ankle's s, where the swing ankle passes at K1.
 
     Each iteration evaluates only the still-colliding swings.  Bounded: at most
-    ``max_iterations`` adjustments, and a swing fails as soon as a control point leaves the
-    legal region.
+    ``max_iterations`` adjustments per start (two starts when a riser lies between the feet),
+    and a start fails as soon as a control point leaves the legal region.
     """
     n = len(p0_sz)
     t, basis, margin, side, w_first, w_second = _schedule(params)
@@ -275,6 +283,15 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         top = ground.max_over(np.minimum(p0_sz[:, 0], p3_sz[:, 0]), np.maximum(p0_sz[:, 0], p3_sz[:, 0]))
         cp[:, 1:3, 1] = np.maximum(cp[:, 1:3, 1], (top + body.ankle_height_m + params.lift_m)[:, None])
     cs, cz = cp[..., 0].copy(), cp[..., 1].copy()
+    box = np.zeros(n, dtype=bool)
+    if params.box_start_at_risers:
+        # a riser between the feet: start with P1 above P0 and P2 above P3, so the foot leaves
+        # and enters its tread steeply (a toe 7.5 mm from a riser face cannot leave it along
+        # a curve that heads for the midpoint); rows that fail from there retry from M
+        box = ground.riser_between(np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - body.heel_m,
+                                   np.maximum(p0_sz[:, 0], p3_sz[:, 0]) + body.toe_m)
+        cs[box, 1] = p0_sz[box, 0]
+        cs[box, 2] = p3_sz[box, 0]
     mid_s = 0.5 * (p0_sz[:, 0] + p3_sz[:, 0])
     mid_z = 0.5 * (p0_sz[:, 1] + p3_sz[:, 1])
     s_lo = np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - params.region_s_m
@@ -285,60 +302,71 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     hip_rad = np.full((n, n_t), np.nan)
     knee_rad = np.full((n, n_t), np.nan)
     reachable = np.zeros((n, n_t), dtype=bool)
-    active = np.arange(n)
     sample = np.arange(n_t)[None, :]
     sin_tilt, cos_tilt = math.sin(params.max_tilt_rad), math.cos(params.max_tilt_rad)
     max_move = max(params.max_move_m, params.move_m)
-    for it in range(params.max_iterations + 1):
-        if active.size == 0:
-            break
-        p = _poses(cs[active], cz[active], basis, t, pitch_rad[active], hip_knots_sz[active], k1_s_m[active], body)
-        slack = _collisions(p, ground, margin, side)
-        clean = (slack >= 0).all(axis=1)
-        done = active[clean]
-        free[done] = True
-        iterations[done] = it
-        hip_rad[done] = p.hip_rad[clean, 1:-1]
-        knee_rad[done] = p.knee_rad[clean, 1:-1]
-        reachable[done] = p.reachable[clean, 1:-1]
-        keep = ~clean
-        active, slack = active[keep], slack[keep]
-        if active.size == 0 or it == params.max_iterations:
-            iterations[active] = it
-            break
-        bad = slack < 0
-        a_s, a_z = p.ankle_s[keep, 1:-1], p.ankle_z[keep, 1:-1]
-        # split at the summit; each colliding half heads from M toward its intersections (§5.2)
-        left = sample <= np.argmax(a_z, axis=1)[:, None]
-        moves = []
-        for half, weight in ((bad & left, w_first), (bad & ~left, w_second)):
-            hits = half.sum(axis=1)
-            inv = 1.0 / np.maximum(hits, 1)
-            ds = (a_s * half).sum(axis=1) * inv - mid_s[active]
-            dz = (a_z * half).sum(axis=1) * inv - mid_z[active]
-            # lean at most max_tilt from straight up, keeping the side: an intersection below M
-            # (a toe by a riser face just after lift-off) must still lift the curve (§5.2)
-            norm = np.maximum(np.hypot(ds, dz), 1e-12)
-            steep = dz / norm >= cos_tilt
-            unit_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt))
-            unit_z = np.where(steep, dz / norm, cos_tilt)
-            # "for some distance": enough to lift the worst sample by its deficit through this
-            # control point's Bernstein weight there, within [move_m, max_move_m]
-            worst = np.argmin(np.where(half, slack, np.inf), axis=1)
-            deficit = -slack[np.arange(active.size), worst]
-            distance = _clip(deficit / np.maximum(weight[worst] * unit_z, 0.05), params.move_m, max_move)
-            moves.append((hits > 0, distance * unit_s, distance * unit_z))
-        (hit_l, sl, zl), (hit_r, sr, zr) = moves
-        # a half that does not collide rises with the other (§5.2)
-        cs[active, 1] += np.where(hit_l, sl, 0.0)
-        cz[active, 1] += np.where(hit_l, zl, zr)
-        cs[active, 2] += np.where(hit_r, sr, 0.0)
-        cz[active, 2] += np.where(hit_r, zr, zl)
-        inside = ((cs[active, 1] >= s_lo[active]) & (cs[active, 2] <= s_hi[active])
-                  & (cs[active, 2] >= s_lo[active]) & (cs[active, 1] <= s_hi[active])
-                  & (cz[active, 1] <= z_top[active]) & (cz[active, 2] <= z_top[active]))
-        iterations[active[~inside]] = it + 1
-        active = active[inside]
+
+    def run(active: np.ndarray) -> None:
+        """The adjustment loop over rows ``active``, updating the arrays above in place."""
+        for it in range(params.max_iterations + 1):
+            if active.size == 0:
+                break
+            p = _poses(cs[active], cz[active], basis, t, pitch_rad[active], hip_knots_sz[active],
+                       k1_s_m[active], body)
+            slack = _collisions(p, ground, margin, side)
+            clean = (slack >= 0).all(axis=1)
+            done = active[clean]
+            free[done] = True
+            iterations[done] = it
+            hip_rad[done] = p.hip_rad[clean, 1:-1]
+            knee_rad[done] = p.knee_rad[clean, 1:-1]
+            reachable[done] = p.reachable[clean, 1:-1]
+            keep = ~clean
+            active, slack = active[keep], slack[keep]
+            if active.size == 0 or it == params.max_iterations:
+                iterations[active] = it
+                break
+            bad = slack < 0
+            a_s, a_z = p.ankle_s[keep, 1:-1], p.ankle_z[keep, 1:-1]
+            # split at the summit; each colliding half heads from M toward its intersections (§5.2)
+            left = sample <= np.argmax(a_z, axis=1)[:, None]
+            moves = []
+            for half, weight in ((bad & left, w_first), (bad & ~left, w_second)):
+                hits = half.sum(axis=1)
+                inv = 1.0 / np.maximum(hits, 1)
+                ds = (a_s * half).sum(axis=1) * inv - mid_s[active]
+                dz = (a_z * half).sum(axis=1) * inv - mid_z[active]
+                # lean at most max_tilt from straight up, keeping the side: an intersection below M
+                # (a toe by a riser face just after lift-off) must still lift the curve (§5.2)
+                norm = np.maximum(np.hypot(ds, dz), 1e-12)
+                steep = dz / norm >= cos_tilt
+                unit_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt))
+                unit_z = np.where(steep, dz / norm, cos_tilt)
+                # "for some distance": enough to lift the worst sample by its deficit through this
+                # control point's Bernstein weight there, within [move_m, max_move_m]
+                worst = np.argmin(np.where(half, slack, np.inf), axis=1)
+                deficit = -slack[np.arange(active.size), worst]
+                distance = _clip(deficit / np.maximum(weight[worst] * unit_z, 0.05), params.move_m, max_move)
+                moves.append((hits > 0, distance * unit_s, distance * unit_z))
+            (hit_l, sl, zl), (hit_r, sr, zr) = moves
+            # a half that does not collide rises with the other (§5.2)
+            cs[active, 1] += np.where(hit_l, sl, 0.0)
+            cz[active, 1] += np.where(hit_l, zl, zr)
+            cs[active, 2] += np.where(hit_r, sr, 0.0)
+            cz[active, 2] += np.where(hit_r, zr, zl)
+            inside = ((cs[active, 1] >= s_lo[active]) & (cs[active, 2] <= s_hi[active])
+                      & (cs[active, 2] >= s_lo[active]) & (cs[active, 1] <= s_hi[active])
+                      & (cz[active, 1] <= z_top[active]) & (cz[active, 2] <= z_top[active]))
+            iterations[active[~inside]] = it + 1
+            active = active[inside]
+
+    run(np.arange(n))
+    retry = np.nonzero(box & ~free)[0]
+    if retry.size:
+        spent = iterations[retry]                                        # moves made from the first start
+        cs[retry], cz[retry] = cp[retry, :, 0], cp[retry, :, 1]
+        run(retry)
+        iterations[retry] += spent
     cp = _pair(cs, cz)
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)

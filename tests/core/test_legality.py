@@ -13,6 +13,7 @@ from footfall.core.legality import (
     NOT_FINITE,
     REASONS,
     RISE_TOO_HIGH,
+    SHANK_COLLISION,
     STANCE_UNSUPPORTED,
     TOO_SHORT,
     StepModel,
@@ -248,3 +249,16 @@ def test_batches_of_any_size_and_broadcast_scalars():
     with pytest.raises(ValueError, match="broadcast"):
         model.evaluate_many([0.0, 1.0], [0.0, 1.0, 2.0], [1.0])
     assert model.candidate_positions(float("nan"), 3.0).size == 0
+
+
+def test_a_key_frame_shank_through_a_riser_edge_is_illegal():
+    # stepping down 24 cm: the landing heel 1.6 cm past the riser, the pelvis far behind at heel
+    # strike, so the front shank leans back through the riser's edge (found on a random terrain)
+    model = StepModel(GroundProfile([[-3, 0.244], [1.0, 0.244], [1.0, 0.0], [4, 0.0]]), BODY)
+    landing = 1.0 + BODY.heel_m + 0.016
+    long_step = model.evaluate(landing - 0.9, landing - 0.86, landing)
+    assert long_step.reason == SHANK_COLLISION
+    short_step = model.evaluate(landing - 0.64, landing - 0.6, landing)
+    assert short_step.legal
+    pen = dense_penetration_m(model, [landing - 0.64], [landing - 0.6], [landing], short_step.control_points_sz[None])
+    assert pen.max() <= 1e-3

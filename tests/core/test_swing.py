@@ -146,7 +146,8 @@ def test_adjustment_is_bounded():
         swing = SwingParams(max_iterations=max_iterations, move_m=move_m)
         model = StepModel(wall, BODY, step=StepParams(swing=swing))
         r = model.evaluate(0.2, 0.77, 1.16)
-        assert not r.legal and r.swing_iterations <= max_iterations
+        # a riser between the feet gives two starts (above the ends, then above M)
+        assert not r.legal and r.swing_iterations <= 2 * max_iterations
 
 
 def test_random_terrains_swings_collision_free_when_legal():

@@ -15,7 +15,7 @@ from footfall.bus import Bus
 from footfall.msg import ClockMsg, GroundProfileMsg, Header
 from footfall.msg.samples import sample
 
-from conftest import free_tcp_endpoints
+from bus_helpers import free_tcp_endpoints
 
 
 def _footfall(*args: str, timeout_s: float = 30.0, **env: str) -> subprocess.CompletedProcess:

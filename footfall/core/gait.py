@@ -69,6 +69,7 @@ class GaitParams:
     offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
     land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose
     knee_swing_min_rad: float = math.radians(15.0)     # T1: the swing foot waits on its curve to keep this
+    reach_soft_m: float = 0.01                # the swing's reach limit engages over about this distance
     knee_lift_min_rad: float = math.radians(8.0)      # a lifting leg is hurried along its curve to keep this
     reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
     lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)

@@ -83,7 +83,7 @@ def _swing_pose(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, param
 
 
 def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b01: np.ndarray,
-                   hips: np.ndarray, body: Body, params) -> np.ndarray:
+                   hips: np.ndarray, body: Body, params, tau: np.ndarray) -> np.ndarray:
     """Keep the swing ankle within the leg's reach by re-timing it along its Bezier (its
     collision-free path is kept): in terminal swing (T1) it waits until the hip comes near
     enough, in initial swing (T3) it hurries ahead of a hip that would leave it behind; so the
@@ -94,21 +94,45 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
 
     reach_t1 = reach_for(params.knee_swing_min_rad)       # the swing knee stays this bent until it lands
     reach_t3 = reach_for(params.knee_lift_min_rad)
-    a3, _, _, _ = _swing_pose(table, r, leg, b, params)
+    reach_land = reach_for(params.knee_heel_strike_rad)
+    a3, fy, _, _ = _swing_pose(table, r, leg, b, params)
     dist = np.linalg.norm(a3 - hips, axis=1)
+    # Only where the foot is ahead of the hip in T1 (behind it in T3): there the distance grows
+    # monotonically along the curve, which the bisection needs.
+    ahead = (a3[:, 0] - hips[:, 0]) * np.cos(fy) + (a3[:, 1] - hips[:, 1]) * np.sin(fy)
     out = b.copy()
+    soft = params.reach_soft_m
     for phase, late, reach in ((1, True, reach_t1), (3, False, reach_t3)):
-        # (the landing itself, b = 1, is never re-timed: the key pose K2 must be met)
-        rows = np.nonzero((dist > reach) & (table.phase[r] == phase) & (b < 1.0))[0]
+        # The limit engages softly: the distance kept is R - w log(1 + exp((R - d) / w)), a smooth
+        # minimum of the free distance d and the reach R, so the foot slows into the limit
+        # instead of stopping at it.  (The landing itself, b = 1, is never re-timed.)
+        side = ahead > 0.0 if late else ahead < 0.0
+        near = dist > (reach - 4.0 * soft if late else reach)
+        rows = np.nonzero(near & (table.phase[r] == phase) & (tau < 1.0) & side)[0]
         if not len(rows):
             continue
+        limit = np.full(len(rows), reach)
+        if late:
+            # Toward heel strike the allowed reach opens smoothly to the straight-leg landing.
+            u = (tau[rows] - b01[rows, 0]) / np.maximum(b01[rows, 1] - b01[rows, 0], 1e-9)
+            limit = reach + (reach_land - reach) * _smooth((u - 0.5) / 0.5)
+        target = limit - soft * np.logaddexp(0.0, (limit - dist[rows]) / soft) if late else limit
         edge = b01[rows, 0] if late else b01[rows, 1]
         edge = edge * edge * (3.0 - 2.0 * edge)
-        ok_side, bad_side = (edge, b[rows].copy()) if late else (edge, b[rows].copy())
+        # First the point of the curve beside the hip (the foot's forward offset changes sign
+        # there), so the distance is monotonic on the stretch searched next.
+        lo, hi = edge, b[rows].copy()
+        for _ in range(10):
+            mid = 0.5 * (lo + hi)
+            a_mid, f_mid, _, _ = _swing_pose(table, r[rows], leg, mid, params)
+            fwd = (a_mid[:, 0] - hips[rows, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hips[rows, 1]) * np.sin(f_mid)
+            beyond = fwd > 0.0 if late else fwd < 0.0
+            lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
+        ok_side, bad_side = (lo, b[rows].copy())
         for _ in range(12):
             mid = 0.5 * (ok_side + bad_side)
             a_mid, _, _, _ = _swing_pose(table, r[rows], leg, mid, params)
-            ok = np.linalg.norm(a_mid - hips[rows], axis=1) <= reach
+            ok = np.linalg.norm(a_mid - hips[rows], axis=1) <= target
             ok_side = np.where(ok, mid, ok_side)
             bad_side = np.where(ok, bad_side, mid)
         out[rows] = ok_side
@@ -156,7 +180,7 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
             tau = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
             b = tau * tau * (3.0 - 2.0 * tau)
             if hips is not None:
-                b = _reach_limited(table, r, leg, b, b01, hips[swing, leg], body, params)
+                b = _reach_limited(table, r, leg, b, b01, hips[swing, leg], body, params, tau)
             a3, fy, p, a_sz = _swing_pose(table, r, leg, b, params)
             ankle[swing, leg] = a3
             yaw[swing, leg], pitch[swing, leg] = fy, p
@@ -251,7 +275,7 @@ def _swing_lifts(table: PhaseTable, rows: np.ndarray, seg: np.ndarray, ue: np.nd
         b01 = table.b01[r, leg]
         tau = b01[:, 0] + ue[sw] * (b01[:, 1] - b01[:, 0])
         b = tau * tau * (3.0 - 2.0 * tau)
-        b = _reach_limited(table, r, leg, b, b01, hips[sw, leg], body, params)
+        b = _reach_limited(table, r, leg, b, b01, hips[sw, leg], body, params, tau)
         a3, fy, _, a_sz = _swing_pose(table, r, leg, b, params)
         d = a3 - hips[sw, leg]
         c, s_ = np.cos(fy), np.sin(fy)

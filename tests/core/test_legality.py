@@ -50,9 +50,10 @@ def test_support_on_flat_and_slope_within_tolerance():
     model = StepModel(FLAT, BODY)
     ok, z, pitch = model.support(np.array([0.0, 1.0, 2.5]))
     assert ok.all() and (z == 0).all() and (pitch == 0).all()
-    slope = GroundProfile([[-3, 0], [0, 0], [3, 3 * math.tan(math.radians(10))], [6, 3 * math.tan(math.radians(10))]])
+    grade = math.tan(math.radians(10))
+    slope = GroundProfile([[-3, 0], [0, 0], [3, 3 * grade], [6, 3 * grade]])
     ok, z, pitch = StepModel(slope, BODY).support(np.array([1.5]))
-    assert ok[0] and pitch[0] == pytest.approx(math.radians(10)) and z[0] == pytest.approx(1.5 * math.tan(math.radians(10)))
+    assert ok[0] and pitch[0] == pytest.approx(math.radians(10)) and z[0] == pytest.approx(1.5 * grade)
 
 
 def test_straddling_a_riser_is_unsupported_touching_its_face_is_fine():
@@ -260,5 +261,6 @@ def test_a_key_frame_shank_through_a_riser_edge_is_illegal():
     assert long_step.reason == SHANK_COLLISION
     short_step = model.evaluate(landing - 0.64, landing - 0.6, landing)
     assert short_step.legal
-    pen = dense_penetration_m(model, [landing - 0.64], [landing - 0.6], [landing], short_step.control_points_sz[None])
+    pen = dense_penetration_m(model, [landing - 0.64], [landing - 0.6], [landing],
+                              short_step.control_points_sz[None])
     assert pen.max() <= 1e-3

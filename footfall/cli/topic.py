@@ -22,23 +22,28 @@ from footfall.errors import ConfigError
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--broker-pub", metavar="ADDR", help="broker publisher address")
     parser.add_argument("--broker-sub", metavar="ADDR", help="broker subscriber address")
+    # The same options after the action (`footfall topic echo X --broker-sub ...`); SUPPRESS so
+    # an action's parser does not overwrite a value given before the action.
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--broker-pub", metavar="ADDR", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    common.add_argument("--broker-sub", metavar="ADDR", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     sub = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
-    p = sub.add_parser("list", help="topics, types, rates, publishers")
+    p = sub.add_parser("list", parents=[common], help="topics, types, rates, publishers")
     p.add_argument("--wait", type=float, default=1.2, metavar="S",
                    help="seconds to collect heartbeats for the publisher column (default 1.2)")
-    p = sub.add_parser("echo", help="print messages of a topic")
+    p = sub.add_parser("echo", parents=[common], help="print messages of a topic")
     p.add_argument("topic")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     p.add_argument("--count", type=int, default=0, metavar="N", help="stop after N messages")
     p.add_argument("--agent", help="only this agent's messages")
     p.add_argument("--timeout", type=float, default=0.0, metavar="S",
                    help="give up after S seconds without a message (exit 1); 0 = wait forever")
-    p = sub.add_parser("hz", help="measure the rate of a topic")
+    p = sub.add_parser("hz", parents=[common], help="measure the rate of a topic")
     p.add_argument("topic")
     p.add_argument("--window", type=int, default=1000, metavar="N", help="intervals averaged")
     p.add_argument("--count", type=int, default=0, metavar="N", help="stop after N reports")
     p.add_argument("--period", type=float, default=1.0, metavar="S", help="seconds between reports")
-    p = sub.add_parser("pub", help="publish one message given as JSON")
+    p = sub.add_parser("pub", parents=[common], help="publish one message given as JSON")
     p.add_argument("topic")
     p.add_argument("type", help="message type, e.g. PathRequest")
     p.add_argument("json", help="the message body as a JSON object")

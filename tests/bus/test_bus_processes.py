@@ -101,7 +101,7 @@ def test_topic_pub_echo_list_hz(broker_proc, spawn):
     assert echo.returncode == 0, err
     msg = json.loads(out.splitlines()[0])
     assert msg["header"]["agent"] == "a1" and msg["vertices_sz"][2] == [1.0, 0.2]
-    listing = _footfall("topic", *a, "list", "--wait", "0")
+    listing = _footfall("topic", "list", "--wait", "0", *a)          # options after the action too
     assert listing.returncode == 0, listing.stderr
     row = next(line for line in listing.stdout.splitlines() if line.startswith("terrain/profile"))
     assert "GroundProfile" in row and "latched" in row

@@ -107,16 +107,25 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
         # minimum of the free distance d and the reach R, so the foot slows into the limit
         # instead of stopping at it.  (The landing itself, b = 1, is never re-timed.)
         side = ahead > 0.0 if late else ahead < 0.0
-        near = dist > (reach - 4.0 * soft if late else reach)
+        near = dist > reach - 4.0 * soft
         rows = np.nonzero(near & (table.phase[r] == phase) & (tau < 1.0) & side)[0]
         if not len(rows):
             continue
         limit = np.full(len(rows), reach)
+        if not late:
+            # From lift-off the allowed reach closes smoothly from the distance the leg had then.
+            u = (tau[rows] - b01[rows, 0]) / np.maximum(b01[rows, 1] - b01[rows, 0], 1e-9)
+            start = np.maximum(table.reach_start[r[rows], leg], reach)
+            limit = reach + (start - reach) * (1.0 - _smooth(u / 0.6))
         if late:
             # Toward heel strike the allowed reach opens smoothly to the straight-leg landing.
             u = (tau[rows] - b01[rows, 0]) / np.maximum(b01[rows, 1] - b01[rows, 0], 1e-9)
             limit = reach + (reach_land - reach) * _smooth((u - 0.5) / 0.5)
-        target = limit - soft * np.logaddexp(0.0, (limit - dist[rows]) / soft) if late else limit
+        target = limit - soft * np.logaddexp(0.0, (limit - dist[rows]) / soft)
+        if not late:
+            # A leg lifting from standing starts at the limit: shifted so that it is not hurried.
+            shift = table.reach_shift[r[rows], leg] * soft * np.log(2.0)
+            target = np.where(shift > 0.0, np.minimum(limit, target + shift), target)
         edge = b01[rows, 0] if late else b01[rows, 1]
         edge = edge * edge * (3.0 - 2.0 * edge)
         # First the point of the curve beside the hip (the foot's forward offset changes sign

@@ -76,7 +76,7 @@ class PhaseTable:
     COLUMNS = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower",
                "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp",
                "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1",
-               "pitch_ll", "unroll_b", "land_b", "ankle_off", "swing_lift")
+               "pitch_ll", "unroll_b", "land_b", "ankle_off", "swing_lift", "reach_start", "reach_shift")
 
     def __init__(self, rows: list[dict], *, horizon_s: float, end_s: float,
                  lift_off_s: list[float], final_start_s: list[float], k1_s: list[float],
@@ -143,7 +143,7 @@ _LEG_DEFAULTS = {"mode": FIXED, "place_s": 0.0, "place_xy": np.zeros(2), "foot_y
                  "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_exp": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
                  "lift_s": 0.0, "land_s": 0.0, "lift_xy": np.zeros(2), "land_xy": np.zeros(2),
                  "yaw_ll": (0.0, 0.0), "off0": np.zeros(2), "off1": np.zeros(2), "pitch_ll": (0.0, 0.0),
-                 "unroll_b": 1.0, "land_b": 0.5, "ankle_off": 0.0, "swing_lift": 0.0}
+                 "unroll_b": 1.0, "land_b": 0.5, "ankle_off": 0.0, "swing_lift": 0.0, "reach_start": 0.0, "reach_shift": 0.0}
 _LEG_KEYS = tuple(_LEG_DEFAULTS)
 
 
@@ -387,8 +387,12 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         else:
             stance_t1 = _fixed_leg(stance, body)
         lift_off_s.append(t)
+        # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
+        reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])
         rows.append(_row(t, t3, EASE_LINEAR, 3, i, a_st, k3, k1, (yaw_prev, yaw_k1),
-                         {side: _swing_leg(b01=(0.0, tau_k1), **swing), -side: _fixed_leg(stance, body)}, body=body))
+                         {side: {**_swing_leg(b01=(0.0, tau_k1), **swing), "reach_start": reach_start,
+                                 "reach_shift": 1.0 if i == 0 else 0.0},       # the first lifts from standing
+                          -side: _fixed_leg(stance, body)}, body=body))
         t += t3
         k1_s.append(t)
         rows.append(_row(t, t1, EASE_LINEAR, 1, i, a_st, k1, k2, (yaw_k1, yaw_k2),

@@ -192,7 +192,7 @@ class StepModel:
             excess = zv[idx] - (z_heel[:, None] + (sv[idx] - heel[:, None] - eps) * slope[:, None])
             lift = np.maximum(np.where(inside, excess, -np.inf).max(axis=1), 0.0)
             dip = np.maximum(-np.where(inside, excess, np.inf).min(axis=1), 0.0)
-        deviation = np.maximum(lift, lift + dip)
+        deviation = lift + dip           # the lifted line over the ends, and over any dip below the chord
         pitch = np.arctan(slope)
         ok = (finite & ~straddle & (deviation <= self.step.flatness_tolerance_m + 1e-12)
               & (np.abs(pitch) <= self.step.max_sole_pitch_rad))

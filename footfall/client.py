@@ -55,6 +55,7 @@ class _Agent:
         self.done = 0                                   # walks streamed completely
         self.errors: list[str] = []
         self.violations: list[str] = []                 # motion-checker reports from the gait
+        self.step_in_motion = -1                        # the highest step index of a frame received
 
 
 class Client:
@@ -133,6 +134,7 @@ class Client:
             state = self.agents[agent]
             if topic == "gait/frames":
                 state.frames.append(msg)
+                state.step_in_motion = max(state.step_in_motion, msg.step_index)
             elif topic == "terrain/profile":
                 state.profile = msg
             elif topic == "planner/footsteps":
@@ -147,6 +149,7 @@ class Client:
             elif topic == "diagnostics" and agent and msg.topic in self._base:
                 if msg.field == DONE_FIELD and self._base[msg.topic] == "gait/frames":
                     state.done += 1
+                    state.step_in_motion = -1               # the next walk counts from 0 again
                 elif msg.field == INVARIANTS_FIELD:
                     state.violations.append(msg.reason)
                 elif msg.level == "error":
@@ -228,8 +231,10 @@ class Walk:
 
         st = self._state
         path = Path2D(self.waypoints_xy)
+        self.client.pump(0.0)
         known = sorted(st.plan_steps.items())
-        in_motion = max((f.step_index for f in st.frames), default=-1)
+        ended = st.done > self._walks_before
+        in_motion = len(known) if ended else st.step_in_motion
         keep = [s for i, s in known if i <= in_motion + 2]
         s_cut = max((s.s_m for s in keep), default=0.0) + 0.35
         ahead = np.asarray(waypoints_xy, dtype=np.float64)
@@ -237,7 +242,7 @@ class Walk:
         xy = np.vstack([walked, path.point_at(s_cut)[None], ahead])
         keep_rows = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-6])
         # A walk that has ended starts again standing where it stopped (the front foot's place).
-        start = max((s.s_m for _, s in known), default=0.0) if st.done > self._walks_before else 0.0
+        start = max((s.s_m for s in keep), default=0.0) if ended else 0.0
         return self.client.walk(self.agent, xy[keep_rows], start_s_m=start, goal_s_m=goal_s_m)
 
 

@@ -105,18 +105,25 @@ def test_replanning_mid_walk_keeps_the_stream_continuous(pipeline):
                 frames.append(f)
                 if f.step_index >= 2:
                     break
-            new = walk.reroute([[5.0, 0.0]])         # the walked part, then a shorter way
+            new = walk.reroute([[5.5, 0.3]])         # the walked part, then a bend to a nearer goal
             new_plan = new.plan(timeout_s=60)
             frames += list(it)
     assert new_plan.revision == 1 and new_plan.status == "complete"
     assert new_plan.steps[-1].s_m < first_plan.steps[-1].s_m
+    assert new_plan.steps[-1].y_m != first_plan.steps[-1].y_m                 # it did turn
+    assert [s.s_m for s in new_plan.steps[:3]] == [s.s_m for s in first_plan.steps[:3]]
+    assert walk.violations == [] or all("invariant" in v for v in walk.violations)
     t = np.array([f.t_s for f in frames])
     assert np.allclose(np.diff(t), 1 / 60)
     runs = step_runs([f.step_index for f in frames])
     assert runs == list(range(-1, len(new_plan.steps))) or runs == list(range(len(new_plan.steps)))
     pos = np.array([f.points_m for f in frames])
     # no jump: no point moves more than 15 cm in a 1/60 s frame (9 m/s; a swinging toe peaks near 5)
-    assert np.linalg.norm(np.diff(pos, axis=0), axis=-1).max() < 0.15
+    jump = np.linalg.norm(np.diff(pos, axis=0), axis=-1).max(axis=1)
+    i = int(np.argmax(jump))
+    assert jump[i] < 0.15, (f"{jump[i]:.3f} m between frames {i} and {i + 1} (steps {frames[i].step_index} -> "
+                            f"{frames[i + 1].step_index}, t {frames[i].t_s:.3f} s); replanned from step "
+                            f"{new_plan.first_index}, kept {len(first_plan.steps)} -> {len(new_plan.steps)} steps")
 
 
 def test_kill_9_of_the_planner_mid_walk_with_respawn_the_walk_completes(pipeline):

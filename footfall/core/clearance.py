@@ -119,15 +119,30 @@ class GroundQuery:
         i1 = np.searchsorted(sv, hi + dilation_m, side="right")
         count = i1 - i0
         k = int(count.max()) if count.size else 0
-        if k > 0:
-            idx = i0[:, None] + np.arange(k)
-            inside = idx < i1[:, None]
+        if k == 0:
+            return clearance
+        # vertices under each segment, padded per group of similar counts (a dense profile
+        # with a few long segments would otherwise pad every row to the longest)
+        groups = [np.arange(len(count))] if k <= 8 else _count_groups(count)
+        for rows in groups:
+            width = int(count[rows].max())
+            if width == 0:
+                continue
+            idx = i0[rows, None] + np.arange(width)
+            inside = idx < i1[rows, None]
             idx = np.minimum(idx, len(sv) - 1)
-            probe = _clip(sv[idx], lo[:, None], hi[:, None])
-            zs = np.where(steep[:, None], z_low[:, None], a_z[:, None] + (probe - a_s[:, None]) * slope[:, None])
+            probe = _clip(sv[idx], lo[rows, None], hi[rows, None])
+            zs = np.where(steep[rows, None], z_low[rows, None],
+                          a_z[rows, None] + (probe - a_s[rows, None]) * slope[rows, None])
             gap = np.where(inside, zs - zv[idx], np.inf)
-            clearance = np.minimum(clearance, gap.min(axis=1))
+            clearance[rows] = np.minimum(clearance[rows], gap.min(axis=1))
         return clearance
+
+
+def _count_groups(count: np.ndarray) -> list[np.ndarray]:
+    """Row indices grouped by the power of two above their vertex count."""
+    level = np.ceil(np.log2(np.maximum(count, 1))).astype(np.int64)
+    return [np.nonzero(level == g)[0] for g in np.unique(level)]
 
 
 def _clip(x, lo, hi):

@@ -13,8 +13,6 @@ the authority, and tests compare the two on fuzzed input.
 from __future__ import annotations
 
 import dataclasses
-import math
-import warnings
 from typing import Any, Callable
 
 import numpy as np
@@ -24,12 +22,8 @@ from footfall.msg.spec import (
 )
 
 _F8, _F4 = np.dtype("<f8"), np.dtype("<f4")
-
-# x.x overflows (|x| > 1e154) or meets NaN only for values the reference decoder then judges;
-# the RuntimeWarning would just be noise on a node's stderr.
-warnings.filterwarnings("ignore", category=RuntimeWarning, module=__name__)
 _frombuffer = np.frombuffer
-_isfinite_scalar = math.isfinite
+_isfinite = np.isfinite
 
 
 def fast_array(v: Any, dtypes: dict[str, np.dtype], want: tuple, min_rows: int):
@@ -54,13 +48,13 @@ def fast_array(v: Any, dtypes: dict[str, np.dtype], want: tuple, min_rows: int):
 
 
 def _all_finite(chunks: list[bytes], dtype: np.dtype) -> bool:
-    """True when every number in the chunks is finite (False may also mean |x| > 1e154: the
-    reference decoder then decides).  x.x is one BLAS call and is NaN or inf as soon as one
-    element is, where isfinite(x).all() takes two passes and a temporary."""
+    """True when every number in the chunks is finite: one check for all the float arrays of a
+    message.  (x.x would be half a microsecond faster but overflows, with a warning, on large
+    finite values.)"""
     if not chunks:
         return True
     x = _frombuffer(chunks[0] if len(chunks) == 1 else b"".join(chunks), dtype=dtype)
-    return _isfinite_scalar(float(x.dot(x)))
+    return bool(_isfinite(x).all())
 
 
 def _fast_test(row: FieldInfo, i: int) -> str | None:

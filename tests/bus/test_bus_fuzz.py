@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import msgpack
 import numpy as np
-import pytest
 
 from footfall.bus.codec import decode, encode
 from footfall.msg import ClockMsg, GroundProfileMsg, Header, HeartbeatMsg, InvalidMessage, JointFrameMsg
@@ -70,9 +69,6 @@ def _cause(payload: bytes, cls) -> tuple[str, str] | None:
     return None
 
 
-# The decoder's one-call finiteness test (x.x) overflows on hostile values before the reference
-# decoder names them; the module silences that warning but pytest re-enables warnings per test.
-@pytest.mark.filterwarnings("ignore:overflow encountered in dot:RuntimeWarning")
 def test_ten_thousand_fuzzed_payloads_into_a_running_node(broker, spawn):
     rng = np.random.default_rng(20261213)
     node = spawn("run", "tests.bus.echo_node:EchoNode", "--name", "fuzzed",

@@ -30,7 +30,6 @@ def _outcome(fn, cls, obj):
         return (exc.field, exc.code)
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered in dot:RuntimeWarning")
 @pytest.mark.parametrize("cls", MESSAGE_TYPES, ids=lambda c: c.WIRE_NAME)
 def test_fast_and_reference_decoders_agree_on_mutated_bodies(cls):
     rng = np.random.default_rng(7)

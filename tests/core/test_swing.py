@@ -70,8 +70,10 @@ def test_sole_points_span_heel_to_toe_below_the_ankle():
 
 def test_ground_query_bound_and_exact_clearance_against_dense_sampling():
     rng = np.random.default_rng(11)
-    for _ in range(5):
-        profile = random_polyline(rng)
+    s_dense = np.linspace(-2.0, 8.0, 2500)          # a dense profile: vertex gathers of ~150, grouped
+    z_dense = 0.05 * np.sin(3 * s_dense) + rng.normal(0, 0.002, 2500)
+    dense_profile = GroundProfile(np.column_stack([s_dense, z_dense]))
+    for profile in [random_polyline(rng) for _ in range(5)] + [dense_profile]:
         ground = GroundQuery(profile.vertices_sz)
         lo = rng.uniform(-4.0, 9.0, 300)   # beyond both ends too
         hi = lo + rng.uniform(0.0, 0.6, 300)

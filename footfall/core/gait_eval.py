@@ -131,14 +131,14 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
         # First the point of the curve beside the hip (the foot's forward offset changes sign
         # there), so the distance is monotonic on the stretch searched next.
         lo, hi = edge, b[rows].copy()
-        for _ in range(10):
+        for _ in range(7):
             mid = 0.5 * (lo + hi)
             a_mid, f_mid, _, _ = _swing_pose(table, r[rows], leg, mid, params)
             fwd = (a_mid[:, 0] - hips[rows, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hips[rows, 1]) * np.sin(f_mid)
             beyond = fwd > 0.0 if late else fwd < 0.0
             lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
         ok_side, bad_side = (lo, b[rows].copy())
-        for _ in range(12):
+        for _ in range(9):
             mid = 0.5 * (ok_side + bad_side)
             a_mid, _, _, _ = _swing_pose(table, r[rows], leg, mid, params)
             ok = np.linalg.norm(a_mid - hips[rows], axis=1) <= target

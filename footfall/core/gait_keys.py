@@ -297,7 +297,11 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     places = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
                         init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k], float(yaws[k]))
               for k in range(len(s_all))]
-    places = [_seat(_settle(p, profile, body), profile, path, body) for p in places]
+    # Settling a placement onto the ground is the costly part: a resumed build reuses the
+    # placements it already settled (their inputs are the same steps).
+    known = getattr(resume[0], "places", []) if resume is not None else []
+    keep = min(len(known), 2 + (resume[1] if resume is not None else 0))
+    places = known[:keep] + [_seat(_settle(p, profile, body), profile, path, body) for p in places[keep:]]
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
@@ -417,8 +421,10 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                              {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body)}, body=body))
             t += t2 + t3
     horizon = t if complete else k1_s[-1]
-    return PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
-                      k1_s=k1_s, prefix=prefix, prefix_rows=prefix_rows, snapshots=snapshots)
+    table = PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
+                       k1_s=k1_s, prefix=prefix, prefix_rows=prefix_rows, snapshots=snapshots)
+    table.places = places
+    return table
 
 
 def _start_row(rows: list, current: dict, side_all: list, steps, body: Body, params, stand: np.ndarray,

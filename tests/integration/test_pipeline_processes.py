@@ -13,13 +13,8 @@ import pytest
 
 from footfall.bus.client import Bus
 from footfall.client import Client, WalkError
-from footfall.core.gait import GaitParams, generate_frames
-from footfall.core.motion_check import check_motion
-from footfall.core.plan import PlannerConfig
-from footfall.core.walk import place_on_path, plan_walk
-from footfall.io.body import load_body
 from footfall.launch.testing import LaunchRun
-from footfall.msg import (FootstepPlanMsg, GroundProfileMsg, HeartbeatMsg, HumanoidModelMsg, SkeletonMsg,
+from footfall.msg import (POINT_NAMES, FootstepPlanMsg, GroundProfileMsg, HeartbeatMsg, HumanoidModelMsg, SkeletonMsg,
                           TerrainMeshMsg)
 from footfall.terrain.spec import load_terrain, scenario_names
 
@@ -28,34 +23,44 @@ pytestmark = pytest.mark.integration
 FEASIBLE = [n for n in scenario_names() if n not in ("wall_60cm", "gap_wide")]
 
 
-def offline_frames(name: str):
-    spec = load_terrain(name)
-    body = load_body(None)
-    plan = plan_walk(spec.profile, body, PlannerConfig(), start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m)
-    plan = place_on_path(plan, spec.path, hip_width_m=body.hip_width_m)
-    return spec, body, plan, generate_frames(plan, spec.profile, spec.path, body, params=GaitParams())
-
-
 def step_runs(indices):
     return [k for i, k in enumerate(indices) if i == 0 or k != indices[i - 1]]
 
 
+def footfall_plan(scenario: str, tmp_path) -> tuple[dict, dict]:
+    """``footfall plan SCENARIO --out plan.json --frames frames.json``: the offline answer."""
+    import json
+    import subprocess
+    import sys
+    plan_file, frames_file = tmp_path / "plan.json", tmp_path / "frames.json"
+    done = subprocess.run([sys.executable, "-m", "footfall.cli.main", "plan", scenario, "--out", str(plan_file),
+                           "--frames", str(frames_file), "--quiet"], capture_output=True, text=True, timeout=120)
+    assert done.returncode in (0, 3), done.stderr
+    return json.loads(plan_file.read_text()), json.loads(frames_file.read_text())
+
+
 @pytest.mark.parametrize("scenario", FEASIBLE)
-def test_headless_frames_equal_the_offline_plan(pipeline, scenario):
-    spec, body, plan, want = offline_frames(scenario)
+def test_headless_frames_equal_footfall_plan_frames(pipeline, scenario, tmp_path):
+    spec = load_terrain(scenario)
+    want_plan, want = footfall_plan(scenario, tmp_path)
     with pipeline("launch/headless.yaml", f"terrain:={scenario}", "agents:=0", "rate:=0") as (run, pub, sub):
         with Client(broker_pub=pub, broker_sub=sub) as client:
             walk = client.walk("w", spec.path.waypoints_xy, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m)
             got_plan = walk.plan(timeout_s=60)
             frames = list(walk.frames(timeout_s=30))
+            violations = walk.violations
         run.terminate()
         assert run.wait() == 0
-    assert got_plan.status == "complete" and len(got_plan.steps) == len(plan.steps)
-    assert [s.s_m for s in got_plan.steps] == [s.s_m for s in plan.steps]
-    assert len(frames) == len(want)
-    assert [f.step_index for f in frames] == want.step_index.tolist()
-    assert np.abs(np.array([f.joint_angles_rad for f in frames]) - want.angles_rad).max() <= 1e-9
-    assert check_motion(want, spec.profile, spec.path, body) == []
+    assert got_plan.status == want_plan["status"] == "complete"
+    assert [(s.foot, s.s_m, s.z_m) for s in got_plan.steps] == \
+        [(s["foot"], s["s_m"], s["z_m"]) for s in want_plan["steps"]]
+    assert len(frames) == len(want["t_s"])
+    assert [f.step_index for f in frames] == want["step_index"]
+    assert np.abs(np.array([f.joint_angles_rad for f in frames]) - np.array(want["angles_rad"])).max() <= 1e-9
+    order = [want["points"].index(name) for name in POINT_NAMES]
+    assert np.abs(np.array([f.points_m for f in frames]) - np.array(want["positions_m"])[:, order]).max() <= 1e-9
+    # the gait node's motion checker ran on every block it sent: nothing to report
+    assert violations == [], f"{scenario}: {violations[0]}"
 
 
 @pytest.mark.parametrize("scenario", ["wall_60cm", "gap_wide"])

@@ -285,3 +285,20 @@ def test_a_replan_that_comes_too_late_is_reported_and_does_not_restart_the_walk(
 
 def step_runs_of(indices):
     return [k for i, k in enumerate(indices) if i == 0 or k != indices[i - 1]]
+
+
+def test_terrain_from_a_heightmap_gives_the_slope_along_a_request(tmp_path):
+    rng = np.random.default_rng(11)
+    slope = rng.uniform(0.05, 0.15)                    # rise per metre along x
+    x = np.arange(61) * 0.1                            # 6 m, 10 cm cells
+    heights = np.tile(slope * x, (21, 1))              # 21 rows: y from 0 to 2 m
+    np.save(tmp_path / "ramp.npy", heights)
+    h = NodeHarness(TerrainNode, params={"terrain": str(tmp_path / "ramp.npy"), "cell_m": 0.1, "agents": 0}).start()
+    assert len(h.published("terrain/mesh")) == 1
+    h.feed("nav/path", PathRequestMsg(waypoints_xy=np.array([[0.5, 1.0], [5.5, 1.0]])), agent="r")
+    (prof,) = h.published("terrain/profile")
+    s = np.linspace(0.0, 5.0, 26)
+    assert np.abs(GroundProfile(prof.vertices_sz).height_at(s) - slope * (0.5 + s)).max() < 2e-3
+    # without cell_m a heightmap cannot be placed: a diagnostic, no crash
+    bad = NodeHarness(TerrainNode, params={"terrain": str(tmp_path / "ramp.npy")}).start()
+    assert any("cell_m" in d.reason for d in bad.diagnostics())

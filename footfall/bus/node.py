@@ -149,6 +149,10 @@ class Node:
     def on_stop(self) -> None:
         """Called once on shutdown, before the sockets close."""
 
+    def on_time_reset(self, old_ns: int, new_ns: int) -> None:
+        """Called when sim time goes backwards (a replay looped or restarted): drop state that
+        is stamped in the old timeline.  Timers are re-anchored by the runner before this."""
+
     # ------------------------------------------------------------------ API for subclasses
 
     def publish(self, topic: str, msg: Any, *, agent: str | None = None,

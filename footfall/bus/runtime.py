@@ -67,6 +67,7 @@ class Runner:
         self._seq: dict[str, int] = {}
         self._causes: dict[tuple[str, str, str], int] = {}
         self.counters = {"received": 0, "published": 0, "dropped": 0, "handler_errors": 0}
+        self.time_resets = 0
         self.timers: list[Timer] = []
         self._timers_unstarted = False      # sim-time timers wait for the first clock
         self._in: dict[str, tuple[str, type, Callable]] = {}
@@ -166,7 +167,21 @@ class Runner:
     # ------------------------------------------------------------------ inputs
 
     def _on_clock(self, msg: ClockMsg, topic: str) -> None:
-        self._sim_ns = msg.stamp_ns
+        self._set_sim_time(msg.stamp_ns)
+
+    def _set_sim_time(self, stamp_ns: int) -> None:
+        """Follow the ``clock`` topic.  Time going backwards (a replay's loop or restart, marked
+        ``frame_id == "reset"`` by ``footfall replay``) is handled explicitly: timer schedules
+        are re-anchored at the new time, otherwise they would stay silent for a whole pass,
+        and the node is told so it can drop stale state."""
+        old = self._sim_ns
+        self._sim_ns = stamp_ns
+        if old is not None and stamp_ns < old:
+            self._timers_unstarted = True
+            self.time_resets += 1
+            log.info("%s: sim time went back from %d to %d ns: timers re-anchored",
+                     self.name, old, stamp_ns)
+            self.node.on_time_reset(old, stamp_ns)
 
     def dispatch(self, raw: RawMessage) -> None:
         """Decode, validate and hand one message to its handler; a bad one is counted, reported
@@ -185,7 +200,7 @@ class Runner:
                 raise
             return
         if declared == "clock" and handler != self._on_clock and self.runtime.use_sim_time:
-            self._sim_ns = msg.stamp_ns
+            self._set_sim_time(msg.stamp_ns)
         try:
             handler(msg, declared)
         except Exception as exc:   # a handler bug must not kill the node (strict: raise)

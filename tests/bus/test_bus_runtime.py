@@ -105,6 +105,32 @@ def test_sim_time_follows_the_clock_topic():
     assert h.node.seen == [10**9 + 6 * 10**8, 2 * 10**9 + 2 * 10**8]
 
 
+def test_sim_time_going_back_reanchors_timers_and_tells_the_node():
+    class LoopNode(Node):
+        publishes = {"out": ClockMsg}
+
+        def setup(self):
+            self.seen, self.resets = [], []
+
+        @timer(0.5)
+        def tick(self):
+            self.seen.append(self.now_ns())
+
+        def on_time_reset(self, old_ns, new_ns):
+            self.resets.append((old_ns, new_ns))
+
+    h = NodeHarness(LoopNode, params={"use_sim_time": "true"}).start()
+    for t_ns in (10**9, 16 * 10**8, 22 * 10**8):
+        h.feed("clock", ClockMsg(stamp_ns=t_ns))
+    assert h.node.seen == [16 * 10**8, 22 * 10**8]
+    # a replay loops: the clock starts again from its first stamp
+    for t_ns in (10**9, 16 * 10**8):
+        h.feed("clock", ClockMsg(stamp_ns=t_ns))
+    assert h.node.resets == [(22 * 10**8, 10**9)]
+    assert h.runner.time_resets == 1
+    assert h.node.seen[-1] == 16 * 10**8, "timers stayed silent after the clock went back"
+
+
 def test_params_convert_from_strings_and_json_with_clear_errors():
     @dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
     class P:

@@ -79,7 +79,10 @@ def node_interface(name: str) -> NodeInterface:
     except ModuleNotFoundError as exc:
         if exc.name in (f"footfall.nodes.{name}", "footfall.nodes"):
             raise LookupError(f"unknown node {name!r} (available: {', '.join(available_nodes()) or 'none'})") from None
-        raise
+        raise LookupError(f"node {name!r} needs the module {exc.name!r}, which is not installed "
+                          f"(the viewer needs: pip install -e '.[viz]')") from None
+    except ImportError as exc:
+        raise LookupError(f"node {name!r} cannot be imported: {exc}") from None
     cls = getattr(module, "NODE", None)
     if cls is None:
         raise LookupError(f"footfall.nodes.{name} has no NODE class")

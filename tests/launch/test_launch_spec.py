@@ -132,3 +132,18 @@ def test_unknown_message_type_and_external_topics(tmp_path):
     # system topics stay global under a namespace
     assert set(checked.processes[0].subscribes) == {"ns/nav/path", "diagnostics"}
     assert "ns/nav/path" in load_launch(ok).external
+
+
+def test_a_node_whose_dependency_is_missing_is_a_one_line_error(tmp_path, monkeypatch):
+    import sys
+
+    import footfall.nodes
+    extra = tmp_path / "more_nodes"
+    extra.mkdir()
+    (extra / "needsdep.py").write_text("import surely_not_installed_module_xyz\n")
+    monkeypatch.setattr(footfall.nodes, "__path__", [*footfall.nodes.__path__, str(extra)])
+    monkeypatch.delitem(sys.modules, "footfall.nodes.needsdep", raising=False)
+    f = write(tmp_path, "l.yaml", "nodes:\n  - {name: v, node: needsdep}\n")
+    with pytest.raises(ConfigError, match=r"l.yaml:2: v.node: node 'needsdep' needs the module "
+                                          r"'surely_not_installed_module_xyz', which is not installed"):
+        check_launch(load_launch(f))

@@ -39,12 +39,20 @@ _COLOURS = (36, 32, 33, 35, 34, 91, 92, 93, 95, 96)
 _PR_SET_PDEATHSIG = 1
 
 
+def _libc_prctl():
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+
+
+# Resolved once in the parent: the child, between fork and exec, only makes the call.
+_PRCTL = _libc_prctl() if sys.platform.startswith("linux") else None
+
+
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
     # If the launcher is killed -9 its children must not live on as orphans holding ports.
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):
-        pass
+    _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
 
 
 @dataclass
@@ -173,7 +181,7 @@ class Supervisor:
             m.popen = subprocess.Popen(
                 m.command, stdin=subprocess.DEVNULL, stdout=out_w, stderr=out_w, env=env,
                 pass_fds=(ready_w,) if ready_w is not None else (), process_group=0,
-                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+                preexec_fn=_die_with_parent if _PRCTL is not None else None,
             )
         except OSError as exc:
             for fd in (out_r, out_w, ready_r, ready_w):

@@ -158,3 +158,24 @@ def test_check_prints_the_wiring_and_starts_nothing(tmp_path):
         assert run.wait() == 0
         out = run.output()
     assert "ok, 1 processes" in out and not log.exists()
+
+
+def test_children_do_not_outlive_a_launcher_killed_with_sigkill(tmp_path):
+    import os
+    import select
+    import signal
+    log = tmp_path / "log"
+    f = launch_file(tmp_path, node("orphan", log))
+    with LaunchRun(f) as run:
+        run.wait_for(r"1 processes ready")
+        pid = int(log.read_text().split("pid=")[1].split()[0])
+        pidfd = os.pidfd_open(pid)
+        try:
+            os.kill(run.proc.pid, signal.SIGKILL)
+            assert run.wait() == -signal.SIGKILL
+            # the kernel sends the child SIGTERM when its parent dies (PR_SET_PDEATHSIG)
+            readable, _, _ = select.select([pidfd], [], [], 10.0)
+        finally:
+            os.close(pidfd)
+    assert readable, "the child outlived the launcher"
+    assert "orphan term" in log.read_text()

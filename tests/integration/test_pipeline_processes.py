@@ -292,3 +292,28 @@ include:
     # same agent id, two pipelines: right/a0 walked the client's 4 m, left/a0 the scenario's 7.7 m
     assert plan.steps[-1].s_m <= 3.75 and frames[-1].pelvis_position_m[0] < 4.0
     assert "agent left/a0: complete" in out and "agent right/a0: complete" in out
+
+
+def test_a_remapped_topic_carries_the_frames(tmp_path, pipeline):
+    from footfall.msg import JointFrameMsg
+    f = tmp_path / "remap.yaml"
+    f.write_text("""\
+external: [nav/path]
+nodes:
+  - {name: terrain, node: terrain, params: {terrain: flat, agents: 0}}
+  - {name: footstep_planner, node: footstep_planner}
+  - name: gait_generator
+    node: gait_generator
+    params: {rate: 0}
+    remap: {gait/frames: /anim/frames}
+""")
+    with pipeline(str(f)) as (run, pub, sub):
+        with Bus(pub_addr=pub, sub_addr=sub) as bus, Client(broker_pub=pub, broker_sub=sub) as client:
+            bus.subscribe("anim/frames", JointFrameMsg)
+            bus.subscribe("gait/frames", JointFrameMsg)
+            bus.wait_ready(10)
+            client.walk("m", [[0.0, 0.0], [3.0, 0.0]]).plan(timeout_s=60)
+            got = bus.recv(timeout_s=30)
+        run.terminate()
+        assert run.wait() == 0
+    assert got is not None and got.topic == "anim/frames" and got.msg.header.agent == "m"

@@ -96,6 +96,8 @@ def _print_plan(checked, broker) -> None:
     for cp in checked.processes:
         what = cp.spec.node or " ".join(cp.spec.command) or (cp.spec.replay.file if cp.spec.replay else "")
         print(f"  {cp.spec.name:<24} {cp.spec.kind:<6} {what}")
+        if cp.params_json:
+            print("      params: " + ", ".join(f"{k}={v!r}" for k, v in cp.params_json.items()))
         for topic, tp in sorted(cp.subscribes.items()):
             print(f"      <- {topic} ({tp})")
         for topic, tp in sorted(cp.publishes.items()):

@@ -50,7 +50,10 @@ def run(args: argparse.Namespace) -> int:
         broker = dataclasses.replace(broker, pub=args.broker_pub or broker.pub, sub=args.broker_sub or broker.sub,
                                      start=broker.start and not args.no_broker)
     if args.check:
-        _print_plan(checked, broker)
+        try:
+            _print_plan(checked, broker)
+        except BrokenPipeError:      # `footfall launch F --check | head`
+            sys.stdout = None
         return 0
     colour = args.colour == "always" or (args.colour == "auto" and sys.stdout.isatty())
     sup = Supervisor(checked, broker=broker, colour=colour, log_level=args.log_level, grace_s=args.grace_s)

@@ -146,9 +146,19 @@ class Supervisor:
             self._say(f"broker ready: publishers -> {self.broker.pub}, subscribers -> {self.broker.sub}")
         if on_broker_ready is not None and self._stop_reason is None:
             on_broker_ready()
-        for m in others:
+        # Replays start last, once every node is subscribed: a replayed stream topic would
+        # otherwise reach nobody (only latched topics are cached by the broker).
+        replays = [m for m in others if m.spec.kind == "replay"]
+        nodes = [m for m in others if m.spec.kind != "replay"]
+        for m in nodes:
             self._spawn(m)
-        self._wait_ready(others)
+        self._wait_ready(nodes)
+        if replays and self._stop_reason is None:
+            self._say(f"{len(nodes)} nodes ready; starting {len(replays)} replay(s): "
+                      + ", ".join(m.spec.name for m in replays))
+            for m in replays:
+                self._spawn(m)
+            self._wait_ready(replays)
         if self._stop_reason is None:
             self._say(f"{len(self.managed)} processes ready: " + ", ".join(m.spec.name for m in self.managed))
             if on_ready is not None:

@@ -54,4 +54,6 @@ def test_launch_file_with_a_replay_entry(tmp_path, procs, broker):
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
     assert "replay exited (code 0)" in out
+    # the replay starts only once the nodes are subscribed (stream topics are not cached)
+    assert out.index("2 nodes ready; starting 1 replay(s): replay") < out.index("replay exited")
     assert "agent a0: complete" in out

@@ -58,6 +58,9 @@ class GaitParams:
     toe_off_fraction: float = 0.70           # ... at K3
     back_offset_max_leg: float = 0.36        # pelvis at most this many leg lengths ahead of a flat back foot
     knee_heel_strike_rad: float = math.radians(3.0)    # front knee at K2 (reconstruction §9: 0-5)
+    knee_step_down_rad: float = math.radians(20.0)     # front knee at K2 after a long swing descent
+    bent_landing_from_m: float = 0.10        # swing curve drop (top - landing) where that starts
+    bent_landing_span_m: float = 0.30        # ... and the extra drop over which it is fully bent
     knee_loading_rad: float = math.radians(17.0)       # front knee at K3 (loading response 15-20)
     knee_midstance_rad: float = math.radians(8.0)      # stance knee at K1
     knee_standing_rad: float = math.radians(4.0)

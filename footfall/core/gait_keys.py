@@ -348,7 +348,14 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         length = b_land[0] - a_st[0]
         # K2: heel strike (reconstruction §4), limited so the flat back ankle stays within its range.
         k2 = np.array([a_st[0] + min(params.heel_strike_fraction * length, params.back_offset_max_leg * body.leg_m), 0.0])
-        k2[1] = min(_height_for(b_land, k2[0], d_hs), _height_for(a_st, k2[0], d_hs))
+        # After a long descent of the swing curve (onto a lower step, or over an obstacle) the
+        # front knee lands a little bent, as in stair descent: it then does not have to
+        # straighten fully at the end of a fast descent (joint speed, SPEC §3).
+        drop = float(max(ctrl[1, 1], ctrl[2, 1]) - ctrl[3, 1])
+        down = min(1.0, max(0.0, (drop - params.bent_landing_from_m) / params.bent_landing_span_m))
+        d_hs_i = d_hs if down == 0.0 else reach_m(params.knee_heel_strike_rad
+                                                  + down * (params.knee_step_down_rad - params.knee_heel_strike_rad), body)
+        k2[1] = min(_height_for(b_land, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
         # K1: mid-swing, the pelvis between K3 and K2 in proportion to time.
         tau_k1 = t3 / (t3 + t1)
         b_k1 = tau_k1 * tau_k1 * (3.0 - 2.0 * tau_k1)

@@ -101,10 +101,16 @@ class _Space:
         p = (self.lift, self.stance, *q)
         return [(p[k], p[k + 1], p[k + 2]) for k in range(len(q))]
 
-    def score(self, configs: list[Config]) -> list[float | None]:
-        """Efficiency sum(s)/sum(E) of each configuration, None when a step is illegal."""
+    def score(self, configs: list[Config], *, ahead: list[Config] = ()) -> list[float | None]:
+        """Efficiency sum(s)/sum(E) of each configuration, None when a step is illegal.
+
+        ``ahead``: configurations the search will probably score next; if ``configs`` need a
+        model call, their missing steps go into the same call (one call's fixed cost, and
+        the swing adjustment's iterations run side by side instead of one call after another).
+        """
         all_triples = [t for q in configs for t in self.triples(q)]
-        looked = self.table.lookup(all_triples)
+        extra = [t for q in ahead for t in self.triples(q)] if ahead else ()
+        looked = self.table.lookup(all_triples, prefetch=extra)
         out: list[float | None] = []
         k = 0
         for q in configs:
@@ -196,11 +202,43 @@ def _prefetch(space: _Space, rings: int) -> None:
     ring = [q0]
     for _ in range(rings):
         ring = [nq for q in ring for nq in space.neighbours(q) if nq not in seen and not seen.add(nq)]
+    # the previous call's plan, one step on: the local search usually ends near it, so its
+    # neighbourhood (two moves) goes into the same call
+    shifted = _shifted_hint(space)
+    if shifted is not None and shifted not in seen:
+        seen.add(shifted)
+        ring = [shifted]
+        for _ in range(rings + 1):
+            ring = [nq for q in ring for nq in space.neighbours(q) if nq not in seen and not seen.add(nq)]
     space.score(list(seen))
 
 
+def _shifted_hint(space: _Space) -> Config | None:
+    """The previous call's configuration without its committed first step, extended by s_init."""
+    hint = space.table.bfp_hint
+    if hint is None:
+        return None
+    stance, landings = hint
+    if len(landings) < 2 or landings[0] != space.stance or stance != space.lift:
+        return None
+    return space.extend(list(landings[1:]), [space.table.initial_um] * space.n)
+
+
+def _ring(space: _Space, configs: list[Config], seen: set[Config]) -> list[Config]:
+    """The neighbours of ``configs`` not in ``seen`` (which is not changed)."""
+    out: list[Config] = []
+    fresh: set[Config] = set()
+    for q in configs:
+        for nq in space.neighbours(q):
+            if nq not in seen and nq not in fresh:
+                fresh.add(nq)
+                out.append(nq)
+    return out
+
+
 def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
-        init_budget: int = 64, max_expansions: int = 20_000, prefetch_rings: int = 1) -> BfpResult:
+        init_budget: int = 64, max_expansions: int = 20_000, prefetch_rings: int = 1,
+        look_ahead: bool = True) -> BfpResult:
     """FIND_INIT then Fig. 4's best-first search to a local optimum of efficiency."""
     space = _Space(table, lift_um, stance_um, horizon)
     if prefetch_rings:
@@ -219,8 +257,11 @@ def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
         eff = -neg_eff
         expanded += 1
         nbrs = space.neighbours(q)
+        # the next expansion is one of these neighbours: their neighbours ride along in the
+        # same model call, if there is one (the scores, and so the search, do not change)
+        ahead = [] if not look_ahead else _ring(space, nbrs, {q, *nbrs})
         improved = False
-        for nq, neff in zip(nbrs, space.score(nbrs)):
+        for nq, neff in zip(nbrs, space.score(nbrs, ahead=ahead)):
             if neff is None or neff <= eff:
                 continue
             improved = True
@@ -235,5 +276,6 @@ def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
             if eff >= best_eff:
                 best_q, best_eff = q, eff
             break
+    table.bfp_hint = (stance_um, best_q)
     return BfpResult(landings_um=best_q, efficiency_m_kg_per_j=best_eff, init_visited=visited_init,
                      bfp_expanded=expanded, fallback=graph is not None, graph=graph)

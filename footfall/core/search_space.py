@@ -112,6 +112,8 @@ class StepTable:
         self._triples: dict[tuple[int, int, int], tuple[bool, float, int]] = {}
         self.triples_evaluated = 0
         self.model_calls = 0
+        # (stance, landings) of the last bfp call: a hint for the next call's prefetch only
+        self.bfp_hint: tuple[int, tuple[int, ...]] | None = None
 
     # -- options -------------------------------------------------------------------------
     def _run_of(self, s_um: np.ndarray) -> np.ndarray:
@@ -180,6 +182,8 @@ class StepTable:
     def evaluate_options(self, work: list[tuple[Entry, np.ndarray]]) -> None:
         """Evaluate the given option indices of each entry (those not known yet) in one model call."""
         work = [(e, i[~e.known[i]]) for e, i in work]
+        if self._triples:
+            work = [(e, self._from_triples(e, i)) for e, i in work]
         work = [(e, i) for e, i in work if len(i)]
         if not work:
             return
@@ -196,10 +200,31 @@ class StepTable:
             e.complete = bool(e.known.all())
             start += k
 
-    def lookup(self, triples: list[tuple[int, int, int]]) -> list[tuple[bool, float, int]]:
-        """(legal, energy, reason) of each (a, b, c) triple; unknown ones in one model call."""
+    def _from_triples(self, e: Entry, idx: np.ndarray) -> np.ndarray:
+        """Fill options ``idx`` of ``e`` from the triple cache; the indices still unknown."""
+        cache, a, b = self._triples, e.a_um, e.b_um
+        rest = []
+        for i, c in zip(idx.tolist(), e.landing_um[idx].tolist()):
+            hit = cache.get((a, b, c))
+            if hit is None:
+                rest.append(i)
+            else:
+                e.legal[i], e.energy[i], e.reason[i] = hit
+                e.known[i] = True
+        e.complete = bool(e.known.all())
+        return np.array(rest, dtype=np.int64)
+
+    def lookup(self, triples: list[tuple[int, int, int]], *,
+               prefetch: object = ()) -> list[tuple[bool, float, int]]:
+        """(legal, energy, reason) of each (a, b, c) triple; unknown ones in one model call.
+
+        ``prefetch``: more triples to evaluate in that call, if one is needed at all.
+        """
         cache = self._triples
         missing = [t for t in dict.fromkeys(triples) if t not in cache]
+        if missing and prefetch:
+            missing += [t for t in dict.fromkeys(prefetch) if t not in cache]
+            missing = list(dict.fromkeys(missing))
         if missing:
             fill = []
             for t in missing:

@@ -126,29 +126,38 @@ def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.nda
     m_cell = np.minimum(margin[a], margin[b])                              # (T + 1,)
     d_cell = np.maximum(side[a], side[b])
     sole_low = np.minimum(hz, tz)
-    foot = (np.minimum(sole_low[:, a], sole_low[:, b])
-            - ground.max_over(np.minimum(hs[:, a], hs[:, b]) - d_cell, np.maximum(ts[:, a], ts[:, b]) + d_cell)
-            - m_cell)                                                      # (n, T + 1)
     here = slice(1, -1)
     ks, kz, an_s, an_z = p.knee_s[:, here], p.knee_z[:, here], p.ankle_s[:, here], p.ankle_z[:, here]
-    shank = (np.minimum(kz, an_z) - ground.max_over(np.minimum(ks, an_s) - side[here], np.maximum(ks, an_s) + side[here])
-             - margin[here])
+    # both bounds in one range-maximum lookup (elementwise: the same numbers as two lookups)
+    rows_n = len(hs)
+    lo = np.concatenate([(np.minimum(hs[:, a], hs[:, b]) - d_cell).ravel(),
+                         (np.minimum(ks, an_s) - side[here]).ravel()])
+    hi = np.concatenate([(np.maximum(ts[:, a], ts[:, b]) + d_cell).ravel(),
+                         (np.maximum(ks, an_s) + side[here]).ravel()])
+    top = ground.max_over(lo, hi)
+    split = rows_n * (n_t + 1)
+    foot = (np.minimum(sole_low[:, a], sole_low[:, b]) - top[:split].reshape(rows_n, n_t + 1)
+            - m_cell)                                                      # (n, T + 1)
+    shank = np.minimum(kz, an_z) - top[split:].reshape(rows_n, n_t) - margin[here]
     rows, cells = np.nonzero(foot < 0)
-    if rows.size:
+    s_rows, s_cols = np.nonzero(shank < 0)
+    if rows.size or s_rows.size:
+        # the exact tests of the foot cells (sole + both paths) and of the shanks in one call
         j, k = cells, cells + 1
         m_path, d_path = np.minimum(margin[j], margin[k]), np.minimum(side[j], side[k])
-        a_s = np.concatenate([hs[rows, k], hs[rows, j], ts[rows, j]])
-        a_z = np.concatenate([hz[rows, k], hz[rows, j], tz[rows, j]])
-        b_s = np.concatenate([ts[rows, k], hs[rows, k], ts[rows, k]])
-        b_z = np.concatenate([tz[rows, k], hz[rows, k], tz[rows, k]])
-        m = np.concatenate([margin[k], m_path, m_path])
-        d = np.concatenate([side[k], d_path, d_path])
+        c1 = s_cols + 1
+        a_s = np.concatenate([hs[rows, k], hs[rows, j], ts[rows, j], ks[s_rows, s_cols]])
+        a_z = np.concatenate([hz[rows, k], hz[rows, j], tz[rows, j], kz[s_rows, s_cols]])
+        b_s = np.concatenate([ts[rows, k], hs[rows, k], ts[rows, k], an_s[s_rows, s_cols]])
+        b_z = np.concatenate([tz[rows, k], hz[rows, k], tz[rows, k], an_z[s_rows, s_cols]])
+        m = np.concatenate([margin[k], m_path, m_path, margin[c1]])
+        d = np.concatenate([side[k], d_path, d_path, side[c1]])
         exact = ground.clearance_split(a_s, a_z, b_s, b_z, d) - m
-        foot[rows, cells] = exact.reshape(3, rows.size).min(axis=0)
-    rows, cols = np.nonzero(shank < 0)
-    if rows.size:
-        shank[rows, cols] = ground.clearance_split(ks[rows, cols], kz[rows, cols], an_s[rows, cols], an_z[rows, cols],
-                                                   side[cols + 1]) - margin[cols + 1]
+        f = 3 * rows.size
+        if rows.size:
+            foot[rows, cells] = exact[:f].reshape(3, rows.size).min(axis=0)
+        if s_rows.size:
+            shank[s_rows, s_cols] = exact[f:]
     slack = np.minimum(shank, foot[:, :n_t])
     slack[:, -1] = np.minimum(slack[:, -1], foot[:, -1])
     return slack
@@ -183,6 +192,20 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
                                    np.maximum(p0_sz[:, 0], p3_sz[:, 0]) + body.toe_m)
         cs[box, 1] = p0_sz[box, 0]
         cs[box, 2] = p3_sz[box, 0]
+    # Small batches run the midpoint retry of the box-start rows beside the first attempt
+    # (rows n.. are those copies): a failing box start costs ~10 adjustments, and with few rows
+    # each adjustment is numpy call overhead, so running the two starts side by side halves
+    # the sequential adjustments.  Large batches keep the retry for the rows that need it.
+    # Rows do not interact, so both ways give the same results bit for bit.
+    box_rows = np.flatnonzero(box)
+    side_by_side = 0 < box_rows.size <= _SIDE_BY_SIDE_ROWS
+    if side_by_side:
+        origin = np.concatenate([np.arange(n), box_rows])
+        cs = np.concatenate([cs, cp[box_rows, :, 0]])
+        cz = np.concatenate([cz, cp[box_rows, :, 1]])
+        p0_sz, p3_sz = p0_sz[origin], p3_sz[origin]
+        pitch_rad, hip_knots_sz, k1_s_m = pitch_rad[origin], hip_knots_sz[origin], k1_s_m[origin]
+        n_first, n = n, len(origin)
     mid_s = 0.5 * (p0_sz[:, 0] + p3_sz[:, 0])
     mid_z = 0.5 * (p0_sz[:, 1] + p3_sz[:, 1])
     s_lo = np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - params.region_s_m
@@ -196,6 +219,8 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
     sample = np.arange(n_t)[None, :]
     sin_tilt, cos_tilt = math.sin(params.max_tilt_rad), math.cos(params.max_tilt_rad)
     max_move = max(params.max_move_m, params.move_m)
+    weights = np.stack([w_first, w_second])                               # (2, T)
+    half_index = np.arange(2)[:, None]
 
     def run(active: np.ndarray) -> None:
         """The adjustment loop over rows ``active``, updating the arrays above in place."""
@@ -221,25 +246,27 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
             a_s, a_z = p.ankle_s[keep, 1:-1], p.ankle_z[keep, 1:-1]
             # split at the summit; each colliding half heads from M toward its intersections (§5.2)
             left = sample <= np.argmax(a_z, axis=1)[:, None]
-            moves = []
-            for half, weight in ((bad & left, w_first), (bad & ~left, w_second)):
-                hits = half.sum(axis=1)
-                inv = 1.0 / np.maximum(hits, 1)
-                ds = (a_s * half).sum(axis=1) * inv - mid_s[active]
-                dz = (a_z * half).sum(axis=1) * inv - mid_z[active]
-                # lean at most max_tilt from straight up, keeping the side: an intersection below M
-                # (a toe by a riser face just after lift-off) must still lift the curve (§5.2)
-                norm = np.maximum(np.hypot(ds, dz), 1e-12)
-                steep = dz / norm >= cos_tilt
-                unit_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt))
-                unit_z = np.where(steep, dz / norm, cos_tilt)
-                # "for some distance": enough to lift the worst sample by its deficit through this
-                # control point's Bernstein weight there, within [move_m, max_move_m]
-                worst = np.argmin(np.where(half, slack, np.inf), axis=1)
-                deficit = -slack[np.arange(active.size), worst]
-                distance = _clip(deficit / np.maximum(weight[worst] * unit_z, 0.05), params.move_m, max_move)
-                moves.append((hits > 0, distance * unit_s, distance * unit_z))
-            (hit_l, sl, zl), (hit_r, sr, zr) = moves
+            # both halves at once, stacked on a leading axis of 2 (first, second)
+            halves = np.stack([bad & left, bad & ~left])                    # (2, m, T)
+            hits = halves.sum(axis=2)
+            inv = 1.0 / np.maximum(hits, 1)
+            ds = (a_s * halves).sum(axis=2) * inv - mid_s[active]
+            dz = (a_z * halves).sum(axis=2) * inv - mid_z[active]
+            # lean at most max_tilt from straight up, keeping the side: an intersection below M
+            # (a toe by a riser face just after lift-off) must still lift the curve (§5.2)
+            norm = np.maximum(np.hypot(ds, dz), 1e-12)
+            steep = dz / norm >= cos_tilt
+            unit_s = np.where(steep, ds / norm, np.where(ds < 0, -sin_tilt, sin_tilt))
+            unit_z = np.where(steep, dz / norm, cos_tilt)
+            # "for some distance": enough to lift the worst sample by its deficit through this
+            # control point's Bernstein weight there, within [move_m, max_move_m]
+            worst = np.argmin(np.where(halves, slack, np.inf), axis=2)      # (2, m)
+            deficit = -slack[np.arange(active.size), worst]
+            distance = _clip(deficit / np.maximum(weights[half_index, worst] * unit_z, 0.05),
+                             params.move_m, max_move)
+            hit = hits > 0
+            move_s, move_z = distance * unit_s, distance * unit_z
+            (hit_l, hit_r), (sl, sr), (zl, zr) = hit, move_s, move_z
             # a half that does not collide rises with the other (§5.2)
             cs[active, 1] += np.where(hit_l, sl, 0.0)
             cz[active, 1] += np.where(hit_l, zl, zr)
@@ -252,7 +279,18 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
             active = active[inside]
 
     run(np.arange(n))
-    retry = np.nonzero(box & ~free)[0]
+    if side_by_side:
+        n = n_first
+        retry = box_rows[~free[box_rows]]
+        copy = n + np.searchsorted(box_rows, retry)
+        iterations[retry] += iterations[copy]
+        for arr in (cs, cz, free, hip_rad, knee_rad, reachable):
+            arr[retry] = arr[copy]
+        cs, cz, free, iterations = cs[:n], cz[:n], free[:n], iterations[:n]
+        hip_rad, knee_rad, reachable = hip_rad[:n], knee_rad[:n], reachable[:n]
+        retry = retry[:0]
+    else:
+        retry = np.nonzero(box & ~free)[0]
     if retry.size:
         spent = iterations[retry]                                        # moves made from the first start
         cs[retry], cz[retry] = cp[retry, :, 0], cp[retry, :, 1]
@@ -280,6 +318,8 @@ def _schedule(params: SwingParams):
         a.setflags(write=False)
     return out
 
+
+_SIDE_BY_SIDE_ROWS = 64   # box-start rows up to which the midpoint retry runs beside the first try
 
 _TOUCH_M = 1e-6   # slack for a planted sole lying on the ground (support reads it 1 um in from a riser)
 

@@ -54,7 +54,7 @@ def _poses(cs: np.ndarray, cz: np.ndarray, basis: np.ndarray, t: np.ndarray, pit
     n = len(cs)
     both = np.einsum("nk,tk->nt", np.concatenate([cs, cz]), basis)
     p.ankle_s, p.ankle_z = both[:n], both[n:]
-    tan_p = np.tan(pitch_rad[:, :1] + t[None, :] * (pitch_rad[:, 1:] - pitch_rad[:, :1]))
+    tan_p = _tan_pitch(pitch_rad, t)
     sole_z = p.ankle_z - body.ankle_height_m
     p.heel_s = p.ankle_s - body.heel_m
     p.toe_s = p.ankle_s + body.toe_m
@@ -76,6 +76,20 @@ def _poses(cs: np.ndarray, cz: np.ndarray, basis: np.ndarray, t: np.ndarray, pit
     return p
 
 
+def _tan_pitch(pitch_rad: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """tan of the foot pitch, linear in t from lift-off to landing: (n, T).
+
+    Rows with equal end pitches (level ground, one slope) take one tan per row: p0 + t * 0 is
+    p0 exactly, so the result is bit-identical to the full (n, T) evaluation.
+    """
+    p0, p1 = pitch_rad[:, 0], pitch_rad[:, 1]
+    same = p0 == p1
+    if same.all():
+        return np.broadcast_to(np.tan(p0)[:, None], (len(p0), len(t)))
+    out = np.tan(p0[:, None] + t[None, :] * (p1 - p0)[:, None])
+    return out
+
+
 def _hip_path(ankle_s: np.ndarray, ankle_z: np.ndarray, hip_knots_sz: np.ndarray, k1_s_m: np.ndarray):
     """Hip (s, z), each (n, T), on the polyline K0 -> K1 -> K2 driven by the ankle's arc-length progress.
 
@@ -93,11 +107,14 @@ def _hip_path(ankle_s: np.ndarray, ankle_z: np.ndarray, hip_knots_sz: np.ndarray
     # the share of each path segment behind the stance ankle (a vertical one: all or nothing)
     behind = _clip((k1_s_m[:, None] - lo) / np.maximum(hi - lo, 1e-12), 0.0, 1.0)
     p1 = (seg * behind).sum(axis=1, keepdims=True) / total
-    w1 = _clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0)[..., None]
-    w2 = _clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0)[..., None]
-    k0, k1, k2 = hip_knots_sz[:, None, 0], hip_knots_sz[:, None, 1], hip_knots_sz[:, None, 2]
-    hip = k0 + w1 * (k1 - k0) + w2 * (k2 - k1)
-    hip_s, hip_z = hip[..., 0], hip[..., 1]
+    w1 = _clip(progress / np.maximum(p1, 1e-9), 0.0, 1.0)
+    w2 = _clip((progress - p1) / np.maximum(1.0 - p1, 1e-9), 0.0, 1.0)
+    # per coordinate: the same arithmetic as on (n, T, 2) points, without the 3-D temporaries
+    k = hip_knots_sz
+    d01_s, d01_z = (k[:, 1, 0] - k[:, 0, 0])[:, None], (k[:, 1, 1] - k[:, 0, 1])[:, None]
+    d12_s, d12_z = (k[:, 2, 0] - k[:, 1, 0])[:, None], (k[:, 2, 1] - k[:, 1, 1])[:, None]
+    hip_s = k[:, 0, 0][:, None] + w1 * d01_s + w2 * d12_s
+    hip_z = k[:, 0, 1][:, None] + w1 * d01_z + w2 * d12_z
     return hip_s, hip_z
 
 

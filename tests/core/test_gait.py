@@ -14,7 +14,12 @@ from footfall.core.turning import placement_yaws_rad, yaw_steps_rad, wrap_rad
 from footfall.core.path import Path2D
 from test_gait_support import BODY, GEOMETRIC, flat_plan, kinds, scenario, scenario_names
 
-STRICT = ("flat", "curved_180")     # every invariant, joint speeds included
+# Scenarios still short of an invariant (docs/gait.md, "What is not there yet"): the kind and the
+# worst value allowed.  Every other scenario must keep every invariant, joint speeds included.
+KNOWN_SHORT = {"demo_course": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s),
+               "fig10a": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s),
+               "fig10b": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s),
+               "downhill": ("joint_limit", math.radians(6.5))}
 
 
 @pytest.mark.parametrize("name", scenario_names())
@@ -25,8 +30,18 @@ def test_every_scenario_keeps_the_geometric_invariants(name):
     assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
 
 
-@pytest.mark.parametrize("name", STRICT)
-def test_level_walks_keep_every_invariant(name):
+@pytest.mark.parametrize("name", scenario_names())
+def test_every_scenario_keeps_every_invariant(name):
+    spec, plan, frames = scenario(name)
+    found = check_motion(frames, spec.profile, spec.path, BODY)
+    kind, worst = KNOWN_SHORT.get(name, (None, 0.0))
+    # A scenario named above may fall short of that one invariant by at most its bound, never more.
+    assert [str(v) for v in found if v.kind != kind or v.worst > worst] == []
+    assert sum(v.count for v in found) <= 16, [str(v) for v in found]
+
+
+@pytest.mark.parametrize("name", ["flat", "curved_180", "downstairs", "upstairs", "uphill"])
+def test_these_scenarios_keep_every_invariant_exactly(name):
     spec, plan, frames = scenario(name)
     assert check_motion(frames, spec.profile, spec.path, BODY) == []
 

@@ -50,8 +50,10 @@ class BfpResult:
 class _Space:
     """Neighbour moves and evaluation of configurations from one (lift-off, stance)."""
 
-    def __init__(self, table: StepTable, lift_um: int, stance_um: int, horizon: int) -> None:
+    def __init__(self, table: StepTable, lift_um: int, stance_um: int, horizon: int,
+                 initial_um: int | None = None) -> None:
         self.table, self.lift, self.stance, self.n = table, lift_um, stance_um, horizon
+        self.initial_um = table.initial_um if initial_um is None else initial_um
 
     def snap(self, b_um: int, length_um: int) -> int | None:
         opts = self.table.option_list(b_um)
@@ -80,7 +82,7 @@ class _Space:
         return tuple(landings)
 
     def initial(self) -> Config | None:
-        return self.extend([], [self.table.initial_um] * self.n)
+        return self.extend([], [self.initial_um] * self.n)
 
     def neighbours(self, q: Config) -> list[Config]:
         out = []
@@ -91,7 +93,7 @@ class _Space:
             old_lengths = [q[k] - pos[k] for k in range(i + 1, len(q))]
             for j2 in (j - 1, j + 1):
                 if 0 <= j2 < len(opts):
-                    tail = old_lengths + [self.table.initial_um] * self.n
+                    tail = old_lengths + [self.initial_um] * self.n
                     nq = self.extend([*q[:i], opts[j2]], tail)
                     if nq is not None:
                         out.append(nq)
@@ -123,8 +125,11 @@ class _Space:
         return out
 
 
-def find_init(space: _Space, *, budget: int, dfs_budget: int = 24) -> tuple[Config | None, float, int, Graph | None]:
+def find_init(space: _Space, *, budget: int, dfs_budget: int = 24,
+              fallback: bool = True) -> tuple[Config | None, float, int, Graph | None]:
     """Fig. 3: breadth-first from q_init to the first legal configuration.
+
+    ``fallback = False``: give up after the rings (an extra start of the multi-start search).
 
     The queue is taken one ring (grid distance from q_init) at a time, each ring's legality in
     one model call; the first legal configuration in queue order is the one Fig. 3 returns.
@@ -149,6 +154,8 @@ def find_init(space: _Space, *, budget: int, dfs_budget: int = 24) -> tuple[Conf
                     visited.add(nq)
                     nxt.append(nq)
         ring = nxt
+    if not fallback:
+        return None, 0.0, popped, None
     q = _depth_first(space, budget=dfs_budget)
     if q is not None:
         return q, space.score([q])[0], popped, None
@@ -188,34 +195,39 @@ def _depth_first(space: _Space, *, budget: int) -> Config | None:
     return extend(())
 
 
-def _prefetch(space: _Space, rings: int) -> None:
-    """Evaluate every configuration within ``rings`` moves of q_init in one model call.
+def _prefetch(spaces: list[_Space], rings: int) -> None:
+    """Evaluate every configuration within ``rings`` moves of each start's q_init in one model call.
 
     The best-first search usually ends within a few moves of q_init, and in a walk most of these
     steps are cached from the previous call, so one batched call replaces several small ones
-    (each model call has a fixed cost of about a millisecond).
+    (each model call has a fixed cost of about half a millisecond).  The previous call's plan,
+    one step on, and its neighbourhood (one move more) go into the same call: the local search
+    from q_init usually ends near it.
     """
-    q0 = space.initial()
-    if q0 is None:
-        return
-    seen = {q0}
-    ring = [q0]
-    for _ in range(rings):
-        ring = [nq for q in ring for nq in space.neighbours(q) if nq not in seen and not seen.add(nq)]
-    # the previous call's plan, one step on: the local search usually ends near it, so its
-    # neighbourhood (two moves) goes into the same call
+    space = spaces[0]
+    seen: set[Config] = set()
+    for sp in spaces:
+        q0 = sp.initial()
+        if q0 is None or q0 in seen:
+            continue
+        seen.add(q0)
+        ring = [q0]
+        for _ in range(rings):
+            ring = [nq for q in ring for nq in sp.neighbours(q) if nq not in seen and not seen.add(nq)]
     shifted = _shifted_hint(space)
     if shifted is not None and shifted not in seen:
         seen.add(shifted)
         ring = [shifted]
         for _ in range(rings + 1):
             ring = [nq for q in ring for nq in space.neighbours(q) if nq not in seen and not seen.add(nq)]
-    space.score(list(seen))
+    if seen:
+        space.score(list(seen))
 
 
-def _shifted_hint(space: _Space) -> Config | None:
-    """The previous call's configuration without its committed first step, extended by s_init."""
-    hint = space.table.bfp_hint
+def _shifted_hint(space: _Space, start: int = 0) -> Config | None:
+    """A start's previous configuration (0: the returned one) without its committed first step,
+    extended by s_init; None when the walk did not commit its first step."""
+    hint = space.table.bfp_hints.get(start)
     if hint is None:
         return None
     stance, landings = hint
@@ -238,15 +250,52 @@ def _ring(space: _Space, configs: list[Config], seen: set[Config]) -> list[Confi
 
 def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
         init_budget: int = 64, max_expansions: int = 20_000, prefetch_rings: int = 1,
-        look_ahead: bool = True) -> BfpResult:
-    """FIND_INIT then Fig. 4's best-first search to a local optimum of efficiency."""
-    space = _Space(table, lift_um, stance_um, horizon)
+        look_ahead: bool = True, extra_starts_um: tuple[int, ...] | None = None) -> BfpResult:
+    """FIND_INIT then Fig. 4's best-first search to a local optimum of efficiency.
+
+    ``extra_starts_um`` (default ``table.bfp_extra_starts_um``): more initial step lengths; the
+    same local search runs from each q_init = (s, ..., s) (FIND_INIT's rings only: the paper's
+    start keeps the fallbacks), and the best local optimum of all the starts is returned.  An
+    empty tuple is the paper's single-start search.
+    """
+    extra = table.bfp_extra_starts_um if extra_starts_um is None else tuple(extra_starts_um)
+    spaces = [_Space(table, lift_um, stance_um, horizon)]
+    spaces += [_Space(table, lift_um, stance_um, horizon, int(s)) for s in extra if int(s) != table.initial_um]
     if prefetch_rings:
-        _prefetch(space, prefetch_rings)
-    q0, eff0, visited_init, graph = find_init(space, budget=init_budget)
-    if q0 is None:
+        _prefetch(spaces, prefetch_rings)
+    best_q, best_eff, visited_init, expanded, graph = _local_search(
+        spaces[0], init_budget=init_budget, max_expansions=max_expansions, look_ahead=look_ahead)
+    for k, space in enumerate(spaces[1:] if best_q is not None else (), start=1):
+        # an extra start follows its own basin through the walk: from its previous local
+        # optimum, one step on, when that still applies (else from its q_init)
+        shifted = _shifted_hint(space, k)
+        eff = space.score([shifted])[0] if shifted is not None else None
+        q, eff, visited, more, _ = _local_search(space, init_budget=init_budget, max_expansions=max_expansions,
+                                                 look_ahead=look_ahead, fallback=False,
+                                                 start=None if eff is None else (shifted, eff))
+        visited_init, expanded = visited_init + visited, expanded + more
+        if q is not None:
+            table.bfp_hints[k] = (stance_um, q)
+            if eff > best_eff:
+                best_q, best_eff = q, eff
+    if best_q is None:
         return BfpResult(landings_um=None, efficiency_m_kg_per_j=0.0, init_visited=visited_init,
                          bfp_expanded=0, fallback=graph is not None, graph=graph)
+    table.bfp_hints[0] = (stance_um, best_q)
+    return BfpResult(landings_um=best_q, efficiency_m_kg_per_j=best_eff, init_visited=visited_init,
+                     bfp_expanded=expanded, fallback=graph is not None, graph=graph)
+
+
+def _local_search(space: _Space, *, init_budget: int, max_expansions: int, look_ahead: bool,
+                  fallback: bool = True, start: tuple[Config, float] | None = None):
+    """FIND_INIT + best-first from ``space``'s q_init, or from ``start`` (a legal configuration
+    and its efficiency): (q or None, efficiency, visited, expanded, graph)."""
+    if start is None:
+        q0, eff0, visited_init, graph = find_init(space, budget=init_budget, fallback=fallback)
+    else:
+        (q0, eff0), visited_init, graph = start, 1, None
+    if q0 is None:
+        return None, 0.0, visited_init, 0, graph
     counter = 0
     open_heap = [(-eff0, counter, q0)]
     visited = {q0}
@@ -276,6 +325,4 @@ def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
             if eff >= best_eff:
                 best_q, best_eff = q, eff
             break
-    table.bfp_hint = (stance_um, best_q)
-    return BfpResult(landings_um=best_q, efficiency_m_kg_per_j=best_eff, init_visited=visited_init,
-                     bfp_expanded=expanded, fallback=graph is not None, graph=graph)
+    return best_q, best_eff, visited_init, expanded, graph

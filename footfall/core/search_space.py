@@ -33,6 +33,9 @@ import numpy as np
 from footfall.core.plan import PlannerConfig
 
 UM_PER_M = 1_000_000
+# bfp also runs its local search from q_init = (0.75, ...): the paper's single start from 0.6 m
+# steps stops on the Fig. 11 box, walled in by straddling landings (docs/planning.md)
+BFP_EXTRA_STARTS_M: tuple[float, ...] = (0.75,)
 # Pair keys pack (stance, landing - stance) into one int64: the step must stay under 2^21 um.
 _PAIR_SHIFT = 21
 
@@ -79,7 +82,7 @@ class StepTable:
 
     def __init__(self, model: object, config: PlannerConfig, *, goal_s_m: float,
                  span_s_m: tuple[float, float], goal_window_m: float | None = None,
-                 lazy_exact: bool = False) -> None:
+                 lazy_exact: bool = False, bfp_extra_starts_m: tuple[float, ...] = BFP_EXTRA_STARTS_M) -> None:
         levels = config.step_levels_m()
         self.model = model
         self.config = config
@@ -93,7 +96,10 @@ class StepTable:
         if self.max_um >= 1 << _PAIR_SHIFT:
             raise ValueError("planner.max_step_m must be below 2 m")
         self.initial_um = int(to_um(config.initial_step_m))
+        # rounded up, so that a landing on the goal option is never short of the goal itself
         self.goal_um = int(to_um(goal_s_m))
+        if to_m(self.goal_um) < goal_s_m:
+            self.goal_um += 1
         spacing_m = (config.max_step_m - config.min_step_m) / (config.levels - 1)
         self.window_um = int(to_um(spacing_m if goal_window_m is None else goal_window_m))
         self.candidates_um = np.zeros(0, dtype=np.int64)
@@ -112,8 +118,11 @@ class StepTable:
         self._triples: dict[tuple[int, int, int], tuple[bool, float, int]] = {}
         self.triples_evaluated = 0
         self.model_calls = 0
-        # (stance, landings) of the last bfp call: a hint for the next call's prefetch only
-        self.bfp_hint: tuple[int, tuple[int, ...]] | None = None
+        # (stance, landings) per bfp start (0: the returned plan) of the last call: where the
+        # next call prefetches, and where an extra start resumes its local search
+        self.bfp_hints: dict[int, tuple[int, tuple[int, ...]]] = {}
+        # bfp's extra starts (beyond the paper; docs/planning.md "Fig. 11"): () = the paper's search
+        self.bfp_extra_starts_um = tuple(int(x) for x in to_um(list(bfp_extra_starts_m)))
 
     # -- options -------------------------------------------------------------------------
     def _run_of(self, s_um: np.ndarray) -> np.ndarray:

@@ -160,11 +160,28 @@ def test_bfp_returns_a_local_optimum_of_the_grid():
     assert checked > 30
 
 
+def test_the_second_start_never_loses_to_the_papers_search():
+    rng = np.random.default_rng(11)
+    better = 0
+    for _ in range(40):
+        _, _, table, n = _random_case(rng, kind="bfp")
+        single = bfp(table, 0, 0, n, extra_starts_um=())
+        multi = bfp(table, 0, 0, n)
+        assert (single.landings_um is None) == (multi.landings_um is None)
+        if single.landings_um is None:
+            continue
+        assert multi.efficiency_m_kg_per_j >= single.efficiency_m_kg_per_j
+        better += multi.efficiency_m_kg_per_j > single.efficiency_m_kg_per_j
+        best = enumerate_horizon(table, lift_off_um=0, stance_um=0, horizon=n)
+        assert multi.efficiency_m_kg_per_j <= best[0] + 1e-12
+    assert better > 0
+
+
 def test_find_init_returns_q_init_when_it_is_legal():
     oracle = RandomOracle(1, p_illegal=0.0)
     config = PlannerConfig(horizon=4, levels=13)
     table = StepTable(oracle, config, goal_s_m=50.0, span_s_m=(0.0, 60.0))
-    res = bfp(table, 0, 0, 4)
+    res = bfp(table, 0, 0, 4, extra_starts_um=())       # the paper's single start
     assert res.init_visited == 1 and not res.fallback
     # breadth-first then best-first: far fewer steps evaluated than the K^n grid
     assert oracle.triples < 13 ** 2

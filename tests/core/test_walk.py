@@ -115,14 +115,13 @@ def _box(spec) -> tuple[float, float]:
     return float(up[0]), float(down[0])
 
 
-# bfp is left out on purpose: from q_init = (0.6, ...) the box landing sits in a 13.5 cm window
-# of legal on-box positions walled by illegal straddling ones, so every +-1-level neighbour stays
-# on the box and Fig. 4's local search stops there (docs/planning.md, bench/planning.py).
-@pytest.mark.parametrize("horizon", [4, 0])
-def test_fig11_strides_over_the_box_and_beats_a_fixed_stride(horizon):
+# The default planner (bfp with its second start, q_init = 0.75 m steps), exact, and the whole walk.
+@pytest.mark.parametrize("kind, horizon", [("bfp", 4), ("exact", 4), ("exact", 0)])
+def test_fig11_strides_over_the_box_and_beats_a_fixed_stride(kind, horizon):
     spec = _spec("fig11_obstacle")
     box_lo, box_hi = _box(spec)
-    plan = plan_walk(spec.profile, BODY, PlannerConfig(kind="exact", horizon=horizon),
+    assert PlannerConfig().kind == "bfp"
+    plan = plan_walk(spec.profile, BODY, PlannerConfig(kind=kind, horizon=horizon),
                      start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m)
     assert plan.status == "complete", plan.reason
     for st in plan.steps:
@@ -138,6 +137,28 @@ def test_fig11_strides_over_the_box_and_beats_a_fixed_stride(horizon):
     assert any(on_box)
     fixed_eff = (spec.goal_s_m - spec.start_s_m) / float(batch.energy_j_per_kg.sum())
     assert plan.efficiency_m_kg_per_j > fixed_eff
+
+
+def test_fig11_the_papers_single_start_steps_onto_the_box():
+    # why bfp has a second start: from q_init = (0.6, ...) the box landing sits in a 13.5 cm
+    # window of legal on-box positions walled by illegal straddling ones, so every +-1-level
+    # neighbour stays on the box and Fig. 4's local search stops there (docs/planning.md)
+    spec = _spec("fig11_obstacle")
+    box_lo, box_hi = _box(spec)
+    config = PlannerConfig(kind="bfp")
+    model = StepModel(spec.profile, BODY)
+    walks = {}
+    for starts in ((), (0.75,)):
+        table = StepTable(model, config, goal_s_m=spec.goal_s_m, bfp_extra_starts_m=starts,
+                          span_s_m=(spec.start_s_m - 1.0, spec.goal_s_m + 1.0))
+        plan = plan_walk_with(model, config, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m, table=table)
+        assert plan.status == "complete", plan.reason
+        _check_walk(plan, spec.profile, BODY)
+        walks[starts] = plan
+    on_box = [st.s_m for st in walks[()].steps if st.s_m - BODY.heel_m >= box_lo - 1e-9
+              and st.s_m + BODY.toe_m <= box_hi + 1e-9]
+    assert on_box
+    assert walks[(0.75,)].efficiency_m_kg_per_j > walks[()].efficiency_m_kg_per_j
 
 
 @pytest.mark.parametrize("name", ["fig11_obstacle", "downhill", "upstairs"])

@@ -12,8 +12,10 @@ of the same topic see the replay too; receivers keep a replay only when they hol
 (footfall.bus.client.ReplayFilter).
 
 The broker does not validate payloads (receivers do) and forwards malformed frames too (it counts
-them; receivers ignore them); it only peeks at headers of latched topics to learn the agent.  Counters go out on ``broker/stats`` every ``stats_period_s`` and at once to a
-new subscriber of that topic.
+them; receivers ignore them); it only peeks at headers of latched topics to learn the agent.
+Counters go out on ``broker/stats`` every ``stats_period_s`` and at once to a new subscriber of
+that topic.  The capture copy is bounded (``capture_hwm`` messages): when this side falls that far
+behind, the copy drops (forwarding never waits) and ``capture_dropped`` counts the frames lost.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from typing import Callable
 import numpy as np
 
 from footfall.bus.codec import encode, peek_header
-from footfall.bus.transport import REPLAY_SUFFIX, TERMINATOR, BrokerSockets, topic_frame
+from footfall.bus.transport import CAPTURE_HWM, REPLAY_SUFFIX, TERMINATOR, BrokerSockets, topic_frame
 from footfall.errors import MessageError
 from footfall.msg import BrokerStatsMsg, Header
 
@@ -62,8 +64,8 @@ class Broker:
     """
 
     def __init__(self, *, pub_bind: str, sub_bind: str, stats_period_s: float = 1.0,
-                 max_cache_entries: int = MAX_CACHE_ENTRIES) -> None:
-        self._sockets = BrokerSockets(pub_bind=pub_bind, sub_bind=sub_bind)
+                 max_cache_entries: int = MAX_CACHE_ENTRIES, capture_hwm: int = CAPTURE_HWM) -> None:
+        self._sockets = BrokerSockets(pub_bind=pub_bind, sub_bind=sub_bind, capture_hwm=capture_hwm)
         self.pub_addr = self._sockets.pub_addr
         self.sub_addr = self._sockets.sub_addr
         self.stats_period_s = stats_period_s
@@ -72,6 +74,7 @@ class Broker:
         self._cache_entries = 0
         self.malformed = 0
         self.cache_full = 0
+        self.capture_dropped = 0         # frames the capture queue dropped (lower bound)
         self._stats_seq = 0
         self._started = time.monotonic()
         self._stop = threading.Event()
@@ -117,6 +120,7 @@ class Broker:
                     self._drain()
                 now = time.monotonic()
                 if now >= next_stats:
+                    self._count_capture_drops()
                     self._update_rates(now - next_stats + self.stats_period_s)
                     self._send_stats()
                     next_stats += self.stats_period_s
@@ -130,19 +134,37 @@ class Broker:
 
     # ------------------------------------------------------------------ captured traffic
 
-    def _drain(self) -> None:
-        recv, handle, topics = self._sockets.recv_captured, self._handle, self._topics
-        for _ in range(_DRAIN):
-            parts = recv()
-            if parts is None:
-                return
+    def _drain(self) -> int:
+        """Handle what the capture holds (at most ``_DRAIN`` messages); returns how many."""
+        handle, get = self._handle, self._topics.get
+        batch = self._sockets.drain_captured(_DRAIN)
+        for parts in batch:
             if len(parts) == 2:                 # the common case inline: a known stream topic
-                t = topics.get(parts[0])
+                t = get(parts[0])
                 if t is not None and t.latched is False:
                     t.messages += 1
                     t.bytes += len(parts[1])
                     continue
             handle(parts)
+        return len(batch)
+
+    def _count_capture_drops(self) -> None:
+        """Frames the proxy forwarded that never reached this side (capture queue full).
+
+        Asked after the stats period: the proxy's count covers everything it forwarded before
+        answering; draining the capture afterwards reads all of that still queued (plus some
+        later frames), so ``forwarded - read`` is a lower bound, exact whenever traffic pauses."""
+        forwarded = self._sockets.proxy_frames()
+        if forwarded is None:
+            return
+        for _ in range(100):                    # bounded: a flood cannot keep us here
+            if self._drain() < _DRAIN:
+                break
+        lost = forwarded - self._sockets.captured_frames
+        if lost > self.capture_dropped:
+            log.warning("broker: the cache/counter copy lost %d frames (capture queue full); "
+                        "counters undercount", lost - self.capture_dropped)
+            self.capture_dropped = lost
 
     def _handle(self, parts: list[bytes]) -> None:
         """One captured message: traffic ``[topic, payload]`` or a subscription notice."""
@@ -234,6 +256,7 @@ class Broker:
             latched=np.array([1 if t.latched else 0 for t in ts], dtype="|u1"),
             cached=np.array([len(t.cache) for t in ts], dtype="<u4"),
             malformed=self.malformed, uptime_s=time.monotonic() - self._started,
+            capture_dropped=self.capture_dropped,
         )
 
     def _send_stats(self) -> None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 import threading
 import time
 from typing import NamedTuple
@@ -26,6 +27,7 @@ log = logging.getLogger(__name__)
 TERMINATOR = b"\x00"
 REPLAY_SUFFIX = b"\x00L"
 DEFAULT_HWM = 100_000
+CAPTURE_HWM = 20_000      # broker: captured messages queued for the cache/counters before drops
 DEFAULT_PUB_ADDR = "tcp://127.0.0.1:7600"   # publishers connect here (broker XSUB binds)
 DEFAULT_SUB_ADDR = "tcp://127.0.0.1:7601"   # subscribers connect here (broker XPUB binds)
 
@@ -198,7 +200,12 @@ def to_raw(frames: list[bytes]) -> RawMessage | None:
 class BrokerSockets:
     """The broker's sockets: XSUB (publishers connect) and XPUB (subscribers connect), bound,
     forwarded by ``zmq.proxy_steerable`` in a thread of its own (C speed, GIL released), with a
-    copy of everything it forwards in both directions on an unbounded inproc capture socket.
+    copy of everything it forwards in both directions on an inproc capture socket.
+
+    The capture is a PUB -> SUB pair bounded by ``capture_hwm`` messages: the proxy's capture
+    send is blocking, so a bounded PUSH would stall forwarding whenever the Python side falls
+    behind; a PUB drops instead (whole messages).  What was dropped is counted from the proxy's
+    own frame counters (``STATISTICS`` on the control socket) against the frames read here.
 
     The broker logic reads the capture (traffic ``[topic, payload]`` and single-frame
     subscription notices) in Python, off the forwarding path, and sends cache replays and its
@@ -209,8 +216,12 @@ class BrokerSockets:
     subscription ever has to travel upstream (no slow-joiner race at the publishers).
     """
 
-    def __init__(self, *, pub_bind: str, sub_bind: str, hwm: int = DEFAULT_HWM) -> None:
+    def __init__(self, *, pub_bind: str, sub_bind: str, hwm: int = DEFAULT_HWM,
+                 capture_hwm: int = CAPTURE_HWM) -> None:
+        if capture_hwm < 2:
+            raise ValueError(f"capture_hwm must be at least 2, got {capture_hwm}")
         self._owned: list[zmq.Socket] = []
+        self.captured_frames = 0      # frames read from the capture (all directions, all kinds)
         self._thread: threading.Thread | None = None
         xsub, xpub = self._make(zmq.XSUB, hwm), self._make(zmq.XPUB, hwm)
         xpub.setsockopt(zmq.XPUB_VERBOSE, 1)   # every subscription notice, not only the first
@@ -225,10 +236,12 @@ class BrokerSockets:
         name = f"inproc://footfall-broker-{os.getpid()}-{id(self):x}"
         xsub.bind(name + "-inject")
         xsub.send(b"\x01")
-        self._capture = self._make(zmq.PULL, 0)          # 0 = unbounded: the proxy never waits
-        self._capture.bind(name + "-capture")
-        capture_out = self._make(zmq.PUSH, 0)
-        capture_out.connect(name + "-capture")
+        # inproc queues hold up to SNDHWM + RCVHWM messages: half the bound on each side.
+        capture_out = self._make(zmq.PUB, capture_hwm // 2)
+        capture_out.bind(name + "-capture")
+        self._capture = self._make(zmq.SUB, capture_hwm - capture_hwm // 2)
+        self._capture.setsockopt(zmq.SUBSCRIBE, b"")
+        self._capture.connect(name + "-capture")
         self._control = self._make(zmq.PAIR, hwm)
         self._control.bind(name + "-control")
         control_in = self._make(zmq.PAIR, hwm)
@@ -261,7 +274,39 @@ class BrokerSockets:
 
     def recv_captured(self) -> list[bytes] | None:
         """One captured message (all its frames) without waiting, or None."""
-        return _recv_parts(self._capture)
+        parts = _recv_parts(self._capture)
+        if parts is not None:
+            self.captured_frames += len(parts)
+        return parts
+
+    def drain_captured(self, max_n: int) -> list[list[bytes]]:
+        """Up to ``max_n`` captured messages without waiting (one call for a whole burst)."""
+        out: list[list[bytes]] = []
+        recv, more, frames = self._capture.recv, self._capture.getsockopt, 0
+        try:
+            for _ in range(max_n):
+                parts = [recv(_NOBLOCK)]
+                while more(_RCVMORE):
+                    parts.append(recv(0))
+                frames += len(parts)
+                out.append(parts)
+        except zmq.Again:
+            pass
+        self.captured_frames += frames
+        return out
+
+    def proxy_frames(self, timeout_s: float = 0.5) -> int | None:
+        """Frames the proxy has forwarded in both directions so far (its ``STATISTICS``), or
+        None when it does not answer in time.  Everything forwarded before the answer has been
+        offered to the capture; frames not read from it by now were dropped or are still queued."""
+        self._control.send(b"STATISTICS")
+        if not self._control.poll(max(1, int(timeout_s * 1000)), zmq.POLLIN):
+            return None
+        parts = _recv_parts(self._control) or []
+        if len(parts) != 8 or any(len(p) != 8 for p in parts):
+            return None
+        counts = [int.from_bytes(p, sys.byteorder) for p in parts]
+        return counts[0] + counts[4]      # frontend and backend frames received
 
     def inject(self, frame: bytes, payload: bytes) -> None:
         """Publish through the broker itself (replays, stats)."""

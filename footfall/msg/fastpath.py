@@ -13,6 +13,7 @@ the authority, and tests compare the two on fuzzed input.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from typing import Any, Callable
 
 import numpy as np
@@ -24,6 +25,8 @@ from footfall.msg.spec import (
 _F8, _F4 = np.dtype("<f8"), np.dtype("<f4")
 _frombuffer = np.frombuffer
 _isfinite = np.isfinite
+_LITTLE = sys.byteorder == "little"   # memoryview casts are native-endian; the wire is little
+_PENDING = object()   # a fixed-shape float array whose view is cut after the finiteness check
 
 
 def fast_array(v: Any, dtypes: dict[str, np.dtype], want: tuple, min_rows: int):
@@ -98,12 +101,14 @@ def compile_decoder(cls: type) -> Callable[[Any, str, Any], Any]:
                           "reference": from_wire_reference}
     header_default = next((f.default for f in dataclasses.fields(cls) if f.name == "header"), None)
     ns["HD"] = header_default
+    ns["P"] = _PENDING
+    pending: list[tuple[int, str, int, tuple]] = []   # fixed float arrays: (field, buffer, n, shape)
     lines = ["def decode(obj, path, header):",
              "    if header is None:", "        header = HD",
              "    if type(obj) is not dict:",
              "        return reference(cls, obj, path, header)",
              "    g = obj.get",
-             "    f8 = []", "    f4 = []",
+             "    f8 = []", "    f4 = []", "    x8 = []", "    x4 = []",
              "    try:"]
     body_start = len(lines)
     args = ["header=header"] if has_header else []
@@ -118,21 +123,27 @@ def compile_decoder(cls: type) -> Callable[[Any, str, Any], Any]:
         if s.kind == "array":
             ns[f"T{i}"] = {d: np.dtype(d) for d in s.dtypes}
             ns[f"W{i}"] = tuple(s.shape)
-            if len(s.dtypes) == 1 and None not in s.shape and s.shape:
-                # Fixed shape, one dtype (JointFrame's arrays): inline, no call.
-                ns[f"DT{i}"] = np.dtype(s.dtypes[0])
-                nbytes = int(np.prod(s.shape)) * np.dtype(s.dtypes[0]).itemsize
+            fixed = len(s.dtypes) == 1 and None not in s.shape and s.shape
+            nbytes = int(np.prod(s.shape)) * np.dtype(s.dtypes[0]).itemsize if fixed else 0
+            if fixed and nbytes and s.dtypes[0] in ("<f8", "<f4"):
+                # Fixed shape, one float dtype (JointFrame's arrays): the well-formed data is only
+                # collected here; after the loop ONE frombuffer over all of them is checked for
+                # finiteness and sliced into read-only views (fewer NumPy calls per message).
                 ints = " and ".join(f"type(sh[{k}]) is int" for k in range(len(s.shape)))
-                lines += ["    a = None",
-                          f"    if type(v) is dict and v.get('dtype') == {s.dtypes[0]!r}:",
-                          "        sh = v.get('shape')", "        d = v.get('data')",
-                          f"        if sh == {list(s.shape)!r} and {ints} and type(d) is bytes "
-                          f"and len(d) == {nbytes}:",
-                          f"            a = frombuffer(d, dtype=DT{i})" +
-                          (f".reshape{tuple(s.shape)!r}" if len(s.shape) > 1 else "")]
-                ns["frombuffer"] = _frombuffer
-            else:
-                lines.append(f"    a = fast_array(v, T{i}, W{i}, {s.min_rows})")
+                buf = "x8" if s.dtypes[0] == "<f8" else "x4"
+                lines += [f"    if type(v) is dict and v.get('dtype') == {s.dtypes[0]!r} and "
+                          f"v.get('shape') == {list(s.shape)!r}:",
+                          "        sh = v['shape']", "        d = v.get('data')",
+                          f"        ok = {ints} and type(d) is bytes and len(d) == {nbytes}",
+                          "    else:", "        ok = False",
+                          "    if ok:", f"        {buf}.append(d)", "        v = P",
+                          "    elif v is M:", f"        {missing}",
+                          "    else:", f"        v = C{i}(v, {where})"]
+                pending.append((i, buf, int(np.prod(s.shape)), tuple(s.shape)))
+                lines.append(f"    a{i} = v")
+                args.append(f"{name}=a{i}")
+                continue
+            lines.append(f"    a = fast_array(v, T{i}, W{i}, {s.min_rows})")
             lines += ["    if a is None:",
                       f"        if v is M:", f"            {missing}",
                       f"        else:", f"            v = C{i}(v, {where})",
@@ -157,11 +168,34 @@ def compile_decoder(cls: type) -> Callable[[Any, str, Any], Any]:
     # non-finite element (finiteness is checked last): then the reference names the first error.
     lines[body_start:] = ["    " + line for line in lines[body_start:]]
     lines += ["    except InvalidMessage:",
-              "        if f8 or f4:",
+              "        if f8 or f4 or x8 or x4:",
               "            return reference(cls, obj, path, header)",
               "        raise"]
     lines += ["    if not (all_finite(f8, F8) and all_finite(f4, F4)):",
               "        return reference(cls, obj, path, header)"]
+    ns["frombuffer"], ns["isfinite"] = _frombuffer, _isfinite
+    for buf, dt in (("x8", "F8"), ("x4", "F4")):
+        rows = [p for p in pending if p[1] == buf]
+        if not rows:
+            continue
+        total = sum(n for _, _, n, _ in rows) * (8 if buf == "x8" else 4)
+        lines += [f"    if {buf}:",
+                  f"        B = {buf}[0] if len({buf}) == 1 else b''.join({buf})",
+                  f"        X = frombuffer(B, dtype={dt})"]
+        if buf == "x8" and _LITTLE and total <= 4096:
+            # A Python float sum is finite only if every term is (NaN and inf propagate), and it
+            # is 0.4 us cheaper than isfinite().all() on a few dozen values.  It may overflow on
+            # large finite values: then NumPy decides.  Never more permissive, only faster.
+            lines += ["        s = sum(memoryview(B).cast('d'))",
+                      "        if s - s != 0.0 and not isfinite(X).all():",
+                      "            return reference(cls, obj, path, header)"]
+        else:
+            lines += ["        if not isfinite(X).all():",
+                      "            return reference(cls, obj, path, header)"]
+        lines.append("        o = 0")
+        for i, _, n, shape in rows:
+            view = f"X[o:o + {n}]" + (f".reshape{shape!r}" if len(shape) > 1 else "")
+            lines += [f"        if a{i} is P:", f"            a{i} = {view}", f"            o += {n}"]
     if _plain_slots(cls):
         # Frozen slotted dataclasses set each field through object.__setattr__ in __init__;
         # the slot descriptors' own setters do the same for less (no __post_init__ exists).

@@ -107,5 +107,5 @@ def _sample(cls: type, h: Header) -> Any:
             header=h, topics=("gait/frames", "terrain/mesh"), types=("JointFrame", "TerrainMesh"),
             messages=np.array([1200, 1], dtype=np.uint64), bytes=np.array([792000, 4096], dtype=np.uint64),
             rate_hz=np.array([60.0, 0.0]), latched=np.array([0, 1], dtype=np.uint8),
-            cached=np.array([0, 1], dtype=np.uint32), malformed=0, uptime_s=20.0)
+            cached=np.array([0, 1], dtype=np.uint32), malformed=0, uptime_s=20.0, capture_dropped=3)
     raise KeyError(f"no sample for {cls.__name__}")

@@ -75,7 +75,7 @@ class BrokerStatsMsg:
     """The broker's counters (broker/stats, sent every second and at once to a new subscriber)."""
 
     WIRE_NAME: ClassVar[str] = "BrokerStats"
-    REVISION: ClassVar[int] = 1
+    REVISION: ClassVar[int] = 2
     header: Header = DEFAULT_HEADER
 
     topics: tuple[str, ...] = items("str", "every topic seen")
@@ -88,6 +88,8 @@ class BrokerStatsMsg:
     cached: np.ndarray = array("agents in the last-value cache", dtypes=("<u4",), shape=(None,))
     malformed: int = u64("frames not of the form [topic, payload]", default=0)
     uptime_s: float = f64(unit="s", ge=0.0, default=0.0)
+    capture_dropped: int = u64("frames forwarded but missed by the counters and cache (their copy "
+                               "queue was full; a lower bound)", default=0)
 
     def check(self) -> None:
         n = len(self.topics)

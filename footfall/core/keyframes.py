@@ -72,7 +72,8 @@ def stance_leg_angles(pelvis_sz: np.ndarray, a1: np.ndarray, *, body: Body):
 
 def rotation_amount_rad(angles_rad: np.ndarray) -> np.ndarray:
     """Total rotation along the last axis, ``sum |diff|`` (rad): the delta-theta of Eq. 3."""
-    return np.abs(np.diff(angles_rad, axis=-1)).sum(axis=-1)
+    a = np.asarray(angles_rad)
+    return np.abs(a[..., 1:] - a[..., :-1]).sum(axis=-1)       # np.diff without its Python overhead
 
 
 def _pair(s: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -222,22 +222,19 @@ class StepModel:
             raise ValueError(f"evaluate_many expects (n,) arrays, got shape {a_lift.shape}")
         n = a_lift.size
         body, sp = self.body, self.step
-        reason = np.zeros(n, dtype=np.int64)
-
-        def fail(mask: np.ndarray, code: int) -> None:
-            reason[(reason == LEGAL) & mask] = code
-
-        finite = np.isfinite(a_lift) & np.isfinite(a_stance) & np.isfinite(a_land)
-        fail(~finite, NOT_FINITE)
-        ok3, z3, pitch3 = self.support(np.stack([a_lift, a_stance, a_land]))
-        fail(~ok3[0], LIFT_OFF_UNSUPPORTED)
-        fail(~ok3[1], STANCE_UNSUPPORTED)
-        fail(~ok3[2], LANDING_UNSUPPORTED)
+        three = np.empty((3, n))
+        three[0], three[1], three[2] = a_lift, a_stance, a_land
+        ok3, z3, pitch3 = self.support(three)
         length = a_land - a_stance
-        fail(~((length >= sp.min_step_m) & (a_lift <= a_stance + 1e-9)), TOO_SHORT)
         rise = z3[2] - z3[1]
-        fail(rise >= min(sp.max_rise_m, self.energy.max_rise_m), RISE_TOO_HIGH)
-        fail(-rise > sp.max_drop_m, DROP_TOO_DEEP)
+        # the cheap tests, in code order: the first one that fails gives the reason
+        failed = np.empty((7, n), dtype=bool)
+        failed[0] = ~np.isfinite(three).all(axis=0)                       # NOT_FINITE
+        np.logical_not(ok3, out=failed[1:4])                              # LIFT_OFF/STANCE/LANDING_UNSUPPORTED
+        failed[4] = ~((length >= sp.min_step_m) & (a_lift <= a_stance + 1e-9))    # TOO_SHORT
+        failed[5] = rise >= min(sp.max_rise_m, self.energy.max_rise_m)        # RISE_TOO_HIGH
+        failed[6] = -rise > sp.max_drop_m                                     # DROP_TOO_DEEP
+        reason = np.where(failed.any(axis=0), failed.argmax(axis=0) + NOT_FINITE, LEGAL).astype(np.int64)
 
         energy = np.full(n, np.inf)
         cps = np.full((n, 4, 2), np.nan)
@@ -289,9 +286,9 @@ class StepModel:
         """Key frames, swing and energy for the steps ``todo`` that passed the cheap tests."""
         body, sp = self.body, self.step
         h = body.ankle_height_m
-        p0 = np.stack([a_lift[todo], z3[0, todo] + h], axis=-1)
-        p1 = np.stack([a_stance[todo], z3[1, todo] + h], axis=-1)
-        p3 = np.stack([a_land[todo], z3[2, todo] + h], axis=-1)
+        p0 = _pair(a_lift[todo], z3[0, todo] + h)
+        p1 = _pair(a_stance[todo], z3[1, todo] + h)
+        p3 = _pair(a_land[todo], z3[2, todo] + h)
         pelvis, reach_ok = kf.key_pelvis_sz(p0, p1, p3, body=body, reach_fraction=sp.reach_fraction,
                                             heel_strike_fraction=sp.heel_strike_fraction,
                                             toe_off_fraction=sp.toe_off_fraction)
@@ -385,6 +382,14 @@ class StepModel:
         cand = np.unique(np.round(cand, 9))
         ok, _, _ = self.support(cand)
         return cand[ok]
+
+
+def _pair(s: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Stack s and z into (..., 2) (cheaper than ``np.stack`` for small arrays)."""
+    out = np.empty(np.shape(s) + (2,))
+    out[..., 0] = s
+    out[..., 1] = z
+    return out
 
 
 def _clip(x, lo, hi):

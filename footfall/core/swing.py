@@ -100,10 +100,14 @@ def initial_control_points_sz(p0_sz: np.ndarray, p3_sz: np.ndarray, *, spread_fr
                               lift_m: float) -> np.ndarray:
     """Start points (reconstruction §5): ``P1,2 = M + (-/+ spread |P3 - P0|, lift)``; (n, 4, 2)."""
     mid = 0.5 * (p0_sz + p3_sz)
-    span = np.linalg.norm(p3_sz - p0_sz, axis=-1)
-    p1 = mid + _pair(-spread_fraction * span, np.full_like(span, lift_m))
-    p2 = mid + _pair(spread_fraction * span, np.full_like(span, lift_m))
-    return np.stack([p0_sz, p1, p2, p3_sz], axis=1)
+    d = p3_sz - p0_sz
+    span = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])      # = np.linalg.norm(d, axis=-1), bit for bit
+    out = np.empty((len(p0_sz), 4, 2))
+    out[:, 0], out[:, 3] = p0_sz, p3_sz
+    out[:, 1, 0] = mid[:, 0] + -spread_fraction * span
+    out[:, 2, 0] = mid[:, 0] + spread_fraction * span
+    out[:, 1, 1] = out[:, 2, 1] = mid[:, 1] + lift_m
+    return out
 
 
 def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.ndarray) -> np.ndarray:

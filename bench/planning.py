@@ -24,6 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")        # one core, as the bars are
 from footfall.core.legality import StepModel  # noqa: E402
 from footfall.core.plan import PlannerConfig  # noqa: E402
 from footfall.core.search import StepTable, plan_horizon, to_um  # noqa: E402
+from footfall.core import walk as walk_module  # noqa: E402
 from footfall.core.walk import plan_walk_with  # noqa: E402
 from footfall.io.body import load_body  # noqa: E402
 from footfall.terrain.spec import load_terrain  # noqa: E402
@@ -62,9 +63,31 @@ class TimedModel:
         return self._timed(self.model.support, *args)
 
 
-def _table(model, config, spec, *, lazy: bool = False) -> StepTable:
+class CpuClock:
+    """CPU seconds (``time.process_time``) spent in the planning calls of a walk: the machine is
+    shared, and CPU time is what load distorts least (wall time is reported beside it)."""
+
+    seconds = 0.0
+
+    @classmethod
+    def timed_plan_horizon(cls, *args, **kwargs):
+        t0 = time.process_time()
+        try:
+            return plan_horizon(*args, **kwargs)
+        finally:
+            cls.seconds += time.process_time() - t0
+
+
+walk_module.plan_horizon = CpuClock.timed_plan_horizon
+
+# the default bfp (with its second start, beyond the paper) and the paper's single-start bfp
+PLANNERS = {"bfp": ("bfp", None), "bfp-paper": ("bfp", ()), "exact": ("exact", None)}
+
+
+def _table(model, config, spec, *, lazy: bool = False, starts=None) -> StepTable:
+    extra = {} if starts is None else {"bfp_extra_starts_m": starts}
     return StepTable(model, config, goal_s_m=spec.goal_s_m, lazy_exact=lazy,
-                     span_s_m=(spec.start_s_m - config.max_step_m, spec.goal_s_m + config.max_step_m))
+                     span_s_m=(spec.start_s_m - config.max_step_m, spec.goal_s_m + config.max_step_m), **extra)
 
 
 def _states(plan):
@@ -78,34 +101,40 @@ def _states(plan):
     return out
 
 
-def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False):
+def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False, starts=None):
+    """(plan, table, timed model, planning wall ms, total wall ms, planning CPU ms)."""
     cfg = PlannerConfig(kind=config.kind, horizon=config.horizon, levels=config.levels,
                         terrain_candidates=candidates)
     model = TimedModel(StepModel(spec.profile, body))
-    t0 = time.perf_counter()
-    table = _table(model, cfg, spec, lazy=lazy)
+    t0, c0 = time.perf_counter(), time.process_time()
+    table = _table(model, cfg, spec, lazy=lazy, starts=starts)
     build_ms = (time.perf_counter() - t0) * 1e3
+    build_cpu_ms = (time.process_time() - c0) * 1e3
+    CpuClock.seconds = 0.0
     plan = plan_walk_with(model, cfg, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m, table=table)
     total_ms = (time.perf_counter() - t0) * 1e3
     planning = build_ms + sum(plan.planning_ms)
-    return plan, table, model, planning, total_ms
+    return plan, table, model, planning, total_ms, build_cpu_ms + CpuClock.seconds * 1e3
 
 
-def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = False) -> list[float]:
+def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = False,
+               starts=None) -> tuple[list[float], list[float]]:
+    """Wall and CPU ms of cold single calls (fresh model and cache) at stances along the walk."""
     picks = states[:: max(1, len(states) // samples)][:samples] if states else []
-    out = []
+    wall, cpu = [], []
     for lift, stance in picks:
-        t0 = time.perf_counter()
-        table = _table(StepModel(spec.profile, body), config, spec, lazy=lazy)
+        t0, c0 = time.perf_counter(), time.process_time()
+        table = _table(StepModel(spec.profile, body), config, spec, lazy=lazy, starts=starts)
         plan_horizon(table, lift_off_um=lift, stance_um=stance, horizon=config.horizon, kind=config.kind)
-        out.append((time.perf_counter() - t0) * 1e3)
-    return out
+        wall.append((time.perf_counter() - t0) * 1e3)
+        cpu.append((time.process_time() - c0) * 1e3)
+    return wall, cpu
 
 
-def bfp_gap(spec, body, plan, levels: int) -> tuple[int, int, float, float]:
+def bfp_gap(spec, body, plan, levels: int, *, starts=None) -> tuple[int, int, float, float]:
     """(calls, calls where bfp < optimum, mean and max relative shortfall %) along a bfp walk."""
     model = StepModel(spec.profile, body)
-    table = _table(model, PlannerConfig(levels=levels), spec)
+    table = _table(model, PlannerConfig(levels=levels), spec, starts=starts)
     misses, gaps = 0, []
     states = _states(plan)
     for lift, stance in states:
@@ -125,27 +154,36 @@ def run(quick: bool) -> str:
     samples = 2 if quick else 5
     timing_rows, bars_rows, energy_rows, gap_rows, cand_rows, time_rows = [], [], [], [], [], []
     lazy_rows = []
-    bar_hits = {"bfp": [0, 0], "exact": [0, 0]}
+    bar_hits = {label: [0, 0, 0, 0] for label in PLANNERS}     # wall step, wall cold, cpu step, cpu cold
     for name in terrains:
         spec = load_terrain(name)
         energies = {}
         for levels in levels_list:
             cells = {}
-            for kind in ("bfp", "exact"):
+            for label, (kind, starts) in PLANNERS.items():
+                if label == "bfp-paper" and levels != 13:
+                    continue
                 config = PlannerConfig(kind=kind, horizon=4, levels=levels)
-                plan, table, model, planning, total_ms = walk(spec, body, config)
-                per_step = planning / max(1, len(plan.steps))
-                cold = cold_calls(spec, body, config, _states(plan), samples)
+                plan, table, model, planning, total_ms, cpu_ms = walk(spec, body, config, starts=starts)
+                steps = max(1, len(plan.steps))
+                per_step, per_step_cpu = planning / steps, cpu_ms / steps
+                cold, cold_cpu = cold_calls(spec, body, config, _states(plan), samples, starts=starts)
                 cold_med = statistics.median(cold) if cold else float("nan")
-                cells[kind] = (per_step, cold_med, plan, table.triples_evaluated, table.model_calls)
+                cold_cpu_med = statistics.median(cold_cpu) if cold_cpu else float("nan")
+                cells[label] = (per_step, cold_med, plan, table.triples_evaluated, table.model_calls,
+                                per_step_cpu, cold_cpu_med)
                 if levels == 13:
-                    energies[kind] = sum(st.energy_j_per_kg for st in plan.steps)
+                    energies[label] = sum(st.energy_j_per_kg for st in plan.steps)
                     walk_bar, cold_bar = BARS[kind]
-                    ok_walk, ok_cold = per_step <= walk_bar, cold_med <= cold_bar
-                    bar_hits[kind][0] += ok_walk
-                    bar_hits[kind][1] += ok_cold
-                    bars_rows.append(f"| {name} | {kind} | {per_step:.2f} ({'ok' if ok_walk else 'over'} {walk_bar:g}) "
-                                     f"| {cold_med:.1f} ({'ok' if ok_cold else 'over'} {cold_bar:g}) | {plan.status} |")
+                    oks = (per_step <= walk_bar, cold_med <= cold_bar, per_step_cpu <= walk_bar, cold_cpu_med <= cold_bar)
+                    for i, ok in enumerate(oks):
+                        bar_hits[label][i] += ok
+                    bars_rows.append(f"| {name} | {label} | {per_step_cpu:.2f} / {per_step:.2f} "
+                                     f"({'ok' if oks[2] else 'over'} {walk_bar:g}) | {cold_cpu_med:.1f} / {cold_med:.1f} "
+                                     f"({'ok' if oks[3] else 'over'} {cold_bar:g}) | {table.model_calls / steps:.1f} | "
+                                     f"{table.triples_evaluated / steps:.0f} | {plan.status} |")
+                    if label == "bfp-paper":
+                        continue
                     lattice = set(table.levels_um.tolist())
                     used = sum(int(to_um(st.length_m)) not in lattice for st in plan.steps)
                     plain, *_ = walk(spec, body, config, candidates=False)
@@ -156,23 +194,27 @@ def run(quick: bool) -> str:
                                      f"{table.model_calls} | {table.triples_evaluated / max(1, len(plan.steps)):.0f} |")
             if levels == 13:
                 config = PlannerConfig(kind="exact", horizon=4, levels=13)
-                plan_l, table_l, model_l, planning_l, _ = walk(spec, body, config, lazy=True)
-                cold_l = cold_calls(spec, body, config, _states(plan_l), samples, lazy=True)
-                _, _, _, eager_triples, eager_calls = cells["exact"]
+                plan_l, table_l, model_l, planning_l, _, _ = walk(spec, body, config, lazy=True)
+                cold_l, _ = cold_calls(spec, body, config, _states(plan_l), samples, lazy=True)
+                _, _, _, eager_triples, eager_calls, _, _ = cells["exact"]
                 lazy_rows.append(f"| {name} | {cells['exact'][0]:.2f} / {planning_l / max(1, len(plan_l.steps)):.2f} | "
                                  f"{cells['exact'][1]:.1f} / {statistics.median(cold_l):.1f} | "
                                  f"{eager_triples} / {table_l.triples_evaluated} | {eager_calls} / {table_l.model_calls} |")
-            timing_rows.append(f"| {name} | {levels} | {cells['bfp'][0]:.2f} | {cells['bfp'][1]:.1f} | "
-                               f"{cells['exact'][0]:.2f} | {cells['exact'][1]:.1f} | {PAPER_MS[name]} |")
+            timing_rows.append(f"| {name} | {levels} | {cells['bfp'][5]:.2f} / {cells['bfp'][0]:.2f} | "
+                               f"{cells['bfp'][6]:.1f} / {cells['bfp'][1]:.1f} | "
+                               f"{cells['exact'][5]:.2f} / {cells['exact'][0]:.2f} | "
+                               f"{cells['exact'][6]:.1f} / {cells['exact'][1]:.1f} | {PAPER_MS[name]} |")
             if levels == 13:
-                calls, misses, mean_gap, max_gap = bfp_gap(spec, body, cells["bfp"][2], levels)
-                gap_rows.append(f"| {name} | {calls} | {misses} | {mean_gap:.2f} % | {max_gap:.2f} % |")
+                for label in ("bfp", "bfp-paper"):
+                    calls, misses, mean_gap, max_gap = bfp_gap(spec, body, cells[label][2], levels,
+                                                               starts=PLANNERS[label][1])
+                    gap_rows.append(f"| {name} | {label} | {calls} | {misses} | {mean_gap:.2f} % | {max_gap:.2f} % |")
         t0 = time.perf_counter()
         whole, *_ = walk(spec, body, PlannerConfig(kind="exact", horizon=0, levels=13))
         whole_ms = (time.perf_counter() - t0) * 1e3
         e_all = sum(st.energy_j_per_kg for st in whole.steps)
-        energy_rows.append(f"| {name} | {energies['bfp']:.2f} | {energies['exact']:.2f} | {e_all:.2f} | "
-                           f"{100 * (energies['bfp'] / e_all - 1):.1f} % | {whole_ms:.0f} |")
+        energy_rows.append(f"| {name} | {energies['bfp-paper']:.2f} | {energies['bfp']:.2f} | {energies['exact']:.2f} | "
+                           f"{e_all:.2f} | {100 * (energies['bfp'] / e_all - 1):.1f} % | {whole_ms:.0f} |")
     n = len(terrains)
     try:
         load = open("/proc/loadavg").read().split()[:3]
@@ -186,28 +228,33 @@ def run(quick: bool) -> str:
         "The paper's column is its Table 2 (ms per step, Java on a 1.3 GHz CPU, 13 levels)." + load_note
         + (" **--quick**" if quick else ""),
         "",
+        "Times are **CPU / wall** ms (`time.process_time` / `time.perf_counter`). `bfp` is the default "
+        "bfp (the paper's search plus a second start from 0.75 m steps, docs/planning.md); `bfp-paper` "
+        "is the paper's single-start search.",
+        "",
         "| terrain | K | bfp ms/step | bfp cold ms | exact ms/step | exact cold ms | paper ms/step |",
         "|---|---|---|---|---|---|---|",
         *timing_rows,
         "",
-        f"Bars at K = 13 (ms, median): bfp per step met on {bar_hits['bfp'][0]}/{n} terrains, cold on "
-        f"{bar_hits['bfp'][1]}/{n}; exact per step on {bar_hits['exact'][0]}/{n}, cold on {bar_hits['exact'][1]}/{n}.",
+        "Bars at K = 13, terrains within the bar by CPU time (by wall time in brackets): " + "; ".join(
+            f"{label} per step met on {h[2]}/{n} ({h[0]}/{n}), cold on {h[3]}/{n} ({h[1]}/{n})"
+            for label, h in bar_hits.items()) + ".",
         "",
-        "| terrain | planner | ms per step (bar) | cold call ms (bar) | walk |",
-        "|---|---|---|---|---|",
+        "| terrain | planner | ms per step CPU / wall (bar) | cold call ms CPU / wall (bar) | model calls per step | triples per step | walk |",
+        "|---|---|---|---|---|---|---|",
         *bars_rows,
         "",
         "Whole-walk energy (J/kg, K = 13): the receding-horizon walks against the one-shot minimum "
         "(`--planner exact --horizon all`).",
         "",
-        "| terrain | bfp | exact n=4 | exact all | bfp above optimum | exact-all ms |",
-        "|---|---|---|---|---|---|",
+        "| terrain | bfp-paper | bfp | exact n=4 | exact all | bfp above optimum | exact-all ms |",
+        "|---|---|---|---|---|---|---|",
         *energy_rows,
         "",
         "bfp against the exact optimum at every call of the bfp walk (same state, same options):",
         "",
-        "| terrain | calls | bfp below optimum | mean shortfall | max shortfall |",
-        "|---|---|---|---|---|",
+        "| terrain | planner | calls | below optimum | mean shortfall | max shortfall |",
+        "|---|---|---|---|---|---|",
         *gap_rows,
         "",
         "Terrain-aware candidates (K = 13): committed steps whose length is not a lattice level (a "

@@ -214,12 +214,13 @@ def _prefetch(spaces: list[_Space], rings: int) -> None:
         ring = [q0]
         for _ in range(rings):
             ring = [nq for q in ring for nq in sp.neighbours(q) if nq not in seen and not seen.add(nq)]
-    shifted = _shifted_hint(space)
-    if shifted is not None and shifted not in seen:
-        seen.add(shifted)
-        ring = [shifted]
-        for _ in range(rings + 1):
-            ring = [nq for q in ring for nq in space.neighbours(q) if nq not in seen and not seen.add(nq)]
+    for k, sp in enumerate(spaces):
+        shifted = _shifted_hint(sp, k)
+        if shifted is not None and shifted not in seen:
+            seen.add(shifted)
+            ring = [shifted]
+            for _ in range(rings + 1):
+                ring = [nq for q in ring for nq in sp.neighbours(q) if nq not in seen and not seen.add(nq)]
     if seen:
         space.score(list(seen))
 

@@ -71,6 +71,9 @@ class GaitParams:
     unroll_fraction: float = 1.0            # the lifted foot is level again at this share of T3
     offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
     land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose
+    swing_toe_down_rad: float = math.radians(15.0)     # swing foot at most this far toe-down from its landing pitch
+    swing_clearance_m: float = 0.0           # the per-frame lift keeps a swing sole this far off the ground
+    lift_jump_m: float = 0.01                # a per-frame sole lift jumping more than this between samples is smoothed
     knee_swing_min_rad: float = math.radians(15.0)     # T1: the swing foot waits on its curve to keep this
     reach_soft_m: float = 0.01                # the swing's reach limit engages over about this distance
     knee_lift_min_rad: float = math.radians(8.0)      # a lifting leg is hurried along its curve to keep this

@@ -258,13 +258,20 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
     table.prepared_rows = m
 
 
-def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shank: np.ndarray, body: Body):
+def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shank: np.ndarray, body: Body, params):
     """The swing foot's pitch: from its toe-off pitch to a neutral ankle, then onto its landing
     pitch, always inside the ankle's range (1 degree margin)."""
     g0 = _smooth(b / table.unroll_b[r, leg])
     lb = table.land_b[r, leg]
     g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
-    want = (1.0 - g0) * table.pitch_ll[r, leg, 0] + g0 * shank
+    # Neutral ankle, but the toe hangs at most ``swing_toe_down_rad`` below the landing pitch: a
+    # folded leg over a riser would otherwise point the toe into the step above (the planner's
+    # curve assumed a level foot), and lifting the ankle there jumps.
+    # Half of the excess is taken out (smoothly), so the ankle turns at most half as fast as the shank.
+    excess = table.pitch_ll[r, leg, 1] - params.swing_toe_down_rad - shank
+    w = np.radians(10.0)
+    neutral = shank + 0.5 * w * np.logaddexp(0.0, excess / w)
+    want = (1.0 - g0) * table.pitch_ll[r, leg, 0] + g0 * neutral
     p = (1.0 - g1) * want + g1 * table.pitch_ll[r, leg, 1]
     margin = np.radians(1.0)
     return np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
@@ -291,7 +298,7 @@ def _swing_lifts(table: PhaseTable, rows: np.ndarray, seg: np.ndarray, ue: np.nd
         d_u, d_l = d[:, 0] * c + d[:, 1] * s_, -d[:, 0] * s_ + d[:, 1] * c
         hip_rad, knee_rad, _ = leg_ik(np.zeros((len(sw), 2)), np.stack([d_u, -np.hypot(d_l, d[:, 2])], axis=-1),
                                       thigh_m=body.thigh_m, shank_m=body.shank_m)
-        p = _swing_pitch(table, r, leg, b, hip_rad - knee_rad, body)
+        p = _swing_pitch(table, r, leg, b, hip_rad - knee_rad, body, params)
         hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
         tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
         need = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
@@ -301,11 +308,17 @@ def _swing_lifts(table: PhaseTable, rows: np.ndarray, seg: np.ndarray, ue: np.nd
         # or a bump in the way is not.
         ends = table.ctrl[r, leg][:, [0, 3], 1] - body.ankle_height_m
         level = np.maximum(ends.max(axis=1) - np.minimum(a_sz[:, 1] + hz, a_sz[:, 1] + tz), 0.0)
-        need = need - level
+        # ... unless the per-frame lift would jump (the sole passing a riser's edge onto the
+        # higher level): then the whole need is covered by the smooth rise.
+        key = np.where(table.phase[r] == 1, r - 1, r)
+        jump = np.zeros(len(table))
+        same = key[1:] == key[:-1]
+        np.maximum.at(jump, key[1:][same], np.abs(np.diff(need))[same])
+        need = np.where(jump[key] > params.lift_jump_m, need, need - level)
         # Grazes under a centimetre are left to the per-frame lift (it is continuous there).
         # Only the middle of the swing (the ends are the lift-off and landing, handled per frame).
         bump = np.sin(np.pi * b)
-        ratio = np.where((need > 0.01) & (bump > 0.5), (need + 0.002) / np.maximum(bump, 0.5), 0.0)
+        ratio = np.where((need > 0.01) & (bump > 0.3), (need + 0.002) / np.maximum(bump, 0.3), 0.0)
         per_row = np.zeros(len(table))
         np.maximum.at(per_row, r, ratio)
         # One value per swing: the T3 row and the T1 row that follows it share it.
@@ -356,13 +369,16 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
             # blend), so the ankle is lifted where the sole would touch the ground.
             r, b = seg[sw], swing_b[sw, leg]
             for _ in range(2):
-                p = _swing_pitch(table, r, leg, b, hip_rad[sw] - knee_rad[sw], body)
+                p = _swing_pitch(table, r, leg, b, hip_rad[sw] - knee_rad[sw], body, params)
                 pitch[sw, leg] = p
                 a_sz = sagittal[sw, leg]
                 hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
                 tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
-                lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
-                                    np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
+                # Lifted to a clearance of ``swing_clearance_m`` (the ground under a point off a
+                # curved path's tangent line differs a little from the sagittal profile).
+                m = params.swing_clearance_m
+                lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz - m], axis=-1),
+                                    np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz - m], axis=-1))
                 if not (lift > 0).any():
                     break
                 ankle[sw, leg, 2] += lift

@@ -59,6 +59,7 @@ class Placement:
     xy: np.ndarray       # (2,) world ankle xy
     yaw: float
     ankle: np.ndarray | None = None      # set when the foot is tipped onto its toe (see _settle)
+    seat_lift: float = 0.0               # raised this much above its profile by _seat (a yawed foot)
 
     def ankle_sz(self, body: Body) -> np.ndarray:
         if self.ankle is not None:
@@ -133,8 +134,13 @@ def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pit
 
 def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[float, float], *,
                off0: np.ndarray, pitch_off: float, ankle_off: float, unroll_b: float, body: Body, params) -> dict:
+    # The curve's ends are the plan's ankle s; a settled placement (_settle) may sit a little
+    # off it, so the world points of those ends are taken along each foot's heading: the swing
+    # then starts exactly where the push-off left the ankle and lands where the foot is planted.
+    f_lift = np.array([math.cos(lift.yaw), math.sin(lift.yaw)])
+    f_land = np.array([math.cos(land.yaw), math.sin(land.yaw)])
     return {"mode": SWING, "ctrl": ctrl, "b01": b01, "lift_s": ctrl[0, 0], "land_s": ctrl[3, 0],
-            "lift_xy": lift.xy, "land_xy": land.xy, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
+            "lift_xy": lift.xy + (ctrl[0, 0] - lift.s) * f_lift, "land_xy": land.xy + (ctrl[3, 0] - land.s) * f_land, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
             "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch),
             "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start, "ankle_off": ankle_off}
 
@@ -236,6 +242,11 @@ def _settle(place: Placement, profile: GroundProfile, body: Body) -> Placement:
     if not inside.any():
         return place
     j = np.nonzero(inside)[0][-1]
+    if 0 < j < len(sv) - 1:
+        before = (zv[j] - zv[j - 1]) / max(sv[j] - sv[j - 1], 1e-12)
+        after = (zv[j + 1] - zv[j]) / max(sv[j + 1] - sv[j], 1e-12)
+        if after >= before - 1e-9:
+            return place                     # a concave break: the foot does not rest on it
     vertex = np.array([sv[j], zv[j]])
     lo, hi = place.pitch - np.radians(30.0), place.pitch
     for _ in range(30):                      # bisection: the toe height above ground vs tip angle
@@ -276,7 +287,7 @@ def _seat(place: Placement, profile: GroundProfile, path: Path2D, body: Body) ->
     if lift <= 2e-4:
         return place
     return Placement(place.side, place.s, place.ground_z, place.pitch, place.xy, place.yaw,
-                     ankle=ankle + np.array([0.0, lift]))
+                     ankle=ankle + np.array([0.0, lift]), seat_lift=lift)
 
 
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
@@ -376,7 +387,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             k3_next = np.array([a_st[0] + max(params.toe_off_fraction * length, k2[0] - a_st[0]), 0.0])
             k3_next[1] = _height_for(b_land, k3_next[0], d_load)
             toe = stance.toe_sz(body)
-            if toe[1] - float(profile.height_max_at(toe[0])) <= 5e-4:
+            # (A foot seated higher by _seat touches the ground its yawed toe meets.)
+            if toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4:
                 k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
                 pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
                 stance_t1 = _fixed_leg(stance, body, pitch1=pitch2,
@@ -396,7 +408,24 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                 angle3 = float(pitch3 - (hip3 - knee3))
                 stance_t1 = stance_t2 = _fixed_leg(stance, body)
         else:
-            stance_t1 = _fixed_leg(stance, body)
+            # The last step: no push-off follows, but the back heel still rises as far as the
+            # flat ankle would pass its range by heel strike, and comes down again as the walk
+            # ends standing (K1, which T3 uses, does not depend on this: a stream stays exact).
+            stance_t1, end_pitch = _fixed_leg(stance, body), stance.pitch
+            # Nor does the cap on the pelvis offset over a flat back foot help here: it only bends
+            # that knee (and so the ankle); half way between the feet both legs stay straight.
+            k2 = np.array([a_st[0] + params.heel_strike_fraction * length, 0.0])
+            k2[1] = min(_height_for(b_land, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
+            toe = stance.toe_sz(body)
+            hip2, knee2, _ = leg_ik(k2, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
+            flat_ankle = stance.pitch - (float(hip2) - float(knee2))
+            if (flat_ankle > body.ankle_max_rad - math.radians(0.5)
+                    and toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4):
+                end_pitch = _heel_strike_roll(k2, stance, body, params, stance.pitch)
+                if end_pitch != stance.pitch:
+                    stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch,
+                                           roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params),
+                                           roll_exp=params.roll_exponent)
         lift_off_s.append(t)
         # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
         reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])
@@ -425,7 +454,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             end_pose = _standing(land, stance, body, d_stand)
             yaw_end = 0.5 * (land.yaw + stance.yaw)
             rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
-                             {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body)}, body=body))
+                             {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body, pitch0=end_pitch)},
+                             body=body))
             t += t2 + t3
     horizon = t if complete else k1_s[-1]
     table = PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,

@@ -453,8 +453,17 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         if not more and complete:
             end_pose = _standing(land, stance, body, d_stand)
             yaw_end = 0.5 * (land.yaw + stance.yaw)
+            # Standing in a split stance across a rise, the flat back ankle may be out of range:
+            # that heel then stays as far up as it needs.
+            final_pitch = stance.pitch
+            hip_e, knee_e, _ = leg_ik(end_pose, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
+            if stance.pitch - (float(hip_e) - float(knee_e)) > body.ankle_max_rad - math.radians(0.5):
+                toe = stance.toe_sz(body)
+                if toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4:
+                    final_pitch = _heel_strike_roll(end_pose, stance, body, params, stance.pitch)
             rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
-                             {side: _fixed_leg(land, body), -side: _fixed_leg(stance, body, pitch0=end_pitch)},
+                             {side: _fixed_leg(land, body),
+                              -side: _fixed_leg(stance, body, pitch0=end_pitch, pitch1=final_pitch)},
                              body=body))
             t += t2 + t3
     horizon = t if complete else k1_s[-1]

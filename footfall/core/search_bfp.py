@@ -110,19 +110,35 @@ class _Space:
         model call, their missing steps go into the same call (one call's fixed cost, and
         the swing adjustment's iterations run side by side instead of one call after another).
         """
-        all_triples = [t for q in configs for t in self.triples(q)]
-        extra = [t for q in ahead for t in self.triples(q)] if ahead else ()
-        looked = self.table.lookup(all_triples, prefetch=extra)
+        table = self.table
+        per_config = [self.triples(q) for q in configs]
+        need = [t for ts in per_config for t in _unknown_tail(table, ts)]
+        if need:
+            extra = [t for q in ahead for t in _unknown_tail(table, self.triples(q))] if ahead else ()
+            table.lookup(need, prefetch=extra)
         out: list[float | None] = []
-        k = 0
-        for q in configs:
-            res = looked[k:k + len(q)]
-            k += len(q)
-            if not all(r[0] for r in res):
-                out.append(None)
-            else:
-                out.append((q[-1] - self.stance) / 1e6 / sum(r[1] for r in res))
+        for q, ts in zip(configs, per_config):
+            energy = 0.0
+            for t in ts:
+                legal, e, _ = table.peek(t)
+                if not legal:
+                    energy = None
+                    break
+                energy += e
+            out.append(None if energy is None else (q[-1] - self.stance) / 1e6 / energy)
         return out
+
+
+def _unknown_tail(table: StepTable, triples: list[tuple[int, int, int]]) -> list[tuple[int, int, int]]:
+    """The steps of a configuration that must be evaluated to score it: from its first unknown
+    step on, unless a known illegal step comes first (then none: it is illegal anyway)."""
+    for k, t in enumerate(triples):
+        hit = table.peek(t)
+        if hit is None:
+            return triples[k:]
+        if not hit[0]:
+            return []
+    return []
 
 
 def find_init(space: _Space, *, budget: int, dfs_budget: int = 24,

@@ -223,6 +223,17 @@ class StepTable:
         e.complete = bool(e.known.all())
         return np.array(rest, dtype=np.int64)
 
+    def peek(self, t: tuple[int, int, int]) -> tuple[bool, float, int] | None:
+        """(legal, energy, reason) of triple ``t`` if it is known (no model call), else None."""
+        hit = self._triples.get(t)
+        if hit is None:
+            e = self._entries.get((t[0], t[1]))
+            if e is not None:
+                j = bisect.bisect_left(self.option_list(t[1]), t[2])
+                if j < len(e.landing_um) and e.landing_um[j] == t[2] and e.known[j]:
+                    hit = self._triples[t] = (bool(e.legal[j]), float(e.energy[j]), int(e.reason[j]))
+        return hit
+
     def lookup(self, triples: list[tuple[int, int, int]], *,
                prefetch: object = ()) -> list[tuple[bool, float, int]]:
         """(legal, energy, reason) of each (a, b, c) triple; unknown ones in one model call.

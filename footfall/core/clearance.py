@@ -113,7 +113,8 @@ class GroundQuery:
         def seg_z(s: np.ndarray) -> np.ndarray:
             return np.where(steep, z_low, a_z + (s - a_s) * slope)
 
-        ends = np.stack([lo, hi])
+        ends = np.empty((2, len(lo)))
+        ends[0], ends[1] = lo, hi
         clearance = (seg_z(ends) - self.height_at(ends)).min(axis=0)
         i0 = np.searchsorted(sv, lo - dilation_m, side="left")
         i1 = np.searchsorted(sv, hi + dilation_m, side="right")

@@ -85,7 +85,9 @@ def _tan_pitch(pitch_rad: np.ndarray, t: np.ndarray) -> np.ndarray:
     p0, p1 = pitch_rad[:, 0], pitch_rad[:, 1]
     same = p0 == p1
     if same.all():
-        return np.broadcast_to(np.tan(p0)[:, None], (len(p0), len(t)))
+        out = np.empty((len(p0), len(t)))
+        out[:] = np.tan(p0)[:, None]
+        return out
     out = np.tan(p0[:, None] + t[None, :] * (p1 - p0)[:, None])
     return out
 

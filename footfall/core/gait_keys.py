@@ -242,12 +242,14 @@ def _settle(place: Placement, profile: GroundProfile, body: Body) -> Placement:
     if not inside.any():
         return place
     j = np.nonzero(inside)[0][-1]
+    vertex = np.array([sv[j], zv[j]])
     if 0 < j < len(sv) - 1:
         before = (zv[j] - zv[j - 1]) / max(sv[j] - sv[j - 1], 1e-12)
         after = (zv[j + 1] - zv[j]) / max(sv[j + 1] - sv[j], 1e-12)
         if after >= before - 1e-9:
-            return place                     # a concave break: the foot does not rest on it
-    vertex = np.array([sv[j], zv[j]])
+            # A concave break (a slope running onto flatter ground): the foot rests on its heel,
+            # not on the vertex; tip it about the heel until the toe touches.
+            vertex = ankle + np.array([hx, hz])
     lo, hi = place.pitch - np.radians(30.0), place.pitch
     for _ in range(30):                      # bisection: the toe height above ground vs tip angle
         mid = 0.5 * (lo + hi)

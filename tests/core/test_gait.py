@@ -16,8 +16,7 @@ from test_gait_support import BODY, GEOMETRIC, flat_plan, kinds, scenario, scena
 
 # Scenarios still short of an invariant (docs/gait.md, "What is not there yet"): the kind and the
 # worst value allowed.  Every other scenario must keep every invariant, joint speeds included.
-KNOWN_SHORT = {"demo_course": ("joint_limit", math.radians(4.5)),     # a flat back foot over a concave break
-               "fig10a": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s),
+KNOWN_SHORT = {"fig10a": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s),
                "fig11_obstacle": ("joint_speed", 1.35 * BODY.joint_speed_max_rad_s),   # a 1.45 m stride
                "uphill": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s)}
 
@@ -40,7 +39,7 @@ def test_every_scenario_keeps_every_invariant(name):
     assert sum(v.count for v in found) <= 16, [str(v) for v in found]
 
 
-@pytest.mark.parametrize("name", ["flat", "curved_180", "downstairs", "upstairs", "downhill", "fig10b"])
+@pytest.mark.parametrize("name", ["flat", "curved_180", "downstairs", "upstairs", "downhill", "fig10b", "demo_course"])
 def test_these_scenarios_keep_every_invariant_exactly(name):
     spec, plan, frames = scenario(name)
     assert check_motion(frames, spec.profile, spec.path, BODY) == []

@@ -217,7 +217,7 @@ def _prefetch(spaces: list[_Space], rings: int) -> None:
     The best-first search usually ends within a few moves of q_init, and in a walk most of these
     steps are cached from the previous call, so one batched call replaces several small ones
     (each model call has a fixed cost of about half a millisecond).  The previous call's plan,
-    one step on, and its neighbourhood (one move more) go into the same call: the local search
+    one step on, and its neighbours go into the same call: the local search
     from q_init usually ends near it.
     """
     space = spaces[0]
@@ -235,7 +235,7 @@ def _prefetch(spaces: list[_Space], rings: int) -> None:
         if shifted is not None and shifted not in seen:
             seen.add(shifted)
             ring = [shifted]
-            for _ in range(rings + 1):
+            for _ in range(rings):
                 ring = [nq for q in ring for nq in sp.neighbours(q) if nq not in seen and not seen.add(nq)]
     if seen:
         space.score(list(seen))

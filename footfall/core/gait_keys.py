@@ -414,10 +414,6 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             # flat ankle would pass its range by heel strike, and comes down again as the walk
             # ends standing (K1, which T3 uses, does not depend on this: a stream stays exact).
             stance_t1, end_pitch = _fixed_leg(stance, body), stance.pitch
-            # Nor does the cap on the pelvis offset over a flat back foot help here: it only bends
-            # that knee (and so the ankle); half way between the feet both legs stay straight.
-            k2 = np.array([a_st[0] + params.heel_strike_fraction * length, 0.0])
-            k2[1] = min(_height_for(b_land, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
             toe = stance.toe_sz(body)
             hip2, knee2, _ = leg_ik(k2, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
             flat_ankle = stance.pitch - (float(hip2) - float(knee2))
@@ -459,7 +455,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             # that heel then stays as far up as it needs.
             final_pitch = stance.pitch
             hip_e, knee_e, _ = leg_ik(end_pose, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
-            if stance.pitch - (float(hip_e) - float(knee_e)) > body.ankle_max_rad - math.radians(0.5):
+            if stance.pitch - (float(hip_e) - float(knee_e)) > body.ankle_max_rad - math.radians(3.0):
                 toe = stance.toe_sz(body)
                 if toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4:
                     final_pitch = _heel_strike_roll(end_pose, stance, body, params, stance.pitch)

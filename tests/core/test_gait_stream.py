@@ -10,7 +10,7 @@ import pytest
 from footfall.core.gait import Frames, GaitStream, generate_frames
 from footfall.core.motion_check import check_motion
 from footfall.errors import InfeasibleError
-from test_gait_support import BODY, GEOMETRIC, kinds, scenario
+from test_gait_support import BODY, GEOMETRIC, kinds, scenario, scenario_names
 
 
 def _stream(spec, plan) -> GaitStream:
@@ -28,19 +28,30 @@ def _assert_same(a: Frames, b: Frames) -> None:
             assert np.array_equal(x, y), field.name
 
 
-@pytest.mark.parametrize("name", ["flat", "upstairs", "curved_180", "fig10b"])
-def test_streaming_step_by_step_equals_the_batch(name):
+@pytest.mark.parametrize("late_end", [False, True])
+@pytest.mark.parametrize("name", scenario_names())
+def test_streaming_step_by_step_equals_the_batch(name, late_end):
+    """Every scenario, a step at a time; the end of the walk told with the last step or only
+    after the frames known so far have been pulled (the last step's heel strike and the final
+    standing depend on it, the frames before may not)."""
     spec, plan, batch = scenario(name)
     stream = _stream(spec, plan)
     rng = np.random.default_rng(7)
     blocks = []
-    for i, step in enumerate(plan.steps):
-        stream.add_steps([step], complete=i == len(plan.steps) - 1)
+
+    def pull() -> None:
         while True:
             block = stream.next_frames(int(rng.integers(1, 40)))
             if not len(block):
                 break
             blocks.append(block)
+
+    for i, step in enumerate(plan.steps):
+        stream.add_steps([step], complete=not late_end and i == len(plan.steps) - 1)
+        pull()
+    if late_end:
+        stream.add_steps([], complete=True)
+        pull()
     assert stream.finished
     _assert_same(Frames.concatenate(blocks), batch)
 

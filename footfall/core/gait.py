@@ -58,7 +58,7 @@ class GaitParams:
     toe_off_fraction: float = 0.70           # ... at K3
     back_offset_max_leg: float = 0.36        # pelvis at most this many leg lengths ahead of a flat back foot
     knee_heel_strike_rad: float = math.radians(3.0)    # front knee at K2 (reconstruction §9: 0-5)
-    knee_step_down_rad: float = math.radians(20.0)     # front knee at K2 after a long swing descent
+    knee_step_down_rad: float = math.radians(22.0)     # front knee at K2 after a long swing descent
     bent_landing_from_m: float = 0.10        # swing curve drop (top - landing) where that starts
     bent_landing_span_m: float = 0.30        # ... and the extra drop over which it is fully bent
     knee_loading_rad: float = math.radians(17.0)       # front knee at K3 (loading response 15-20)
@@ -76,7 +76,7 @@ class GaitParams:
     lift_jump_m: float = 0.01                # a per-frame sole lift jumping more than this between samples is smoothed
     knee_swing_min_rad: float = math.radians(15.0)     # T1: the swing foot waits on its curve to keep this
     reach_soft_m: float = 0.01                # the swing's reach limit engages over about this distance
-    knee_lift_min_rad: float = math.radians(8.0)      # a lifting leg is hurried along its curve to keep this
+    knee_lift_min_rad: float = math.radians(11.0)      # a lifting leg is hurried along its curve to keep this
     reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
     lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)
 

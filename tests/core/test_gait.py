@@ -16,9 +16,7 @@ from test_gait_support import BODY, GEOMETRIC, flat_plan, kinds, scenario, scena
 
 # Scenarios still short of an invariant (docs/gait.md, "What is not there yet"): the kind and the
 # worst value allowed.  Every other scenario must keep every invariant, joint speeds included.
-KNOWN_SHORT = {"fig10a": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s),
-               "fig11_obstacle": ("joint_speed", 1.35 * BODY.joint_speed_max_rad_s),   # a 1.45 m stride
-               "uphill": ("joint_speed", 1.1 * BODY.joint_speed_max_rad_s)}
+KNOWN_SHORT = {"fig11_obstacle": ("joint_speed", 1.35 * BODY.joint_speed_max_rad_s)}   # a 1.45 m stride
 
 
 @pytest.mark.parametrize("name", scenario_names())
@@ -39,10 +37,6 @@ def test_every_scenario_keeps_every_invariant(name):
     assert sum(v.count for v in found) <= 16, [str(v) for v in found]
 
 
-@pytest.mark.parametrize("name", ["flat", "curved_180", "downstairs", "upstairs", "downhill", "fig10b", "demo_course"])
-def test_these_scenarios_keep_every_invariant_exactly(name):
-    spec, plan, frames = scenario(name)
-    assert check_motion(frames, spec.profile, spec.path, BODY) == []
 
 
 @pytest.mark.parametrize("name", scenario_names())
@@ -180,14 +174,16 @@ def test_hand_built_level_plans(step_m):
     assert frames.positions_m[:, [3, 8], 0].max() == pytest.approx(plan.steps[-1].s_m, abs=1e-9)
 
 
-def test_seeded_random_terrains_keep_the_geometric_invariants():
+def test_seeded_random_terrains_keep_the_invariants():
+    """Geometric invariants exactly; joint limits and speeds within a named margin (docs/gait.md,
+    "What is not there yet": a few frames of long or steep strides)."""
     from footfall.core.plan import PlannerConfig
     from footfall.core.profile import GroundProfile
     from footfall.core.walk import plan_walk
     from footfall.terrain.pieces import random_terrain
 
     rng = np.random.default_rng(20261213)
-    checked = 0
+    checked, clean = 0, 0
     for _ in range(6):
         profile = GroundProfile(random_terrain(rng, length_m=6.0))
         path = Path2D.straight(profile.s_max_m + 1.0)
@@ -195,8 +191,11 @@ def test_seeded_random_terrains_keep_the_geometric_invariants():
         frames = generate_frames(plan, profile, path, BODY)
         found = check_motion(frames, profile, path, BODY)
         assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
+        bound = {"joint_speed": 1.35 * BODY.joint_speed_max_rad_s, "joint_limit": math.radians(3.0)}
+        assert [str(v) for v in found if v.worst > bound.get(v.kind, 0.0) or v.count > 12] == []
         checked += len(plan.steps) > 2
-    assert checked >= 3
+        clean += found == []
+    assert checked >= 3 and clean >= 2
 
 
 def test_params_are_validated():

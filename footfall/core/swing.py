@@ -196,20 +196,6 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
                                    np.maximum(p0_sz[:, 0], p3_sz[:, 0]) + body.toe_m)
         cs[box, 1] = p0_sz[box, 0]
         cs[box, 2] = p3_sz[box, 0]
-    # Small batches run the midpoint retry of the box-start rows beside the first attempt
-    # (rows n.. are those copies): a failing box start costs ~10 adjustments, and with few rows
-    # each adjustment is numpy call overhead, so running the two starts side by side halves
-    # the sequential adjustments.  Large batches keep the retry for the rows that need it.
-    # Rows do not interact, so both ways give the same results bit for bit.
-    box_rows = np.flatnonzero(box)
-    side_by_side = 0 < box_rows.size <= _SIDE_BY_SIDE_ROWS
-    if side_by_side:
-        origin = np.concatenate([np.arange(n), box_rows])
-        cs = np.concatenate([cs, cp[box_rows, :, 0]])
-        cz = np.concatenate([cz, cp[box_rows, :, 1]])
-        p0_sz, p3_sz = p0_sz[origin], p3_sz[origin]
-        pitch_rad, hip_knots_sz, k1_s_m = pitch_rad[origin], hip_knots_sz[origin], k1_s_m[origin]
-        n_first, n = n, len(origin)
     mid_s = 0.5 * (p0_sz[:, 0] + p3_sz[:, 0])
     mid_z = 0.5 * (p0_sz[:, 1] + p3_sz[:, 1])
     s_lo = np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - params.region_s_m
@@ -283,18 +269,7 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
             active = active[inside]
 
     run(np.arange(n))
-    if side_by_side:
-        n = n_first
-        retry = box_rows[~free[box_rows]]
-        copy = n + np.searchsorted(box_rows, retry)
-        iterations[retry] += iterations[copy]
-        for arr in (cs, cz, free, hip_rad, knee_rad, reachable):
-            arr[retry] = arr[copy]
-        cs, cz, free, iterations = cs[:n], cz[:n], free[:n], iterations[:n]
-        hip_rad, knee_rad, reachable = hip_rad[:n], knee_rad[:n], reachable[:n]
-        retry = retry[:0]
-    else:
-        retry = np.nonzero(box & ~free)[0]
+    retry = np.nonzero(box & ~free)[0]
     if retry.size:
         spent = iterations[retry]                                        # moves made from the first start
         cs[retry], cz[retry] = cp[retry, :, 0], cp[retry, :, 1]
@@ -322,8 +297,6 @@ def _schedule(params: SwingParams):
         a.setflags(write=False)
     return out
 
-
-_SIDE_BY_SIDE_ROWS = 64   # box-start rows up to which the midpoint retry runs beside the first try
 
 _TOUCH_M = 1e-6   # slack for a planted sole lying on the ground (support reads it 1 um in from a riser)
 

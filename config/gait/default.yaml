@@ -17,3 +17,8 @@ knee_loading_deg: 17.0
 knee_midstance_deg: 8.0
 knee_standing_deg: 4.0
 toe_off_ankle_deg: -16.0
+knee_step_down_deg: 22.0      # front knee at K2 after a long swing descent (a step down, an obstacle)
+bent_landing_from_m: 0.10     # ... from this drop of the swing curve (top - landing ankle)
+bent_landing_span_m: 0.30     # ... fully bent this much further down
+knee_lift_min_deg: 11.0       # a lifting leg is hurried along its curve to keep this knee
+swing_toe_down_deg: 15.0      # swing toe at most this far below its landing pitch (softly)

@@ -53,12 +53,19 @@ def level_walk(n: int, *, step_m: float, body: Body, offset_m: float = 0.0) -> W
                     initial_right_s_m=offset_m, initial_z_m=0.0, steps=tuple(steps), planner=PlannerConfig())
 
 
-def timed(fn, repeat: int) -> tuple[float, object]:
-    times, out = [], None
+CPU: dict[str, float] = {}      # label -> median CPU seconds (process_time), beside the wall times
+
+
+def timed(fn, repeat: int, label: str = "") -> tuple[float, object]:
+    """Median wall seconds of ``fn()`` and its result; the median CPU seconds go to ``CPU[label]``
+    (the machine is shared: wall time includes other people's load, CPU time does not)."""
+    times, cpus, out = [], [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    CPU[label] = statistics.median(cpus)
     return statistics.median(times), out
 
 
@@ -76,7 +83,7 @@ def main() -> None:
     plan = level_walk(steps, step_m=0.6, body=body)
 
     generate_frames(plan, profile, path, body, params=params)                 # warm-up
-    t_one, frames = timed(lambda: generate_frames(plan, profile, path, body, params=params), repeat)
+    t_one, frames = timed(lambda: generate_frames(plan, profile, path, body, params=params), repeat, "one")
     n = len(frames)
     kw = dict(profile=profile, path=path, body=body, params=params, initial_left_s_m=0.0, initial_right_s_m=0.0,
               initial_z_m=0.0, complete=True)
@@ -94,7 +101,7 @@ def main() -> None:
 
     plans = [level_walk(steps, step_m=0.55 + 0.1 * (k % 3) / 2, body=body, offset_m=0.01 * k) for k in range(agents)]
     t_batch, batch = timed(lambda: generate_frames_batch(plans, [profile] * agents, [path] * agents, body,
-                                                         params=params), 1 if args.quick else 2)
+                                                         params=params), 1 if args.quick else 2, "batch")
     n_batch = sum(len(f) for f in batch)
 
     def stream_all() -> int:
@@ -107,19 +114,20 @@ def main() -> None:
                 count += len(block)
         return count
 
-    t_stream, n_stream = timed(stream_all, 1)
+    t_stream, n_stream = timed(stream_all, 1, "stream")
     t_check, violations = timed(lambda: check_motion(frames, profile, path, body), 1 if args.quick else 3)
 
-    one, many = n / t_one, n_batch / t_batch
+    one, many = n / CPU["one"], n_batch / CPU["batch"]
     rows = [
-        ("one agent, generate_frames", f"{n:,}", f"{t_one * 1e3:.1f}", f"{one:,.0f}", f"{one / params.fps:,.0f}",
-         f"{'ok' if one >= BAR_ONE else 'below'} {BAR_ONE:,}"),
-        (f"batch of {agents} agents", f"{n_batch:,}", f"{t_batch * 1e3:.0f}", f"{many:,.0f}",
+        ("one agent, generate_frames", f"{n:,}", f"{t_one * 1e3:.1f}", f"{CPU['one'] * 1e3:.1f}", f"{one:,.0f}",
+         f"{one / params.fps:,.0f}", f"{'ok' if one >= BAR_ONE else 'below'} {BAR_ONE:,}"),
+        (f"batch of {agents} agents", f"{n_batch:,}", f"{t_batch * 1e3:.0f}", f"{CPU['batch'] * 1e3:.0f}", f"{many:,.0f}",
          f"{many / params.fps:,.0f}", f"{'ok' if many >= BAR_BATCH else 'below'} {BAR_BATCH:,}"),
         ("one agent, GaitStream (6-frame blocks, a step at a time)", f"{n_stream:,}", f"{t_stream * 1e3:.0f}",
-         f"{n_stream / t_stream:,.0f}", f"{n_stream / t_stream / params.fps:,.0f}", ""),
+         f"{CPU['stream'] * 1e3:.0f}", f"{n_stream / CPU['stream']:,.0f}", f"{n_stream / CPU['stream'] / params.fps:,.0f}", ""),
     ]
-    table_md = "\n".join(["| run | frames | ms | frames/s | real-time factor | bar |", "|---|---|---|---|---|---|"]
+    table_md = "\n".join(["| run | frames | wall ms | CPU ms | frames/s (CPU) | real-time factor | bar |",
+                          "|---|---|---|---|---|---|---|"]
                          + [f"| {' | '.join(r)} |" for r in rows])
     body_md = f"""{steps} level steps of 0.6 m per walk at {params.fps:.0f} fps ({n:,} frames, {n / params.fps:.0f} s of walking); median of {repeat} runs; one process, OMP_NUM_THREADS=1.
 

@@ -151,6 +151,13 @@ class Bus:
 
     def recv_raw(self, timeout_s: float) -> RawMessage | None:
         """The next message's exact bytes within ``timeout_s``, or None."""
+        if not self._pending:                  # the common case first: a live stream message
+            raw = self._sockets.recv_nowait()
+            if raw is not None and not raw.topic.startswith(PROBE_PREFIX) and (
+                    self._filter is None or self._filter.accept(raw)):
+                return raw
+            if raw is None and timeout_s <= 0:
+                return None
         deadline = time.monotonic() + timeout_s
         while True:
             if self._pending:

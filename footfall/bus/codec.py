@@ -20,7 +20,7 @@ from typing import Any
 import msgpack
 
 from footfall.msg import TYPES_BY_NAME, WIRE_VERSION, Header, InvalidMessage
-from footfall.msg.spec import MAX_LIST_LEN, from_wire, to_wire
+from footfall.msg.spec import MAX_LIST_LEN, decoder_for, from_wire, to_wire
 
 MAX_MESSAGE_BYTES = 256 * 1024 * 1024
 """Default largest payload a receiver accepts (a 4M-triangle mesh fits)."""
@@ -35,6 +35,18 @@ class Limits:
 
 
 DEFAULT_LIMITS = Limits()
+_SMALL = min(DEFAULT_LIMITS.max_message_bytes, DEFAULT_LIMITS.max_container_len)
+_unpackb = msgpack.unpackb
+
+
+def _header_decoder():
+    global _HEADER
+    if _HEADER is None:
+        _HEADER = decoder_for(Header)
+    return _HEADER
+
+
+_HEADER = None
 
 
 def _header_map(msg: Any, header: Header) -> dict[str, Any]:
@@ -73,15 +85,19 @@ def _unpack(payload: Any, limits: Limits) -> Any:
     except msgpack.ExtraData:
         raise InvalidMessage("", "malformed", "trailing bytes after the payload") from None
     except (ValueError, TypeError, msgpack.UnpackException) as exc:
-        # Truncated data, bad UTF-8, invalid type bytes, over-deep nesting, limits exceeded.
-        reason = str(exc).splitlines()[0][:80] if str(exc) else type(exc).__name__
-        raise InvalidMessage("", "malformed", f"not valid MessagePack ({reason})") from None
+        raise _not_msgpack(exc) from None
+
+
+def _not_msgpack(exc: Exception) -> InvalidMessage:
+    # Truncated data, bad UTF-8, invalid type bytes, over-deep nesting, limits exceeded.
+    reason = str(exc).splitlines()[0][:80] if str(exc) else type(exc).__name__
+    return InvalidMessage("", "malformed", f"not valid MessagePack ({reason})")
 
 
 def _split(obj: Any) -> tuple[Header, Any]:
     if type(obj) is not list or len(obj) != 2:
         raise InvalidMessage("", "framing", "payload is not a [header, body] array")
-    header = from_wire(Header, obj[0], "header")
+    header = _header_decoder()(obj[0], "header", None)
     if header.version != WIRE_VERSION:
         raise InvalidMessage("header.version", "version",
                              f"wire version {header.version} is not {WIRE_VERSION}")
@@ -97,7 +113,21 @@ def decode(payload: Any, expected: type | None = None, *, topic: str = "",
     naming ``topic`` and the field.
     """
     try:
-        header, body = _split(_unpack(payload, limits))
+        if type(payload) is bytes and len(payload) <= _SMALL and limits is DEFAULT_LIMITS:
+            # The common case inlined (one call less per layer): a small payload under the
+            # default limits, where every container and string is bounded by the payload size.
+            n = len(payload)
+            try:
+                obj = _unpackb(payload, raw=False, strict_map_key=True, use_list=True,
+                               max_str_len=n, max_bin_len=n, max_array_len=n, max_map_len=n,
+                               max_ext_len=0)
+            except msgpack.ExtraData:
+                raise InvalidMessage("", "malformed", "trailing bytes after the payload") from None
+            except (ValueError, TypeError, msgpack.UnpackException) as exc:
+                raise _not_msgpack(exc) from None
+        else:
+            obj = _unpack(payload, limits)
+        header, body = _split(obj)
         cls = expected
         if cls is None:
             cls = TYPES_BY_NAME.get(header.type)
@@ -106,7 +136,7 @@ def decode(payload: Any, expected: type | None = None, *, topic: str = "",
         elif header.type != cls.WIRE_NAME:
             raise InvalidMessage("header.type", "wrong_type",
                                  f"expected {cls.WIRE_NAME}, got {header.type!r}")
-        return from_wire(cls, body, "", header=header)
+        return decoder_for(cls)(body, "", header)
     except InvalidMessage as exc:
         raise exc.with_topic(topic) if topic else exc from None
     except RecursionError:

@@ -43,6 +43,7 @@ _EVENTS = zmq.EVENTS
 _POLLIN = int(zmq.POLLIN)
 _COPY_LIMIT = 65536       # zero-copy sends above this size
 _UNSEEN = object()
+_time_ns = time.time_ns
 
 
 def topic_frame(topic: str) -> bytes:
@@ -143,17 +144,49 @@ class NodeSockets:
             return None
         return _recv_parts(self._sub)
 
+    def recv_nowait(self) -> RawMessage | None:
+        """The next footfall message already queued, or None; foreign frames are skipped.
+
+        The hot path of every subscriber, so written flat: per message one EVENTS check (cheaper
+        than the exception of a failed NOBLOCK recv when the queue is empty) and two frame
+        receives whose ``more`` flags keep framing exact (a 1- or 3-part message is foreign).
+        Frames rather than ``getsockopt(RCVMORE)``: pyzmq builds an enum per getsockopt call,
+        which made the two checks cost more than the receives (0.5 us a message)."""
+        sub = self._sub
+        get, recv = sub.getsockopt, sub.recv
+        while get(_EVENTS) & _POLLIN:
+            try:
+                first = recv(_NOBLOCK, copy=False)
+            except zmq.Again:
+                return None
+            if not first.more:
+                continue
+            second = recv(0, copy=False)
+            if second.more:
+                while get(_RCVMORE):
+                    recv(0)
+                continue
+            first, payload = first.bytes, second.bytes
+            split = self._splits.get(first, _UNSEEN)
+            if split is _UNSEEN:
+                if len(self._splits) > 4096:      # bounded: a stream of random topics cannot grow it
+                    self._splits.clear()
+                split = self._splits[first] = split_topic_frame(first)
+            if split is not None:
+                return RawMessage(split[0], payload, _time_ns(), split[1])
+        return None
+
     def recv_raw(self, timeout_s: float) -> RawMessage | None:
         """The next footfall message within ``timeout_s`` (foreign frames are skipped)."""
+        raw = self.recv_nowait()
+        if raw is not None or timeout_s <= 0:
+            return raw
         deadline = time.monotonic() + timeout_s
         while True:
-            frames = self.recv_frames()
-            if frames is None:
-                left = deadline - time.monotonic()
-                if left <= 0 or not self.wait(left):
-                    return None
-                continue
-            raw = self.to_raw(frames)
+            left = deadline - time.monotonic()
+            if left <= 0 or not self.wait(left):
+                return None
+            raw = self.recv_nowait()
             if raw is not None:
                 return raw
 

@@ -323,11 +323,16 @@ def from_wire(cls: type, obj: Any, path: str = "", header: Any = None) -> Any:
     ``header`` fills the ``header`` field of message classes.  Runs the generated decoder of
     footfall.msg.fastpath, which defers to ``from_wire_reference`` whenever in doubt.
     """
+    return decoder_for(cls)(obj, path, header)
+
+
+def decoder_for(cls: type) -> Callable[[Any, str, Any], Any]:
+    """The generated ``decode(obj, path, header)`` of ``cls`` (compiled once, on first use)."""
     decoder = _DECODERS.get(cls)
     if decoder is None:
         from footfall.msg.fastpath import compile_decoder
         decoder = _DECODERS[cls] = compile_decoder(cls)
-    return decoder(obj, path, header)
+    return decoder
 
 
 def from_wire_reference(cls: type, obj: Any, path: str = "", header: Any = None) -> Any:

@@ -68,6 +68,7 @@ class GaitParams:
     roll_exponent: float = 1.0               # back-foot pitch ~ u**this over the push-off
     heel_strike_roll_share: float = 0.4     # share of the push-off roll done by the other heel strike
     heel_rise_t1: float = 1.0                # the stance heel rises over this last share of T1
+    heel_rise_margin_rad: float = math.radians(6.0)    # ... or from where the flat ankle comes this near its limit
     unroll_fraction: float = 1.0            # the lifted foot is level again at this share of T3
     offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
     land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose

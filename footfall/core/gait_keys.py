@@ -197,10 +197,19 @@ def _toe_off(pelvis: np.ndarray, back: Placement, body: Body, params, reach: flo
     return np.array([pelvis[0], z[j]]), float(pitch[j]), ankle[j], float(angle[j])
 
 
+def _roll_exponent(params, rise_m: float) -> float:
+    """The terminal-stance roll's exponent: ``roll_exponent`` on level ground (a late heel rise
+    that starts slowly, so the straight knee bends steadily), 1 on stairs (blended by the rise)."""
+    w = min(1.0, abs(rise_m) / params.full_rise_m)
+    return 1.0 + (1.0 - w) * (params.roll_exponent - 1.0)
+
+
 def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: Placement, body: Body,
-                     params) -> float:
-    """Share of T1 after which the stance heel starts to rise: the default, or earlier where the
-    flat foot would pass ``ankle_max - 3 deg`` as the pelvis goes over it (long strides)."""
+                     params, rise_m: float = 0.0) -> float:
+    """Share of T1 after which the stance heel starts to rise: the last ``heel_rise_t1`` on level
+    ground (the hip extends over a flat foot first, terminal stance), all of T1 on stairs (blended
+    by the rise), or earlier where the flat foot would come within ``heel_rise_margin_rad`` of its
+    dorsiflexion limit as the pelvis goes over it (long strides)."""
     u = np.linspace(0.0, 1.0, 21)
     r0, r1 = np.hypot(*(k1 - a_st)), np.hypot(*(k2 - a_st))
     th0 = np.arctan2(k1[0] - a_st[0], k1[1] - a_st[1])
@@ -208,8 +217,9 @@ def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: P
     r, th = r0 + u * (r1 - r0), th0 + u * (th1 - th0)
     hips = np.stack([a_st[0] + r * np.sin(th), a_st[1] + r * np.cos(th)], axis=-1)
     hip, knee, _ = leg_ik(hips, np.broadcast_to(a_st, hips.shape), thigh_m=body.thigh_m, shank_m=body.shank_m)
-    over = stance.pitch - (hip - knee) > body.ankle_max_rad - np.radians(6.0)
-    start = 1.0 - params.heel_rise_t1
+    over = stance.pitch - (hip - knee) > body.ankle_max_rad - params.heel_rise_margin_rad
+    w = min(1.0, abs(rise_m) / params.full_rise_m)
+    start = (1.0 - w) * (1.0 - params.heel_rise_t1)
     if over.any():
         start = min(start, max(0.0, float(u[int(np.argmax(over))]) - 0.15))
     return start
@@ -394,8 +404,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                 k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
                 pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
                 stance_t1 = _fixed_leg(stance, body, pitch1=pitch2,
-                                       roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params),
-                                       roll_exp=params.roll_exponent)
+                                       roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m)),
+                                       roll_exp=_roll_exponent(params, float(step.rise_m)))
                 stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3)
             else:
                 # The toe does not touch (the foot rests on a convex break of the ground): no
@@ -422,8 +432,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                 end_pitch = _heel_strike_roll(k2, stance, body, params, stance.pitch)
                 if end_pitch != stance.pitch:
                     stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch,
-                                           roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params),
-                                           roll_exp=params.roll_exponent)
+                                           roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m)),
+                                           roll_exp=_roll_exponent(params, float(step.rise_m)))
         lift_off_s.append(t)
         # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
         reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])

@@ -243,14 +243,16 @@ def _prefetch(spaces: list[_Space], rings: int) -> None:
 
 def _shifted_hint(space: _Space, start: int = 0) -> Config | None:
     """A start's previous configuration (0: the returned one) without its committed first step,
-    extended by s_init; None when the walk did not commit its first step."""
+    extended by repeating its last step length (a steady walk's guess); None when the walk did
+    not commit its first step."""
     hint = space.table.bfp_hints.get(start)
     if hint is None:
         return None
     stance, landings = hint
     if len(landings) < 2 or landings[0] != space.stance or stance != space.lift:
         return None
-    return space.extend(list(landings[1:]), [space.table.initial_um] * space.n)
+    last = landings[-1] - landings[-2] if len(landings) >= 2 else space.table.initial_um
+    return space.extend(list(landings[1:]), [last] * space.n)
 
 
 def _ring(space: _Space, configs: list[Config], seen: set[Config]) -> list[Config]:

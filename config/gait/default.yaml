@@ -22,3 +22,4 @@ bent_landing_from_m: 0.10     # ... from this drop of the swing curve (top - lan
 bent_landing_span_m: 0.30     # ... fully bent this much further down
 knee_lift_min_deg: 11.0       # a lifting leg is hurried along its curve to keep this knee
 swing_toe_down_deg: 15.0      # swing toe at most this far below its landing pitch (softly)
+knee_swing_min_deg: 30.0      # terminal swing: the foot waits on its curve while the knee would pass this

@@ -14,29 +14,12 @@ from footfall.core.turning import placement_yaws_rad, yaw_steps_rad, wrap_rad
 from footfall.core.path import Path2D
 from test_gait_support import BODY, GEOMETRIC, flat_plan, kinds, scenario, scenario_names
 
-# Scenarios still short of an invariant (docs/gait.md, "What is not there yet"): the kind and the
-# worst value allowed.  Every other scenario must keep every invariant, joint speeds included.
-KNOWN_SHORT = {"fig11_obstacle": ("joint_speed", 1.35 * BODY.joint_speed_max_rad_s)}   # a 1.45 m stride
-
-
-@pytest.mark.parametrize("name", scenario_names())
-def test_every_scenario_keeps_the_geometric_invariants(name):
-    spec, plan, frames = scenario(name)
-    assert len(frames) > 60
-    found = check_motion(frames, spec.profile, spec.path, BODY)
-    assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
-
 
 @pytest.mark.parametrize("name", scenario_names())
 def test_every_scenario_keeps_every_invariant(name):
     spec, plan, frames = scenario(name)
-    found = check_motion(frames, spec.profile, spec.path, BODY)
-    kind, worst = KNOWN_SHORT.get(name, (None, 0.0))
-    # A scenario named above may fall short of that one invariant by at most its bound, never more.
-    assert [str(v) for v in found if v.kind != kind or v.worst > worst] == []
-    assert sum(v.count for v in found) <= 16, [str(v) for v in found]
-
-
+    assert len(frames) > 60
+    assert [str(v) for v in check_motion(frames, spec.profile, spec.path, BODY)] == []
 
 
 @pytest.mark.parametrize("name", scenario_names())

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import os
 import pathlib
 import socket
 import statistics
@@ -36,7 +37,10 @@ BATCH = 100
 WARM, LAT, LAT_END, TP, TP_END = 0, 1, 2, 3, 4
 
 
-def _endpoints() -> tuple[str, str]:
+def _endpoints(ipc: bool = False) -> tuple[str, str]:
+    if ipc:
+        base = f"ipc:///tmp/footfall-bench-{os.getpid()}-{time.monotonic_ns()}"
+        return base + "-pub", base + "-sub"
     socks = [socket.socket() for _ in range(2)]
     for s in socks:
         s.bind(("127.0.0.1", 0))
@@ -195,6 +199,7 @@ def _subscriber(mode: str, pub_addr: str, sub_addr: str, control) -> None:
 
     lat_ns, warm_sent = [], False
     t_first = t_last = None
+    cpu_lat0 = cpu_tp0 = cpu_tp1 = cpu_lat1 = None
     frames = 0
     while True:
         payload = recv()
@@ -211,16 +216,26 @@ def _subscriber(mode: str, pub_addr: str, sub_addr: str, control) -> None:
             warm_sent = True
         elif kind == LAT:
             lat_ns.append(now - wall)
+            if cpu_lat0 is None:
+                cpu_lat0 = time.process_time()
         elif kind == LAT_END:
+            cpu_lat1 = time.process_time()
             control.send("lat_done")
         elif kind == TP:
-            t_first = t_first or time.perf_counter()
-            t_last = time.perf_counter()
+            if t_first is None:
+                t_first, cpu_tp0 = time.perf_counter(), time.process_time()
+            t_last, cpu_tp1 = time.perf_counter(), time.process_time()
             frames += n
         elif kind == TP_END:
             break
+    # CPU seconds of this process per message: in the burst (hot caches, queue never empty)
+    # and at 1 kHz (one message a millisecond, cold caches; includes waiting in poll).
+    msgs = max(1, frames // (BATCH if mode == "footfall_batch" else 1) - 1)
     control.send({"lat_us": [x / 1e3 for x in lat_ns], "frames": frames,
-                  "tp_s": (t_last - t_first) if t_first else float("nan")})
+                  "tp_s": (t_last - t_first) if t_first else float("nan"),
+                  "cpu_tp_us": (cpu_tp1 - cpu_tp0) / msgs * 1e6 if cpu_tp0 is not None else float("nan"),
+                  "cpu_lat_us": ((cpu_lat1 - cpu_lat0) / max(1, len(lat_ns) - 1) * 1e6
+                                 if cpu_lat0 is not None and cpu_lat1 is not None else float("nan"))})
     if bus is not None:
         bus.close()
     else:
@@ -228,8 +243,19 @@ def _subscriber(mode: str, pub_addr: str, sub_addr: str, control) -> None:
     ctx.term()
 
 
-def run_once(mode: str, n_lat: int, n_tp: int, *, forwarder: str | None = None) -> dict:
-    pub, sub = _endpoints()
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process (all its threads), from /proc; NaN elsewhere."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rpartition(")")[2].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return float("nan")
+
+
+def run_once(mode: str, n_lat: int, n_tp: int, *, forwarder: str | None = None,
+             ipc: bool = False) -> dict:
+    pub, sub = _endpoints(ipc)
     ready_a, ready_b = mp.Pipe()
     use_proxy = (forwarder or ("proxy" if mode == "raw" else "broker")) == "proxy"
     forwarder = mp.Process(target=_raw_proxy if use_proxy else _footfall_broker, args=(pub, sub, ready_b))
@@ -248,10 +274,16 @@ def run_once(mode: str, n_lat: int, n_tp: int, *, forwarder: str | None = None) 
             if not sub_ctl.poll(120):
                 raise RuntimeError(f"{mode}: subscriber never sent {expected}")
             assert sub_ctl.recv() == expected
+            if expected == "warm":
+                fwd_cpu0 = _cpu_s(forwarder.pid)
+            else:
+                fwd_lat_cpu = _cpu_s(forwarder.pid) - fwd_cpu0
+                fwd_cpu0 = _cpu_s(forwarder.pid)
             pub_ctl.send("go")
         if not sub_ctl.poll(300):
             raise RuntimeError(f"{mode}: no throughput result")
         result = sub_ctl.recv()
+        fwd_tp_cpu = _cpu_s(forwarder.pid) - fwd_cpu0
         pub_ctl.send("done")
     finally:
         publisher.join(30)
@@ -262,7 +294,10 @@ def run_once(mode: str, n_lat: int, n_tp: int, *, forwarder: str | None = None) 
             if p.is_alive():
                 p.kill()
     lat = np.array(result["lat_us"])
-    return {"p50": float(np.percentile(lat, 50)) if len(lat) else float("nan"),
+    n_msgs = max(1, n_tp)
+    return {"cpu_tp_us": result["cpu_tp_us"], "cpu_lat_us": result["cpu_lat_us"],
+            "fwd_cpu_tp_us": fwd_tp_cpu / n_msgs * 1e6, "fwd_cpu_lat_us": fwd_lat_cpu / max(1, n_lat) * 1e6,
+            "p50": float(np.percentile(lat, 50)) if len(lat) else float("nan"),
             "p99": float(np.percentile(lat, 99)) if len(lat) else float("nan"),
             "rate": result["frames"] / result["tp_s"], "received": result["frames"],
             "sent": n_tp * (BATCH if mode == "footfall_batch" else 1)}
@@ -271,51 +306,71 @@ def run_once(mode: str, n_lat: int, n_tp: int, *, forwarder: str | None = None) 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="small runs (smoke test)")
+    parser.add_argument("--rounds", type=int, default=None, help="alternating rounds (default 5)")
+    parser.add_argument("--ipc", action="store_true",
+                        help="ipc:// endpoints instead of loopback TCP (not written to the report)")
     args = parser.parse_args(argv)
     rounds, n_lat, n_tp = (1, 300, 5_000) if args.quick else (5, 1_000, 30_000)
-    import os
+    rounds = args.rounds or rounds
     load_before = os.getloadavg()[0]
-    results: dict[str, list[dict]] = {m: [] for m in ("raw", "footfall", "footfall_batch", "broker_only")}
+    modes = ("raw", "footfall", "footfall_batch", "broker_only")
+    results: dict[str, list[dict]] = {m: [] for m in modes}
     for r in range(rounds):
-        for mode in results:
+        # raw and footfall back to back, the order swapped every round (load drifts).
+        order = ("raw", "footfall") if r % 2 == 0 else ("footfall", "raw")
+        for mode in (*order, "footfall_batch", "broker_only"):
             tp = n_tp // BATCH if mode == "footfall_batch" else n_tp
-            res = run_once(mode, n_lat if mode in ("raw", "footfall") else 50, tp)
+            res = run_once(mode, n_lat if mode in ("raw", "footfall") else 50, tp, ipc=args.ipc)
             results[mode].append(res)
-            lat = (f"p50 {res['p50']:8.1f} us  p99 {res['p99']:8.1f} us  "
-                   if mode in ("raw", "footfall") else " " * 34)
-            print(f"round {r + 1} {mode:15s} {lat}{res['rate']:10.0f} frames/s  "
-                  f"({res['received']}/{res['sent']})", flush=True)
+            lat = (f"p50 {res['p50']:7.1f} us  p99 {res['p99']:7.1f} us  "
+                   if mode in ("raw", "footfall") else " " * 32)
+            print(f"round {r + 1} {mode:15s} {lat}{res['rate']:9.0f} frames/s "
+                  f"({res['received']}/{res['sent']})  CPU/msg: sub {res['cpu_tp_us']:6.1f} us burst, "
+                  f"{res['cpu_lat_us']:6.1f} us 1 kHz; forwarder {res['fwd_cpu_tp_us']:5.1f} us burst, "
+                  f"{res['fwd_cpu_lat_us']:5.1f} us 1 kHz", flush=True)
 
     def med(mode: str, key: str) -> float:
         return statistics.median(x[key] for x in results[mode])
 
+    def per_round(key: str) -> list[float]:
+        return [f[key] / r[key] for f, r in zip(results["footfall"], results["raw"])]
+
     ratio = med("footfall", "p50") / med("raw", "p50")
     # Load on the shared machine drifts: the ratio of each round (raw and footfall run back to
     # back) is the fairer figure; both are reported.
-    round_ratios = [f["p50"] / r["p50"] for f, r in zip(results["footfall"], results["raw"])]
+    round_ratios = per_round("p50")
     round_ratio = statistics.median(round_ratios)
+    cpu_ratio = statistics.median(per_round("cpu_lat_us"))
     lost = {m: sum(x["sent"] - x["received"] for x in v) for m, v in results.items()}
+
+    def row(label: str, mode: str, lat: bool) -> str:
+        cells = (f"{med(mode, 'p50'):.0f} µs | {med(mode, 'p99'):.0f} µs" if lat else "– | –")
+        cpu_lat = f"{med(mode, 'cpu_lat_us'):.1f}" if lat else "–"
+        return (f"| {label} | {cells} | {med(mode, 'rate'):,.0f} | {lost[mode]} | "
+                f"{med(mode, 'cpu_tp_us'):.1f} | {cpu_lat} | {med(mode, 'fwd_cpu_tp_us'):.1f} |")
+
     rows = [
-        "| path | p50 latency | p99 latency | throughput (frames/s) | lost |",
-        "|---|---|---|---|---|",
-        f"| raw pyzmq + msgpack via bare zmq.proxy | {med('raw', 'p50'):.0f} µs | {med('raw', 'p99'):.0f} µs | "
-        f"{med('raw', 'rate'):,.0f} | {lost['raw']} |",
-        f"| footfall Bus + codec/validation + Broker (single JointFrame) | {med('footfall', 'p50'):.0f} µs | "
-        f"{med('footfall', 'p99'):.0f} µs | {med('footfall', 'rate'):,.0f} | {lost['footfall']} |",
-        f"| footfall, JointFrames blocks of {BATCH} (validated) | – | – | {med('footfall_batch', 'rate'):,.0f} | "
-        f"{lost['footfall_batch']} |",
-        f"| footfall Broker forwarding alone (raw endpoints) | – | – | {med('broker_only', 'rate'):,.0f} | "
-        f"{lost['broker_only']} |",
+        "| path | p50 latency | p99 latency | throughput (frames/s) | lost | subscriber CPU/msg, burst (µs) "
+        "| subscriber CPU/msg, 1 kHz (µs) | forwarder CPU/msg, burst (µs) |",
+        "|---|---|---|---|---|---|---|---|",
+        row("raw pyzmq + msgpack via bare zmq.proxy", "raw", True),
+        row("footfall Bus + codec/validation + Broker (single JointFrame)", "footfall", True),
+        row(f"footfall, JointFrames blocks of {BATCH} (validated; CPU per block)", "footfall_batch", False),
+        row("footfall Broker forwarding alone (raw endpoints, msgpack only)", "broker_only", False),
     ]
+    transport = "ipc://" if args.ipc else "loopback TCP"
     body = "\n".join([
-        f"One-way latency of a JointFrame-sized message (~660 B) paced at 1 kHz ({n_lat} samples), and a "
+        f"One-way latency of a JointFrame-sized message (~670 B) paced at 1 kHz ({n_lat} samples), and a "
         f"burst of {n_tp:,} messages; publisher, forwarder and subscriber are separate processes on "
-        f"loopback TCP; median of {rounds} alternating round(s).",
+        f"{transport}; median of {rounds} round(s), raw and footfall back to back in alternating order. "
+        "CPU is `time.process_time` of the subscriber per message (burst: queue never empty; 1 kHz: one "
+        "message a millisecond, including the poll) and /proc CPU of the forwarder process per message.",
         "",
         *rows,
         "",
         f"**p50 latency ratio footfall / raw: {ratio:.2f}** (median of per-round ratios "
         f"{round_ratio:.2f}: {', '.join(f'{x:.2f}' for x in round_ratios)}; bar: ≤ 1.5). "
+        f"Subscriber CPU per message at 1 kHz, footfall / raw: {cpu_ratio:.2f} (median of rounds). "
         f"Bar ≥ 50,000 joint frames/s through the broker: single messages "
         f"{med('footfall', 'rate'):,.0f}/s, blocks {med('footfall_batch', 'rate'):,.0f}/s, broker forwarding "
         f"{med('broker_only', 'rate'):,.0f}/s.",
@@ -324,6 +379,9 @@ def main(argv: list[str] | None = None) -> int:
         f"The machine was shared (1-minute load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} "
         "after, on 2 cores), so absolute figures vary between runs; the ratio is measured side by side.",
     ])
+    if args.ipc:
+        print(body)
+        return 0
     path = write_section("bus", "Bus: footfall vs raw pyzmq + msgpack", body)
     print(f"ratio p50 {ratio:.2f} (per round {round_ratio:.2f}); wrote {path}")
     return 0

@@ -40,6 +40,7 @@ STATS_TOPIC = "broker/stats"
 _STATS_FRAME = topic_frame(STATS_TOPIC)
 MAX_CACHE_ENTRIES = 100_000
 _DRAIN = 2000       # messages forwarded per poll before looking at notices again
+BATCH_S = 0.005     # the cache/counters read the capture at most this often (forwarding: never waits)
 _GIVE_UP = 100      # unreadable headers before a topic of unknown kind counts as a stream
 
 
@@ -64,11 +65,13 @@ class Broker:
     """
 
     def __init__(self, *, pub_bind: str, sub_bind: str, stats_period_s: float = 1.0,
-                 max_cache_entries: int = MAX_CACHE_ENTRIES, capture_hwm: int = CAPTURE_HWM) -> None:
+                 max_cache_entries: int = MAX_CACHE_ENTRIES, capture_hwm: int = CAPTURE_HWM,
+                 batch_s: float = BATCH_S) -> None:
         self._sockets = BrokerSockets(pub_bind=pub_bind, sub_bind=sub_bind, capture_hwm=capture_hwm)
         self.pub_addr = self._sockets.pub_addr
         self.sub_addr = self._sockets.sub_addr
         self.stats_period_s = stats_period_s
+        self.batch_s = batch_s
         self.max_cache_entries = max_cache_entries
         self._topics: dict[bytes, _Topic] = {}
         self._cache_entries = 0
@@ -116,8 +119,11 @@ class Broker:
             self._early.clear()
             while not self._stop.is_set():
                 timeout = min(poll_s, max(0.0, next_stats - time.monotonic()))
-                if self._sockets.poll(timeout):
-                    self._drain()
+                if self._sockets.poll(timeout) and self._drain() < _DRAIN and self.batch_s > 0:
+                    # Let the copy queue up a little before reading it again: at 1 kHz one wake-up
+                    # per message cost more CPU (and signalling in the proxy thread, on the
+                    # forwarding path) than the bookkeeping itself; replays wait at most batch_s.
+                    self._stop.wait(self.batch_s)
                 now = time.monotonic()
                 if now >= next_stats:
                     self._count_capture_drops()

@@ -21,7 +21,7 @@ from footfall.core.skeleton import foot_points, leg_axes, yaw_quaternion_wxyz
 
 
 def _smooth(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
+    x = np.minimum(np.maximum(x, 0.0), 1.0)     # = np.clip, without its per-call overhead
     return x * x * (3.0 - 2.0 * x)
 
 
@@ -51,33 +51,67 @@ def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray
     return np.maximum(lift, 0.0)
 
 
+class _SwingRows:
+    """The phase-table columns of the swing at rows ``r`` of one leg, gathered once (the reach
+    limit's bisection evaluates the same rows many times)."""
+
+    __slots__ = ("c", "unroll_b", "land_b", "land_den", "off0", "off1", "lift", "pl", "lift_s", "span", "ok",
+                 "span_safe", "yl", "lift_xy", "dxy")
+
+    def __init__(self, table: PhaseTable | None = None, r: np.ndarray | None = None, leg: int = 0) -> None:
+        if table is None:
+            return
+        self.c = table.ctrl[r, leg]
+        self.unroll_b = table.unroll_b[r, leg]
+        self.land_b = table.land_b[r, leg]
+        self.land_den = np.maximum(1.0 - self.land_b, 1e-9)
+        self.off0, self.off1 = table.off0[r, leg], table.off1[r, leg]
+        self.lift = table.swing_lift[r, leg]
+        self.pl = table.pitch_ll[r, leg]
+        self.lift_s = table.lift_s[r, leg]
+        self.span = table.land_s[r, leg] - self.lift_s
+        self.ok = np.abs(self.span) > 1e-9
+        self.span_safe = np.where(self.ok, self.span, 1.0)
+        self.yl = table.yaw_ll[r, leg]
+        self.lift_xy = table.lift_xy[r, leg]
+        self.dxy = table.land_xy[r, leg] - self.lift_xy
+
+    def take(self, idx: np.ndarray) -> "_SwingRows":
+        out = _SwingRows()
+        for name in self.__slots__:
+            setattr(out, name, getattr(self, name)[idx])
+        return out
+
+
 def _swing_pose(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, params):
     """Swing ankle at Bezier parameters ``b`` of rows ``r``: world (k, 3), yaw, pitch, sagittal (k, 2)."""
-    c = table.ctrl[r, leg]
+    return _swing_pose_rows(_SwingRows(table, r, leg), b, params)
+
+
+def _swing_pose_rows(g: _SwingRows, b: np.ndarray, params):
+    c = g.c
     v = 1.0 - b
     bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
            + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
-    g0 = _smooth(b / table.unroll_b[r, leg])
-    lb = table.land_b[r, leg]
-    g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
+    g0 = _smooth(b / g.unroll_b)
+    g1 = _smooth((b - g.land_b) / g.land_den)
     # The push-off offset (rolled ankle - Bezier start) fades over the first part of the
     # swing: the foot keeps rising after toe-off instead of dropping back to the curve.
     g_off = _smooth(b / params.offset_fade_b)
-    a_sz = bez + table.off0[r, leg] * (1.0 - g_off)[:, None] + table.off1[r, leg] * g1[:, None]
+    a_sz = bez + g.off0 * (1.0 - g_off)[:, None] + g.off1 * g1[:, None]
     # A smooth rise over the whole swing where the sole would graze the ground (set by prepare).
-    a_sz[:, 1] += table.swing_lift[r, leg] * np.sin(np.pi * b)
-    pl = table.pitch_ll[r, leg]
+    a_sz[:, 1] += g.lift * np.sin(np.pi * b)
+    pl = g.pl
     p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)      # provisional; evaluate() sets the final pitch
-    lift_s, land_s = table.lift_s[r, leg], table.land_s[r, leg]
-    span = land_s - lift_s
-    ok = np.abs(span) > 1e-9
-    lam = np.where(ok, np.clip((bez[:, 0] - lift_s) / np.where(ok, span, 1.0), 0.0, 1.0), b)
-    yl = table.yaw_ll[r, leg]
+    lift_s, span = g.lift_s, g.span
+    lam = np.where(g.ok, np.minimum(np.maximum((bez[:, 0] - lift_s) / g.span_safe, 0.0), 1.0), b)
+    yl = g.yl
     fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
-    base = table.lift_xy[r, leg] + lam[:, None] * (table.land_xy[r, leg] - table.lift_xy[r, leg])
-    f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
-    a3 = np.empty((len(r), 3))
-    a3[:, :2] = base + (a_sz[:, 0] - (lift_s + lam * span))[:, None] * f
+    base = g.lift_xy + lam[:, None] * g.dxy
+    a3 = np.empty((len(b), 3))
+    shift = a_sz[:, 0] - (lift_s + lam * span)
+    a3[:, 0] = base[:, 0] + shift * np.cos(fy)
+    a3[:, 1] = base[:, 1] + shift * np.sin(fy)
     a3[:, 2] = a_sz[:, 1]
     return a3, fy, p, a_sz
 
@@ -95,7 +129,8 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
     reach_t1 = reach_for(params.knee_swing_min_rad)       # the swing knee stays this bent until it lands
     reach_t3 = reach_for(params.knee_lift_min_rad)
     reach_land = reach_for(params.knee_heel_strike_rad)
-    a3, fy, _, _ = _swing_pose(table, r, leg, b, params)
+    rows_all = _SwingRows(table, r, leg)
+    a3, fy, _, _ = _swing_pose_rows(rows_all, b, params)
     dist = np.linalg.norm(a3 - hips, axis=1)
     # Only where the foot is ahead of the hip in T1 (behind it in T3): there the distance grows
     # monotonically along the curve, which the bisection needs.
@@ -131,16 +166,17 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
         # First the point of the curve beside the hip (the foot's forward offset changes sign
         # there), so the distance is monotonic on the stretch searched next.
         lo, hi = edge, b[rows].copy()
+        sub = rows_all.take(rows)
         for _ in range(7):
             mid = 0.5 * (lo + hi)
-            a_mid, f_mid, _, _ = _swing_pose(table, r[rows], leg, mid, params)
+            a_mid, f_mid, _, _ = _swing_pose_rows(sub, mid, params)
             fwd = (a_mid[:, 0] - hips[rows, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hips[rows, 1]) * np.sin(f_mid)
             beyond = fwd > 0.0 if late else fwd < 0.0
             lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
         ok_side, bad_side = (lo, b[rows].copy())
         for _ in range(9):
             mid = 0.5 * (ok_side + bad_side)
-            a_mid, _, _, _ = _swing_pose(table, r[rows], leg, mid, params)
+            a_mid, _, _, _ = _swing_pose_rows(sub, mid, params)
             ok = np.linalg.norm(a_mid - hips[rows], axis=1) <= target
             ok_side = np.where(ok, mid, ok_side)
             bad_side = np.where(ok, bad_side, mid)

@@ -265,6 +265,10 @@ class Runner:
         if self._stop.is_set():      # stopped (SIGTERM) before the broker answered
             return took
         self._heartbeat.next_ns = self._mono() + self._heartbeat.period_ns
+        if not self.runtime.use_sim_time:   # schedules begin at readiness, not at construction:
+            start_ns = self._mono()         # setup and the broker wait are not lateness
+            for t in self.timers:
+                t.next_ns = start_ns + t.period_ns
         if ready is not None:
             ready()
         self._beat("ready")

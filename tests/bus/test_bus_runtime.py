@@ -105,6 +105,26 @@ def test_sim_time_follows_the_clock_topic():
     assert h.node.seen == [10**9 + 6 * 10**8, 2 * 10**9 + 2 * 10**8]
 
 
+def test_timer_schedules_begin_at_readiness_not_at_construction():
+    class SlowSetup(Node):
+        publishes = {"out": ClockMsg}
+
+        def setup(self):
+            self.ticks = 0
+            harness.clock.advance(1.0)    # a slow setup (imports, a big terrain) before readiness
+
+        @timer(0.01)
+        def tick(self):
+            self.ticks += 1
+
+    harness = NodeHarness(SlowSetup)
+    harness.start()
+    harness.advance(0.05)
+    t = harness.node.timers["tick"]
+    assert t.skipped == 0 and t.late_ticks == 0, "setup time was counted as timer lateness"
+    assert 4 <= harness.node.ticks <= 5
+
+
 def test_sim_time_going_back_reanchors_timers_and_tells_the_node():
     class LoopNode(Node):
         publishes = {"out": ClockMsg}

@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 TERMINATOR = b"\x00"
 REPLAY_SUFFIX = b"\x00L"
 DEFAULT_HWM = 100_000
-CAPTURE_HWM = 20_000      # broker: captured messages queued for the cache/counters before drops
+CAPTURE_HWM = DEFAULT_HWM  # broker: captured messages queued for the cache/counters before drops
 DEFAULT_PUB_ADDR = "tcp://127.0.0.1:7600"   # publishers connect here (broker XSUB binds)
 DEFAULT_SUB_ADDR = "tcp://127.0.0.1:7601"   # subscribers connect here (broker XPUB binds)
 

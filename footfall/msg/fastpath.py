@@ -243,10 +243,13 @@ def compile_encoder(cls: type) -> Callable[[Any], dict[str, Any]]:
             expr = f"encode_array({get}, A{i}, K{i})"
             if len(s.dtypes) == 1 and None not in s.shape and s.shape:
                 ns[f"SH{i}"], ns[f"SL{i}"] = tuple(s.shape), list(s.shape)
+                ns[f"DT{i}"] = np.dtype(s.dtypes[0])
                 ns["ndarray"] = np.ndarray
                 lines.append(f"    x{i} = {get}")
+                # dtype identity (NumPy's built-in descriptors are singletons) is cheaper than
+                # building dtype.str; any other array takes the general path.
                 expr = (f"({{'dtype': K{i}, 'shape': SL{i}, 'data': x{i}.tobytes()}} "
-                        f"if type(x{i}) is ndarray and x{i}.shape == SH{i} and x{i}.dtype.str == K{i} "
+                        f"if type(x{i}) is ndarray and x{i}.dtype is DT{i} and x{i}.shape == SH{i} "
                         f"else encode_array(x{i}, A{i}, K{i}))")
         elif s.kind == "float":
             expr = f"(None if {get} is None else float({get}))" if s.nullable else f"float({get})"

@@ -205,24 +205,37 @@ def _roll_exponent(params, rise_m: float) -> float:
 
 
 def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: Placement, body: Body,
-                     params, rise_m: float = 0.0) -> float:
-    """Share of T1 after which the stance heel starts to rise: the last ``heel_rise_t1`` on level
-    ground (the hip extends over a flat foot first, terminal stance), all of T1 on stairs (blended
-    by the rise), or earlier where the flat foot would come within ``heel_rise_margin_rad`` of its
-    dorsiflexion limit as the pelvis goes over it (long strides)."""
+                     params, rise_m: float = 0.0, pitch2: float | None = None) -> tuple[float, float]:
+    """Share of T1 after which the stance heel starts to rise toward ``pitch2`` (its pitch at
+    heel strike): the last ``heel_rise_t1`` on level ground (the hip extends over a flat foot
+    first, terminal stance), all of T1 on stairs (blended by the rise); earlier where, rolling
+    with the roll law from there, the ankle would come within ``heel_rise_margin_rad`` of its
+    dorsiflexion limit as the pelvis goes over it (long strides), and failing that from the start
+    of T1 with a linear roll.  Returns (start, roll exponent)."""
+    w = min(1.0, abs(rise_m) / params.full_rise_m)
+    start = (1.0 - w) * (1.0 - params.heel_rise_t1)
+    exp_ = _roll_exponent(params, rise_m)
+    if start <= 0.0:
+        return 0.0, exp_
     u = np.linspace(0.0, 1.0, 21)
     r0, r1 = np.hypot(*(k1 - a_st)), np.hypot(*(k2 - a_st))
     th0 = np.arctan2(k1[0] - a_st[0], k1[1] - a_st[1])
     th1 = np.arctan2(k2[0] - a_st[0], k2[1] - a_st[1])
     r, th = r0 + u * (r1 - r0), th0 + u * (th1 - th0)
     hips = np.stack([a_st[0] + r * np.sin(th), a_st[1] + r * np.cos(th)], axis=-1)
-    hip, knee, _ = leg_ik(hips, np.broadcast_to(a_st, hips.shape), thigh_m=body.thigh_m, shank_m=body.shank_m)
-    over = stance.pitch - (hip - knee) > body.ankle_max_rad - params.heel_rise_margin_rad
-    w = min(1.0, abs(rise_m) / params.full_rise_m)
-    start = (1.0 - w) * (1.0 - params.heel_rise_t1)
-    if over.any():
-        start = min(start, max(0.0, float(u[int(np.argmax(over))]) - 0.15))
-    return start
+    p0 = stance.pitch
+    p1 = p0 if pitch2 is None else pitch2
+    toe = stance.toe_sz(body)
+    limit = body.ankle_max_rad - params.heel_rise_margin_rad
+    for u0 in np.arange(start, -1e-9, -0.05):
+        local = np.clip((u - u0) / max(1.0 - u0, 1e-9), 0.0, 1.0)
+        p = p0 + local ** exp_ * (p1 - p0)
+        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+        ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
+        hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+        if (p - (hip - knee)).max() <= limit:
+            return float(u0), exp_
+    return 0.0, 1.0
 
 
 def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, pitch3: float) -> float:
@@ -403,9 +416,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             if toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4:
                 k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
                 pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
-                stance_t1 = _fixed_leg(stance, body, pitch1=pitch2,
-                                       roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m)),
-                                       roll_exp=_roll_exponent(params, float(step.rise_m)))
+                u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), pitch2)
+                stance_t1 = _fixed_leg(stance, body, pitch1=pitch2, roll_u0=u0, roll_exp=exp_)
                 stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3)
             else:
                 # The toe does not touch (the foot rests on a convex break of the ground): no
@@ -431,9 +443,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                     and toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4):
                 end_pitch = _heel_strike_roll(k2, stance, body, params, stance.pitch)
                 if end_pitch != stance.pitch:
-                    stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch,
-                                           roll_u0=_heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m)),
-                                           roll_exp=_roll_exponent(params, float(step.rise_m)))
+                    u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), end_pitch)
+                    stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch, roll_u0=u0, roll_exp=exp_)
         lift_off_s.append(t)
         # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
         reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])

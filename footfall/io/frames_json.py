@@ -30,6 +30,7 @@ from footfall.core.body import JOINT_NAMES, Body
 from footfall.core.gait import PHASE_NAMES, SUPPORT_NAMES, Frames
 from footfall.core.skeleton import POINTS
 from footfall.errors import ConfigError
+from footfall.io.jsonfile import load_json
 
 FORMAT = "footfall.frames/1"
 
@@ -124,13 +125,5 @@ def frames_from_mapping(doc: Any, *, where: str = "frames.json") -> tuple[Frames
 
 
 def read_frames_json(path: str | pathlib.Path) -> tuple[Frames, float]:
-    p = pathlib.Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{p}:{exc.lineno}: not valid JSON: {exc.msg}") from None
-    return frames_from_mapping(doc, where=str(p))
+    doc = load_json(path, what="frames file")
+    return frames_from_mapping(doc, where=str(path))

@@ -29,6 +29,7 @@ import numpy as np
 from footfall.core.body import Body
 from footfall.core.plan import WalkPlan
 from footfall.errors import ConfigError
+from footfall.io.jsonfile import load_json
 
 FORMAT = "footfall.plan/1"
 BODY_KEYS = ("thigh_m", "shank_m", "ankle_height_m", "heel_m", "toe_m", "hip_width_m")
@@ -153,13 +154,5 @@ def plan_from_dict(doc: Any, *, source: str = "plan.json") -> WalkPlan:
 
 def read_plan_json(path: str | os.PathLike[str]) -> WalkPlan:
     """Read a plan.json written by ``write_plan_json`` (or any tool following the format)."""
-    p = pathlib.Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{p}:{exc.lineno}: not JSON: {exc.msg}") from None
-    return plan_from_dict(doc, source=str(p))
+    doc = load_json(path, what="plan file")
+    return plan_from_dict(doc, source=str(path))

@@ -5,13 +5,13 @@ Errors are ``ConfigError`` naming the file (and the field), for the CLI's one-li
 
 from __future__ import annotations
 
-import json
 import logging
 import pathlib
 
 import numpy as np
 
 from footfall.errors import ConfigError, FootfallError
+from footfall.io.jsonfile import load_json
 from footfall.viz import geometry as geo
 from footfall.viz.walk import StepsView, WalkData, poses_from_frames, steps_from_rows
 
@@ -19,16 +19,7 @@ log = logging.getLogger(__name__)
 
 
 def _read_json(path: pathlib.Path) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{path}:{exc.lineno}: not JSON ({exc.msg})") from None
+    doc = load_json(path)
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: expected a JSON object at the top")
     return doc

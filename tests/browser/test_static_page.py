@@ -60,7 +60,7 @@ def test_static_bad_inputs_are_one_line_errors(tmp_path):
     frames.write_text("{}")
     cases = [
         ([str(tmp_path / "missing.mcap")], "no such file"),
-        ([str(bad), str(frames)], "plan.json:1: not JSON"),
+        ([str(bad), str(frames)], "plan.json:1: not valid JSON"),
         ([str(frames)], "give one recording.mcap"),
     ]
     for inputs, expected in cases:

@@ -137,5 +137,5 @@ def test_reading_a_bad_plan_json_names_the_field(tmp_path, mutate, needle):
         read_plan_json(out)
     assert needle in str(info.value) and str(out) in str(info.value)
     (tmp_path / "broken.json").write_text('{"format":\n')
-    with pytest.raises(ConfigError, match="broken.json:2: not JSON"):
+    with pytest.raises(ConfigError, match="broken.json:2: not valid JSON"):
         read_plan_json(tmp_path / "broken.json")

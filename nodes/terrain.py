@@ -80,7 +80,7 @@ class TerrainNode(Node):
                                                      height_scale_m=p.height_scale_m)
             self.name_ = self.spec.name if self.spec is not None else self.source.rsplit("/", 1)[-1].split(".")[0]
         except (FootfallError, ValueError, OSError) as exc:
-            # No crash (issue 5): the node stays up, says why, and answers nothing.
+            # No crash: the node stays up, says why, and answers nothing.
             self.load_error = f"cannot load terrain {self.source!r}: {exc}"
             self.log.error("%s", self.load_error)
         else:

@@ -24,7 +24,7 @@ def _fps(text: str) -> float:
 
 
 def add_options(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("animation (issue 3)")
+    group = parser.add_argument_group("animation outputs (the planned walk as frames and exports)")
     group.add_argument("--frames", type=pathlib.Path, default=None, help="frames.json to write (footfall.frames/1)")
     group.add_argument("--fps", type=_fps, default=None, help="frame rate (default: the gait file's, 60)")
     group.add_argument("--bvh", type=pathlib.Path, default=None, help="BVH animation to write (Blender)")

@@ -30,8 +30,12 @@ def machine() -> str:
                 break
     except OSError:
         pass
+    try:   # a shared machine's load inflates wall-clock figures: say how loaded it was
+        load = ", load average %.1f at start" % os.getloadavg()[0]
+    except OSError:
+        load = ""
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"{platform.system()} {platform.release()}")
+            f"{platform.system()} {platform.release()}{load}")
 
 
 def write_section(name: str, title: str, body_md: str) -> pathlib.Path:

@@ -31,7 +31,7 @@ def machine() -> str:
     except OSError:
         pass
     try:   # a shared machine's load inflates wall-clock figures: say how loaded it was
-        load = ", load average %.1f at start" % os.getloadavg()[0]
+        load = ", load average %.1f when written" % os.getloadavg()[0]
     except OSError:
         load = ""
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "

@@ -11,6 +11,7 @@ that revision, and today's decoder must read every one of them (schema evolution
 from __future__ import annotations
 
 import argparse
+import logging
 import json
 import pathlib
 import sys
@@ -24,6 +25,8 @@ from footfall.msg.spec import field_table
 ROOT = pathlib.Path(__file__).resolve().parents[2] / "messages"
 TABLE_BEGIN, TABLE_END = "<!-- topics:begin -->", "<!-- topics:end -->"
 
+
+log = logging.getLogger("footfall.msg.schema")
 
 def _default(value: Any) -> Any:
     if isinstance(value, np.ndarray):
@@ -137,8 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.write:
         write()
     problems = drift()
+    logging.basicConfig(format="%(message)s")
     for p in problems:
-        print(f"messages/: {p}", file=sys.stderr)
+        log.error("messages/: %s", p)
     return 1 if problems and (args.check or args.write) else 0
 
 

@@ -60,6 +60,11 @@ class Placement:
     yaw: float
     ankle: np.ndarray | None = None      # set when the foot is tipped onto its toe (see _settle)
     seat_lift: float = 0.0               # raised this much above its profile by _seat (a yawed foot)
+    # Caches filled by build_table (a placement never changes once made): its toe tip (s, z),
+    # the ground height under that toe, and the foot rolled about its toe over _ROLL_GRID.
+    toe: np.ndarray | None = None
+    toe_ground_z: float = math.nan
+    roll: tuple | None = None
 
     def ankle_sz(self, body: Body) -> np.ndarray:
         if self.ankle is not None:
@@ -67,8 +72,20 @@ class Placement:
         return np.array([self.s, self.ground_z + body.ankle_height_m / np.cos(self.pitch)])
 
     def toe_sz(self, body: Body) -> np.ndarray:
+        if self.toe is not None:
+            return self.toe
         dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, self.pitch)
         return self.ankle_sz(body) + np.array([dx, dz])
+
+    def rolled(self, body: Body) -> tuple[np.ndarray, np.ndarray]:
+        """The foot rolled about its fixed toe tip by each angle of ``_ROLL_GRID``: pitches (g,)
+        and ankles (g, 2); computed once per placement (_toe_off and _heel_strike_roll share it)."""
+        if self.roll is None:
+            toe = self.toe_sz(body)
+            pitch = self.pitch + _ROLL_GRID
+            dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+            self.roll = (pitch, np.stack([toe[0] - dx, toe[1] - dz], axis=-1))
+        return self.roll
 
 
 class PhaseTable:
@@ -182,10 +199,7 @@ def _toe_off(pelvis: np.ndarray, back: Placement, body: Body, params, reach: flo
     minimises the ankle-angle error plus the lowering (5 rad per metre).  Returns the pelvis,
     the foot pitch and the ankle (s, z).
     """
-    toe = back.toe_sz(body)
-    pitch = back.pitch + _ROLL_GRID
-    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
-    ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
+    pitch, ankle = back.rolled(body)
     ds = np.minimum(np.abs(ankle[:, 0] - pelvis[0]), reach)
     z = np.minimum(pelvis[1], ankle[:, 1] + np.sqrt(reach * reach - ds * ds))
     hips = np.stack([np.full(len(z), pelvis[0]), z], axis=-1)
@@ -242,21 +256,19 @@ def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, p
     """Back-foot pitch at K2: a share of the push-off roll, more if the ankle would pass its
     dorsiflexion limit (long strides lift the heel sooner; reconstruction §9)."""
     nominal = back.pitch + params.heel_strike_roll_share * (pitch3 - back.pitch)
-    toe = back.toe_sz(body)
-    pitch = back.pitch + _ROLL_GRID
-    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
-    ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
+    pitch, ankle = back.rolled(body)
     hip, knee, ok = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
     fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (pitch <= nominal + 1e-12)
     return float(pitch[int(np.argmax(fine))]) if fine.any() else nominal
 
 
-def _settle(place: Placement, profile: GroundProfile, body: Body) -> Placement:
+def _settle(place: Placement, profile: GroundProfile, body: Body, toe_ground_z: float | None = None) -> Placement:
     """A foot laid over a convex break of the ground rests on that vertex with its toe in the
     air; tip it forward about the vertex until the toe touches too, so that the push-off can
     pivot on the toe (the heel then clears the ground a little)."""
     toe = place.toe_sz(body)
-    if toe[1] - float(profile.height_max_at(toe[0])) <= 5e-4:
+    ground = float(profile.height_max_at(toe[0])) if toe_ground_z is None else toe_ground_z
+    if toe[1] - ground <= 5e-4:
         return place
     ankle = place.ankle_sz(body)
     hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, place.pitch)
@@ -337,7 +349,18 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     # placements it already settled (their inputs are the same steps).
     known = getattr(resume[0], "places", []) if resume is not None else []
     keep = min(len(known), 2 + (resume[1] if resume is not None else 0))
-    places = known[:keep] + [_seat(_settle(p, profile, body), profile, path, body) for p in places[keep:]]
+    new = places[keep:]
+    if new:
+        # The ground under every new toe in one vectorised call (the settle test), then again
+        # under the settled toes (the push-off test below): profile look-ups dominate otherwise.
+        toes = np.array([p.toe_sz(body) for p in new])
+        ground = profile.height_max_at(toes[:, 0])
+        new = [_seat(_settle(p, profile, body, float(g)), profile, path, body) for p, g in zip(new, ground)]
+        toes = [p.toe_sz(body) for p in new]
+        ground = profile.height_max_at(np.array([toe[0] for toe in toes]))
+        for p, toe, g in zip(new, toes, ground):
+            p.toe, p.toe_ground_z = toe, float(g)
+    places = known[:keep] + new
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
@@ -413,7 +436,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             k3_next[1] = _height_for(b_land, k3_next[0], d_load)
             toe = stance.toe_sz(body)
             # (A foot seated higher by _seat touches the ground its yawed toe meets.)
-            if toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4:
+            if toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
                 k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
                 pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
                 u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), pitch2)
@@ -440,7 +463,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             hip2, knee2, _ = leg_ik(k2, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
             flat_ankle = stance.pitch - (float(hip2) - float(knee2))
             if (flat_ankle > body.ankle_max_rad - math.radians(0.5)
-                    and toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4):
+                    and toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4):
                 end_pitch = _heel_strike_roll(k2, stance, body, params, stance.pitch)
                 if end_pitch != stance.pitch:
                     u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), end_pitch)
@@ -478,7 +501,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             hip_e, knee_e, _ = leg_ik(end_pose, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
             if stance.pitch - (float(hip_e) - float(knee_e)) > body.ankle_max_rad - math.radians(3.0):
                 toe = stance.toe_sz(body)
-                if toe[1] - float(profile.height_max_at(toe[0])) - stance.seat_lift <= 5e-4:
+                if toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
                     final_pitch = _heel_strike_roll(end_pose, stance, body, params, stance.pitch)
             rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
                              {side: _fixed_leg(land, body),

@@ -7,18 +7,13 @@ import pathlib
 from typing import Any
 
 from footfall.errors import ConfigError
+from footfall.io.yamlfile import read_text
 
 
 def load_json(path: str | pathlib.Path, *, what: str = "file") -> Any:
     """Parse a JSON file; a missing file, unreadable file or syntax error is a ConfigError."""
-    p = pathlib.Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such {what}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read {what}: {getattr(exc, 'strerror', None) or exc}") from None
+    text = read_text(path, what=what)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ConfigError(f"{p}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+        raise ConfigError(f"{path}:{exc.lineno}: not valid JSON: {exc.msg}") from None

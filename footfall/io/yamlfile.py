@@ -92,16 +92,20 @@ def loads_yaml(text: str, *, name: str = "<string>") -> Any:
         loader.dispose()
 
 
-def load_yaml(path: str | pathlib.Path, *, what: str = "file") -> Any:
-    """Read and parse a YAML file; a missing or unreadable file is a one-line ConfigError."""
+def read_text(path: str | pathlib.Path, *, what: str = "file") -> str:
+    """A UTF-8 text file's contents; a missing or unreadable file is a one-line ConfigError."""
     p = pathlib.Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{p}: no such {what}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read {what}: {exc}") from None
-    return loads_yaml(text, name=str(p))
+        raise ConfigError(f"{p}: cannot read {what}: {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def load_yaml(path: str | pathlib.Path, *, what: str = "file") -> Any:
+    """Read and parse a YAML file; a missing or unreadable file is a one-line ConfigError."""
+    return loads_yaml(read_text(path, what=what), name=str(path))
 
 
 def where(node: object, key: object = None, *, default: str = "<input>") -> str:

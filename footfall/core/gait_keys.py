@@ -102,7 +102,13 @@ class PhaseTable:
         # ``rows`` come after the first ``prefix_rows`` rows of ``prefix`` (a stream's growing walk).
         keep = prefix_rows if prefix is not None else 0
         for name in self.COLUMNS:
-            new = np.array([row[name] for row in rows], dtype=np.float64)
+            if name in _LEG_DEFAULTS:
+                # A leg column: (left, right) per row, the leg's own value or the default.
+                d = _LEG_DEFAULTS[name]
+                new = np.array([(row["legs"][0].get(name, d), row["legs"][1].get(name, d)) for row in rows],
+                               dtype=np.float64)
+            else:
+                new = np.array([row[name] for row in rows], dtype=np.float64)
             if keep:
                 old = np.asarray(getattr(prefix, name), dtype=np.float64)[:keep]
                 new = np.concatenate([old, new.reshape((-1,) + old.shape[1:])])
@@ -187,8 +193,7 @@ def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndar
     th1 = math.atan2(k1[0] - pivot[0], k1[1] - pivot[1])
     row = {"t0": t0, "dur": dur, "ease": ease, "phase": phase, "step": step, "pivot": pivot,
            "r": (r0, r1), "th": (th0, th1), "yaw": yaw, "lower": (0.0, 0.0, 0.0)}
-    for key in _LEG_KEYS:
-        row[key] = [legs[side].get(key, _LEG_DEFAULTS[key]) for side in (1, -1)]
+    row["legs"] = (legs[1], legs[-1])          # gathered into columns by PhaseTable
     return row
 
 

@@ -116,11 +116,12 @@ def decode(payload: Any, expected: type | None = None, *, topic: str = "",
         if type(payload) is bytes and len(payload) <= _SMALL and limits is DEFAULT_LIMITS:
             # The common case inlined (one call less per layer): a small payload under the
             # default limits, where every container and string is bounded by the payload size.
-            n = len(payload)
+            # msgpack >= 1.0 derives unpackb's max_str/bin/array_len from the buffer length (and
+            # max_map_len = half of it), exactly the bounds _unpack passes, so they are not
+            # parsed as keywords on every message; raw=False, strict_map_key, use_list are the
+            # defaults.  (tests/msg checks that a hostile length field still fails at once.)
             try:
-                obj = _unpackb(payload, raw=False, strict_map_key=True, use_list=True,
-                               max_str_len=n, max_bin_len=n, max_array_len=n, max_map_len=n,
-                               max_ext_len=0)
+                obj = _unpackb(payload, max_ext_len=0)
             except msgpack.ExtraData:
                 raise InvalidMessage("", "malformed", "trailing bytes after the payload") from None
             except (ValueError, TypeError, msgpack.UnpackException) as exc:

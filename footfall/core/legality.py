@@ -141,10 +141,13 @@ class StepResult:
 class StepModel:
     """Support, legality and energy of steps on one profile for one body (pure, immutable)."""
 
-    __slots__ = ("profile", "body", "energy", "step", "_sv", "_zv", "_risers_s", "_ground")
+    __slots__ = ("profile", "body", "energy", "step", "compiled", "_sv", "_zv", "_risers_s", "_ground")
 
     def __init__(self, profile: GroundProfile, body: Body, *, energy: EnergyParams = EnergyParams(),
-                 step: StepParams = StepParams()) -> None:
+                 step: StepParams = StepParams(), compiled: bool = True) -> None:
+        # compiled: the swing adjustment runs in footfall/core/swing_jit.py (numba); False runs
+        # the numpy reference of footfall/core/swing.py (the tests compare the two)
+        self.compiled = bool(compiled)
         self.profile = profile
         self.body = body
         self.energy = energy
@@ -316,7 +319,7 @@ class StepModel:
             pitches = np.stack([pitch3[0, todo[go]], pitch3[2, todo[go]]], axis=-1)
             swing = adjust_swing(p0[go], p3[go], pelvis[go][:, :3], pitches, k1_s_m=p1[go, 0],
                                  ground=self._ground,
-                                 body=body, params=sp.swing)
+                                 body=body, params=sp.swing, compiled=self.compiled)
             free = swing.collision_free
             sub = code[go]
             sub[~free] = SWING_COLLISION

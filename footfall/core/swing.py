@@ -168,14 +168,17 @@ def _collisions(p: _Poses, ground: GroundQuery, margin: np.ndarray, side: np.nda
 
 
 def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray, pitch_rad: np.ndarray, *,
-                 k1_s_m: np.ndarray, ground: GroundQuery, body: Body, params: SwingParams) -> SwingResult:
+                 k1_s_m: np.ndarray, ground: GroundQuery, body: Body, params: SwingParams,
+                 compiled: bool = True) -> SwingResult:
     """Paper §5.2 for n swings at once: lift-off/landing ankles (n, 2), pelvis knots (n, 3, 2), pitches (n, 2).
 
     ``k1_s_m`` (n,): the stance ankle's s, where the swing ankle passes at K1.
 
-    Each iteration evaluates only the still-colliding swings.  Bounded: at most
-    ``max_iterations`` adjustments per start (two starts when a riser lies between the feet),
-    and a start fails as soon as a control point leaves the legal region.
+    Bounded: at most ``max_iterations`` adjustments per start (two starts when a riser lies
+    between the feet), and a start fails as soon as a control point leaves the legal region.
+    ``compiled``: run the loop of footfall/core/swing_jit.py (numba); False runs the numpy
+    reference below, which batches the still-colliding swings per iteration.  Both give the
+    same results to rounding (tests/core/test_swing.py).
     """
     n = len(p0_sz)
     t, basis, margin, side, w_first, w_second = _schedule(params)
@@ -196,6 +199,9 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
                                    np.maximum(p0_sz[:, 0], p3_sz[:, 0]) + body.toe_m)
         cs[box, 1] = p0_sz[box, 0]
         cs[box, 2] = p3_sz[box, 0]
+    if compiled:
+        return _adjust_compiled(cp, cs, cz, box, p0_sz, p3_sz, hip_knots_sz, pitch_rad, k1_s_m,
+                                ground=ground, body=body, params=params)
     mid_s = 0.5 * (p0_sz[:, 0] + p3_sz[:, 0])
     mid_z = 0.5 * (p0_sz[:, 1] + p3_sz[:, 1])
     s_lo = np.minimum(p0_sz[:, 0], p3_sz[:, 0]) - params.region_s_m
@@ -277,6 +283,35 @@ def adjust_swing(p0_sz: np.ndarray, p3_sz: np.ndarray, hip_knots_sz: np.ndarray,
         iterations[retry] += spent
     cp = _pair(cs, cz)
     return SwingResult(control_points_sz=cp, collision_free=free, iterations=iterations,
+                       hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
+
+
+def _adjust_compiled(cp, cs, cz, box, p0_sz, p3_sz, hip_knots_sz, pitch_rad, k1_s_m, *,
+                     ground: GroundQuery, body: Body, params: SwingParams) -> SwingResult:
+    """adjust_swing through footfall/core/swing_jit.py: one compiled loop over the rows."""
+    from footfall.core.swing_jit import adjust_rows   # numba compiles (or loads its cache) on first use
+
+    t, basis, margin, side, w_first, w_second = _schedule(params)
+    n, n_t = len(cs), len(t) - 2
+    hip_rad = np.full((n, n_t), np.nan)
+    knee_rad = np.full((n, n_t), np.nan)
+    reachable = np.zeros((n, n_t), dtype=bool)
+    free = np.zeros(n, dtype=bool)
+    iterations = np.zeros(n, dtype=np.int64)
+    geo = (float(body.heel_m), float(body.toe_m), float(body.ankle_height_m), float(body.thigh_m),
+           float(body.shank_m))
+    consts = (float(params.move_m), float(max(params.max_move_m, params.move_m)),
+              math.sin(params.max_tilt_rad), math.cos(params.max_tilt_rad))
+    gq = (ground.s0, ground._inv_bin, int(ground.n_bins))
+    f64 = np.ascontiguousarray
+    adjust_rows(f64(cp, dtype=np.float64), cs, cz, box, f64(p0_sz, dtype=np.float64),
+                f64(p3_sz, dtype=np.float64), f64(hip_knots_sz, dtype=np.float64),
+                f64(pitch_rad, dtype=np.float64), f64(k1_s_m, dtype=np.float64), geo, ground.sv,
+                ground.zv, ground._table, ground._offsets, ground._level, gq,
+                (basis, t, margin, side, w_first, w_second), consts, int(params.max_iterations),
+                float(params.region_s_m), float(params.region_height_m), hip_rad, knee_rad,
+                reachable, free, iterations)
+    return SwingResult(control_points_sz=_pair(cs, cz), collision_free=free, iterations=iterations,
                        hip_rad=hip_rad, knee_rad=knee_rad, reachable=reachable)
 
 

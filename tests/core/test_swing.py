@@ -191,3 +191,67 @@ def test_thin_spike_between_samples_is_caught_by_swept_paths():
     assert r.legal, r.reason_text
     pen = dense_penetration_m(model, [-0.5], [-0.25], [0.3], r.control_points_sz[None])
     assert pen.max() <= 1e-3
+
+
+def _random_triples(rng: np.random.Generator, s_end_m: float, n: int):
+    stance = rng.uniform(0.3, s_end_m - 1.0, n)
+    return stance - rng.uniform(0.0, 0.9, n), stance, stance + rng.uniform(0.25, 0.95, n)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_compiled_swing_matches_the_numpy_reference_on_random_steps(seed):
+    """footfall/core/swing_jit.py against the numpy loop of swing.py, on seeded random terrains
+    and the stair/slope scenarios: the same legality and reasons, the same numbers to rounding."""
+    from footfall.terrain.pieces import random_terrain
+    from footfall.terrain.spec import load_terrain
+
+    rng = np.random.default_rng(seed)
+    profiles = [GroundProfile(random_terrain(rng, length_m=6.0)) for _ in range(2)]
+    profiles.append(load_terrain(["upstairs", "fig10a", "downstairs"][seed]).profile)
+    swung = 0
+    for profile in profiles:
+        lift, stance, land = _random_triples(rng, float(profile.vertices_sz[-1, 0]), 300)
+        fast = StepModel(profile, BODY, compiled=True).evaluate_many(lift, stance, land)
+        ref = StepModel(profile, BODY, compiled=False).evaluate_many(lift, stance, land)
+        np.testing.assert_array_equal(fast.legal, ref.legal)
+        np.testing.assert_array_equal(fast.reason, ref.reason)
+        np.testing.assert_array_equal(fast.swing_iterations, ref.swing_iterations)
+        ok = ref.legal
+        swung += int((ref.swing_iterations[ok] > 0).sum()) + int((ref.reason == SWING_COLLISION).sum())
+        for name in ("energy_j_per_kg", "control_points_sz", "swing_knee_max_rad"):
+            np.testing.assert_allclose(getattr(fast, name)[ok], getattr(ref, name)[ok], rtol=0, atol=1e-9)
+        assert np.isnan(fast.control_points_sz[~ok]).all() and np.isinf(fast.energy_j_per_kg[~ok]).all()
+    assert swung > 20          # the adjustment loop itself was exercised, not only the start
+
+
+def test_compiled_swing_matches_the_reference_rows_directly():
+    """adjust_swing itself, compiled against numpy, with hip/knee angles and reach per sample."""
+    from footfall.core.keyframes import key_pelvis_sz
+    from footfall.core.swing import adjust_swing
+
+    profile = GroundProfile(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.15], [1.3, 0.15], [1.3, 0.3], [3.0, 0.3]]))
+    ground = GroundQuery(profile.vertices_sz)
+    rng = np.random.default_rng(7)
+    model = StepModel(profile, BODY)
+    lift, stance, land = _random_triples(rng, 3.0, 200)
+    batch = model.evaluate_many(lift, stance, land)
+    go = np.nonzero(batch.legal | (batch.reason == SWING_COLLISION))[0]     # rows that reached the swing
+    _, z, pitch = model.support(np.stack([lift, stance, land]))
+    h = BODY.ankle_height_m
+    p0 = np.stack([lift, z[0] + h], axis=-1)[go]
+    p1 = np.stack([stance, z[1] + h], axis=-1)[go]
+    p3 = np.stack([land, z[2] + h], axis=-1)[go]
+    pelvis, _ = key_pelvis_sz(p0, p1, p3, body=BODY, reach_fraction=StepParams().reach_fraction,
+                              heel_strike_fraction=StepParams().heel_strike_fraction,
+                              toe_off_fraction=StepParams().toe_off_fraction)
+    args = (p0, p3, pelvis[:, :3], np.stack([pitch[0, go], pitch[2, go]], axis=-1))
+    # two adjustments at most: some swings run out of iterations, others finish (both paths)
+    kw = dict(k1_s_m=p1[:, 0], ground=ground, body=BODY, params=SwingParams(max_iterations=2))
+    a, b = adjust_swing(*args, compiled=True, **kw), adjust_swing(*args, compiled=False, **kw)
+    assert go.size > 30 and 0 < b.collision_free.sum() < go.size and (b.iterations > 0).any()
+    np.testing.assert_array_equal(a.collision_free, b.collision_free)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    np.testing.assert_array_equal(a.reachable, b.reachable)
+    np.testing.assert_allclose(a.control_points_sz, b.control_points_sz, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.hip_rad, b.hip_rad, rtol=0, atol=1e-9)     # NaN where not free, both
+    np.testing.assert_allclose(a.knee_rad, b.knee_rad, rtol=0, atol=1e-9)

@@ -277,7 +277,8 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
     ue = _ease(u, table.ease[seg])
     pelvis, yaw = _pelvis(table, seg, ue, path=path, body=body, lowered=False)
     hips = _hips(pelvis, yaw, 0.5 * body.hip_width_m)
-    ankle, _, _, _, _, _, _ = _feet(table, seg, ue, u, profile=profile, body=body, params=params, hips=hips)
+    ankle, foot_yaw, _, _, _, sagittal, swing_b = _feet(table, seg, ue, u, profile=profile, body=body,
+                                                         params=params, hips=hips)
     deficit = _deficit_m(hips, ankle, body.leg_m - params.reach_margin_m).max(axis=1).reshape(len(rows), k)
     deficit = np.where(deficit > 0.0, deficit + 1e-4, 0.0)
     ue = ue.reshape(len(rows), k)
@@ -289,7 +290,7 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
     bump = np.sin(np.pi * ue[:, 1:-1])
     lower[:, 2] = np.maximum(((deficit[:, 1:-1] - lin[:, 1:-1]) / np.maximum(bump, 1e-3)).max(axis=1), 0.0)
     table.lower[m0:] = lower
-    _swing_lifts(table, rows, seg, ue, u, hips, profile=profile, body=body, params=params)
+    _swing_lifts(table, seg, hips, (ankle, foot_yaw, sagittal, swing_b), profile=profile, body=body, params=params)
     table.end_deficit[m0:] = deficit[:, -1]
     table.prepared_rows = m
 
@@ -313,22 +314,21 @@ def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shan
     return np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
 
 
-def _swing_lifts(table: PhaseTable, rows: np.ndarray, seg: np.ndarray, ue: np.ndarray, u: np.ndarray,
-                 hips: np.ndarray, *, profile: GroundProfile, body: Body, params) -> None:
+def _swing_lifts(table: PhaseTable, seg: np.ndarray, hips: np.ndarray, feet: tuple, *, profile: GroundProfile,
+                 body: Body, params) -> None:
     """Per swing (its T3 and T1 rows together) the height of a ``sin(pi t)`` rise of the ankle
     that keeps the sole (at its provisional pitch) off the ground at every sample, so that the
-    per-frame clearance lift rarely has anything left to do (it would jump at a riser)."""
-    ue = ue.reshape(-1)
+    per-frame clearance lift rarely has anything left to do (it would jump at a riser).
+
+    ``feet`` = (ankle, yaw, sagittal, swing b) of ``_feet`` at these samples: a leg's swing there
+    was re-timed with its ``swing_lift`` as it is before this call changes it (leg by leg)."""
+    ankle, foot_yaw, sagittal, swing_b = feet
     for leg in (0, 1):
         sw = np.nonzero(table.mode[seg, leg] == SWING)[0]
         if not len(sw):
             continue
         r = seg[sw]
-        b01 = table.b01[r, leg]
-        tau = b01[:, 0] + ue[sw] * (b01[:, 1] - b01[:, 0])
-        b = tau * tau * (3.0 - 2.0 * tau)
-        b = _reach_limited(table, r, leg, b, b01, hips[sw, leg], body, params, tau)
-        a3, fy, _, a_sz = _swing_pose(table, r, leg, b, params)
+        b, a3, fy, a_sz = swing_b[sw, leg], ankle[sw, leg], foot_yaw[sw, leg], sagittal[sw, leg]
         d = a3 - hips[sw, leg]
         c, s_ = np.cos(fy), np.sin(fy)
         d_u, d_l = d[:, 0] * c + d[:, 1] * s_, -d[:, 0] * s_ + d[:, 1] * c

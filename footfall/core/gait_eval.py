@@ -116,6 +116,28 @@ def _swing_pose_rows(g: _SwingRows, b: np.ndarray, params):
     return a3, fy, p, a_sz
 
 
+def _swing_ankle_rows(g: _SwingRows, b: np.ndarray, params):
+    """``_swing_pose_rows``' world ankle (k, 3) and foot yaw (k,) only, by the same operations
+    (bit for bit): the reach bisection evaluates it 16 times per call."""
+    c = g.c
+    v = 1.0 - b
+    bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
+           + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
+    g1 = _smooth((b - g.land_b) / g.land_den)
+    g_off = _smooth(b / params.offset_fade_b)
+    a_sz = bez + g.off0 * (1.0 - g_off)[:, None] + g.off1 * g1[:, None]
+    lam = np.where(g.ok, np.minimum(np.maximum((bez[:, 0] - g.lift_s) / g.span_safe, 0.0), 1.0), b)
+    yl = g.yl
+    fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
+    base = g.lift_xy + lam[:, None] * g.dxy
+    a3 = np.empty((len(b), 3))
+    shift = a_sz[:, 0] - (g.lift_s + lam * g.span)
+    a3[:, 0] = base[:, 0] + shift * np.cos(fy)
+    a3[:, 1] = base[:, 1] + shift * np.sin(fy)
+    a3[:, 2] = a_sz[:, 1] + g.lift * np.sin(np.pi * b)
+    return a3, fy
+
+
 def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b01: np.ndarray,
                    hips: np.ndarray, body: Body, params, tau: np.ndarray) -> np.ndarray:
     """Keep the swing ankle within the leg's reach by re-timing it along its Bezier (its
@@ -137,6 +159,9 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
     ahead = (a3[:, 0] - hips[:, 0]) * np.cos(fy) + (a3[:, 1] - hips[:, 1]) * np.sin(fy)
     out = b.copy()
     soft = params.reach_soft_m
+    # The T1 and T3 rows are disjoint and every step below is per row, so both are searched in
+    # one bisection (``late`` per row): half the passes of searching them one after the other.
+    picked, targets, edges, lates = [], [], [], []
     for phase, late, reach in ((1, True, reach_t1), (3, False, reach_t3)):
         # The limit engages softly: the distance kept is R - w log(1 + exp((R - d) / w)), a smooth
         # minimum of the free distance d and the reach R, so the foot slows into the limit
@@ -162,25 +187,32 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
             shift = table.reach_shift[r[rows], leg] * soft * np.log(2.0)
             target = np.where(shift > 0.0, np.minimum(limit, target + shift), target)
         edge = b01[rows, 0] if late else b01[rows, 1]
-        edge = edge * edge * (3.0 - 2.0 * edge)
-        # First the point of the curve beside the hip (the foot's forward offset changes sign
-        # there), so the distance is monotonic on the stretch searched next.
-        lo, hi = edge, b[rows].copy()
-        sub = rows_all.take(rows)
-        for _ in range(7):
-            mid = 0.5 * (lo + hi)
-            a_mid, f_mid, _, _ = _swing_pose_rows(sub, mid, params)
-            fwd = (a_mid[:, 0] - hips[rows, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hips[rows, 1]) * np.sin(f_mid)
-            beyond = fwd > 0.0 if late else fwd < 0.0
-            lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
-        ok_side, bad_side = (lo, b[rows].copy())
-        for _ in range(9):
-            mid = 0.5 * (ok_side + bad_side)
-            a_mid, _, _, _ = _swing_pose_rows(sub, mid, params)
-            ok = np.linalg.norm(a_mid - hips[rows], axis=1) <= target
-            ok_side = np.where(ok, mid, ok_side)
-            bad_side = np.where(ok, bad_side, mid)
-        out[rows] = ok_side
+        picked.append(rows)
+        targets.append(target)
+        edges.append(edge * edge * (3.0 - 2.0 * edge))
+        lates.append(np.full(len(rows), late))
+    if not picked:
+        return out
+    rows, target, edge, late = (np.concatenate(x) for x in (picked, targets, edges, lates))
+    # First the point of the curve beside the hip (the foot's forward offset changes sign
+    # there), so the distance is monotonic on the stretch searched next.
+    lo, hi = edge, b[rows].copy()
+    sub = rows_all.take(rows)
+    hip_rows = hips[rows]
+    for _ in range(7):
+        mid = 0.5 * (lo + hi)
+        a_mid, f_mid = _swing_ankle_rows(sub, mid, params)
+        fwd = (a_mid[:, 0] - hip_rows[:, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hip_rows[:, 1]) * np.sin(f_mid)
+        beyond = np.where(late, fwd > 0.0, fwd < 0.0)
+        lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
+    ok_side, bad_side = (lo, b[rows].copy())
+    for _ in range(9):
+        mid = 0.5 * (ok_side + bad_side)
+        a_mid, _ = _swing_ankle_rows(sub, mid, params)
+        ok = np.linalg.norm(a_mid - hip_rows, axis=1) <= target
+        ok_side = np.where(ok, mid, ok_side)
+        bad_side = np.where(ok, bad_side, mid)
+    out[rows] = ok_side
     return out
 
 

@@ -58,7 +58,8 @@ class _SwingRows:
     __slots__ = ("c", "unroll_b", "land_b", "land_den", "off0", "off1", "lift", "pl", "lift_s", "span", "ok",
                  "span_safe", "yl", "lift_xy", "dxy")
 
-    def __init__(self, table: PhaseTable | None = None, r: np.ndarray | None = None, leg: int = 0) -> None:
+    def __init__(self, table: PhaseTable | None = None, r: np.ndarray | None = None,
+                 leg: "int | np.ndarray" = 0) -> None:
         if table is None:
             return
         self.c = table.ctrl[r, leg]
@@ -83,7 +84,7 @@ class _SwingRows:
         return out
 
 
-def _swing_pose(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, params):
+def _swing_pose(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b: np.ndarray, params):
     """Swing ankle at Bezier parameters ``b`` of rows ``r``: world (k, 3), yaw, pitch, sagittal (k, 2)."""
     return _swing_pose_rows(_SwingRows(table, r, leg), b, params)
 
@@ -138,7 +139,7 @@ def _swing_ankle_rows(g: _SwingRows, b: np.ndarray, params):
     return a3, fy
 
 
-def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b01: np.ndarray,
+def _reach_limited(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b: np.ndarray, b01: np.ndarray,
                    hips: np.ndarray, body: Body, params, tau: np.ndarray) -> np.ndarray:
     """Keep the swing ankle within the leg's reach by re-timing it along its Bezier (its
     collision-free path is kept): in terminal swing (T1) it waits until the hip comes near
@@ -148,6 +149,7 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
     def reach_for(knee_rad: float) -> float:
         return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
 
+    legs = np.broadcast_to(np.asarray(leg), r.shape)        # a leg per row (or one for all)
     reach_t1 = reach_for(params.knee_swing_min_rad)       # the swing knee stays this bent until it lands
     reach_t3 = reach_for(params.knee_lift_min_rad)
     reach_land = reach_for(params.knee_heel_strike_rad)
@@ -175,7 +177,7 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
         if not late:
             # From lift-off the allowed reach closes smoothly from the distance the leg had then.
             u = (tau[rows] - b01[rows, 0]) / np.maximum(b01[rows, 1] - b01[rows, 0], 1e-9)
-            start = np.maximum(table.reach_start[r[rows], leg], reach)
+            start = np.maximum(table.reach_start[r[rows], legs[rows]], reach)
             limit = reach + (start - reach) * (1.0 - _smooth(u / 0.6))
         if late:
             # Toward heel strike the allowed reach opens smoothly to the straight-leg landing.
@@ -184,7 +186,7 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, b0
         target = limit - soft * np.logaddexp(0.0, (limit - dist[rows]) / soft)
         if not late:
             # A leg lifting from standing starts at the limit: shifted so that it is not hurried.
-            shift = table.reach_shift[r[rows], leg] * soft * np.log(2.0)
+            shift = table.reach_shift[r[rows], legs[rows]] * soft * np.log(2.0)
             target = np.where(shift > 0.0, np.minimum(limit, target + shift), target)
         edge = b01[rows, 0] if late else b01[rows, 1]
         picked.append(rows)
@@ -228,6 +230,7 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
     sagittal = np.zeros((n, 2, 2))
     swing_b = np.zeros((n, 2))
     h, toe_m = body.ankle_height_m, body.toe_m
+    swings = []
     for leg in (0, 1):
         mode = table.mode[seg, leg]
         fixed = np.nonzero(mode == FIXED)[0]
@@ -249,21 +252,26 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
             planted[fixed, leg] = True          # flat, or pivoting on its fixed toe: never sliding
         swing = np.nonzero(mode == SWING)[0]
         if len(swing):
-            r = seg[swing]
-            b01 = table.b01[r, leg]
-            # Swing time tau in [0, 1] over T3 + T1; the Bezier parameter eases out of lift-off
-            # and into the landing (smoothstep), so a nearly straight leg never has to fold or
-            # unfold at once (knee flexion changes as 1/sin(knee/2) times the leg's shortening).
-            tau = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
-            b = tau * tau * (3.0 - 2.0 * tau)
-            if hips is not None:
-                b = _reach_limited(table, r, leg, b, b01, hips[swing, leg], body, params, tau)
-            a3, fy, p, a_sz = _swing_pose(table, r, leg, b, params)
-            ankle[swing, leg] = a3
-            yaw[swing, leg], pitch[swing, leg] = fy, p
-            swinging[swing, leg] = True
-            sagittal[swing, leg] = a_sz
-            swing_b[swing, leg] = b
+            swings.append((swing, np.full(len(swing), leg)))
+    if swings:
+        # Both legs' swings in one pass (every step is per frame and leg; the reach bisection's
+        # many small passes cost per call, not per frame).
+        swing, legs = (np.concatenate(x) for x in zip(*swings))
+        r = seg[swing]
+        b01 = table.b01[r, legs]
+        # Swing time tau in [0, 1] over T3 + T1; the Bezier parameter eases out of lift-off
+        # and into the landing (smoothstep), so a nearly straight leg never has to fold or
+        # unfold at once (knee flexion changes as 1/sin(knee/2) times the leg's shortening).
+        tau = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
+        b = tau * tau * (3.0 - 2.0 * tau)
+        if hips is not None:
+            b = _reach_limited(table, r, legs, b, b01, hips[swing, legs], body, params, tau)
+        a3, fy, p, a_sz = _swing_pose(table, r, legs, b, params)
+        ankle[swing, legs] = a3
+        yaw[swing, legs], pitch[swing, legs] = fy, p
+        swinging[swing, legs] = True
+        sagittal[swing, legs] = a_sz
+        swing_b[swing, legs] = b
     return ankle, yaw, pitch, planted, swinging, sagittal, swing_b
 
 

@@ -40,7 +40,7 @@ STATS_TOPIC = "broker/stats"
 _STATS_FRAME = topic_frame(STATS_TOPIC)
 MAX_CACHE_ENTRIES = 100_000
 _DRAIN = 2000       # messages forwarded per poll before looking at notices again
-BATCH_S = 0.005     # the cache/counters read the capture at most this often (forwarding: never waits)
+BATCH_S = 0.005     # the cache and counters read the capture at most this often
 _GIVE_UP = 100      # unreadable headers before a topic of unknown kind counts as a stream
 
 

@@ -55,6 +55,8 @@ REASONS: tuple[str, ...] = (
 LEGAL, NOT_FINITE, LIFT_OFF_UNSUPPORTED, STANCE_UNSUPPORTED, LANDING_UNSUPPORTED, TOO_SHORT, \
     RISE_TOO_HIGH, DROP_TOO_DEEP, OUT_OF_REACH, JOINT_LIMIT, SWING_COLLISION, SWING_LIMIT, \
     SHANK_COLLISION = range(len(REASONS))
+# the legality codes the compiled path (footfall/core/step_jit.py) sets, in its order
+_CODES = np.array([LEGAL, OUT_OF_REACH, JOINT_LIMIT, SHANK_COLLISION, SWING_COLLISION, SWING_LIMIT], dtype=np.int64)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -287,6 +289,10 @@ class StepModel:
     def _evaluate_kinematics(self, todo, a_lift, a_stance, a_land, z3, pitch3, length, rise,
                              reason, energy, cps, iterations, knee_max) -> None:
         """Key frames, swing and energy for the steps ``todo`` that passed the cheap tests."""
+        if self.compiled:
+            self._evaluate_compiled(todo, a_lift, a_stance, a_land, z3, pitch3, length, rise,
+                                    reason, energy, cps, iterations, knee_max)
+            return
         body, sp = self.body, self.step
         h = body.ankle_height_m
         p0 = _pair(a_lift[todo], z3[0, todo] + h)
@@ -339,6 +345,54 @@ class StepModel:
             knee_max[rows] = swing.knee_rad[good].max(axis=1)
             iterations[todo[go]] = swing.iterations
         reason[todo] = code
+
+    def _evaluate_compiled(self, todo, a_lift, a_stance, a_land, z3, pitch3, length, rise,
+                           reason, energy, cps, iterations, knee_max) -> None:
+        """``_evaluate_kinematics`` through footfall/core/step_jit.py: one compiled loop over the
+        steps (the numpy code above is its reference), energies by Eq. 4 from its rotations."""
+        from footfall.core.step_jit import kinematics_rows
+        from footfall.core.swing import _schedule
+
+        body, sp, g = self.body, self.step, self._ground
+        h = body.ankle_height_m
+        m = todo.size
+        code = np.empty(m, dtype=np.int64)
+        hip_rot, knee_rot = np.zeros(m), np.zeros(m)
+        cp = np.full((m, 4, 2), np.nan)
+        its, kmax = np.zeros(m, dtype=np.int64), np.full(m, np.nan)
+        t, basis, margin, side, w_first, w_second = _schedule(sp.swing)
+        kinematics_rows(a_lift[todo], z3[0, todo] + h, a_stance[todo], z3[1, todo] + h, a_land[todo],
+                        z3[2, todo] + h, pitch3[0, todo], pitch3[1, todo], pitch3[2, todo],
+                        self._geo(), self._swing_consts(), _CODES, g.sv, g.zv, g._table, g._offsets,
+                        g._level, g.risers_s, (g.s0, g._inv_bin, int(g.n_bins)),
+                        (basis, t, margin, side, w_first, w_second), self._move_consts(),
+                        int(sp.swing.max_iterations), -_TOUCH_M, code, hip_rot, knee_rot, cp, its, kmax)
+        good = code == LEGAL
+        rows = todo[good]
+        energy[rows] = step_energy_j_per_kg(length[rows], rise[rows], hip_rot[good], knee_rot[good],
+                                            params=self.energy)
+        cps[rows] = cp[good]
+        knee_max[rows] = kmax[good]
+        iterations[todo] = its
+        reason[todo] = code
+
+    def _geo(self) -> np.ndarray:
+        """Body and key-frame constants in step_jit's order."""
+        b, sp = self.body, self.step
+        return np.array([b.heel_m, b.toe_m, b.ankle_height_m, b.thigh_m, b.shank_m, sp.reach_fraction * b.leg_m,
+                         sp.heel_strike_fraction, sp.toe_off_fraction, b.hip_min_rad, b.hip_max_rad,
+                         b.knee_min_rad, b.knee_max_rad, b.ankle_min_rad, b.ankle_max_rad], dtype=np.float64)
+
+    def _swing_consts(self) -> np.ndarray:
+        """Swing start settings in step_jit's order."""
+        w = self.step.swing
+        return np.array([w.lift_m, w.spread_fraction, w.region_s_m, w.region_height_m,
+                         float(w.start_above_ground), float(w.box_start_at_risers)], dtype=np.float64)
+
+    def _move_consts(self) -> tuple[float, float, float, float]:
+        w = self.step.swing
+        return (float(w.move_m), float(max(w.max_move_m, w.move_m)), math.sin(w.max_tilt_rad),
+                math.cos(w.max_tilt_rad))
 
     def evaluate(self, lift_off_s_m: float, stance_s_m: float, landing_s_m: float) -> StepResult:
         """One step; the same model as ``evaluate_many`` (it is called with n = 1)."""

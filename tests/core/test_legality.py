@@ -264,3 +264,41 @@ def test_a_key_frame_shank_through_a_riser_edge_is_illegal():
     pen = dense_penetration_m(model, [landing - 0.64], [landing - 0.6], [landing],
                               short_step.control_points_sz[None])
     assert pen.max() <= 1e-3
+
+
+def test_compiled_model_matches_the_numpy_reference():
+    """footfall/core/step_jit.py (key frames, IK, limits, shanks, swing, Eq. 3 rotations) against
+    the numpy path of StepModel on random steps over seeded random terrains, stairs and long
+    strides on flat ground: every reason identical, every number equal to rounding."""
+    from footfall.core.legality import JOINT_LIMIT, OUT_OF_REACH, SWING_COLLISION
+    from footfall.terrain.pieces import random_terrain
+
+    rng = np.random.default_rng(11)
+    cases = [(FLAT, 1.7)]
+    for seed in range(4):
+        cases += [(GroundProfile(random_terrain(rng, length_m=6.0)), 1.0) for _ in range(2)]
+        cases.append((stairs(0.16 + 0.04 * seed, 0.28 + 0.01 * seed), 1.0))
+    # a 24 cm drop, landing just past it: key-frame shanks through the riser's edge (see above)
+    cases.append((GroundProfile([[-3, 0.244], [1.0, 0.244], [1.0, 0.0], [4, 0.0]]), None))
+    seen = set()
+    for profile, longest_m in cases:
+        if longest_m is None:
+            land = 1.0 + BODY.heel_m + rng.uniform(0.0, 0.06, 400)
+            stance = land - rng.uniform(0.55, 0.95, 400)
+        else:
+            s_end = min(float(profile.vertices_sz[-1, 0]), 8.0)
+            stance = rng.uniform(0.3, s_end - longest_m, 400)
+            land = stance + rng.uniform(0.2, longest_m, 400)
+        lift = stance - rng.uniform(0.0, 0.95, 400)
+        fast = StepModel(profile, BODY, compiled=True).evaluate_many(lift, stance, land)
+        ref = StepModel(profile, BODY, compiled=False).evaluate_many(lift, stance, land)
+        np.testing.assert_array_equal(fast.reason, ref.reason)
+        np.testing.assert_array_equal(fast.legal, ref.legal)
+        np.testing.assert_array_equal(fast.swing_iterations, ref.swing_iterations)
+        for name in ("energy_j_per_kg", "control_points_sz", "swing_knee_max_rad", "rise_m",
+                     "landing_z_m", "landing_pitch_rad", "stance_z_m", "length_m"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=0, atol=1e-9,
+                                       equal_nan=True, err_msg=name)
+        seen.update(int(r) for r in ref.reason)
+    # the compiled path's own verdicts were all met, not only the cheap tests before it
+    assert {0, OUT_OF_REACH, JOINT_LIMIT, SHANK_COLLISION, SWING_COLLISION} <= seen

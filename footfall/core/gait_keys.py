@@ -79,7 +79,7 @@ class Placement:
 
     def rolled(self, body: Body) -> tuple[np.ndarray, np.ndarray]:
         """The foot rolled about its fixed toe tip by each angle of ``_ROLL_GRID``: pitches (g,)
-        and ankles (g, 2); computed once per placement (_toe_off and _heel_strike_roll share it)."""
+        and ankles (g, 2); computed once per placement (_push_offs and _heel_strike_roll share it)."""
         if self.roll is None:
             toe = self.toe_sz(body)
             pitch = self.pitch + _ROLL_GRID
@@ -197,23 +197,79 @@ def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndar
     return row
 
 
-def _toe_off(pelvis: np.ndarray, back: Placement, body: Body, params, reach: float):
-    """Roll the back foot about its toe until its ankle angle reaches the target (K3).
+def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list, body: Body, params,
+                d_hs: float, d_load: float, d_max: float):
+    """K2 of every step from ``start_i`` on, the K3 start that follows it, and the push-offs.
 
-    Every candidate pitch lowers the pelvis as far as its ankle needs to be reached; the choice
-    minimises the ankle-angle error plus the lowering (5 rad per metre).  Returns the pelvis,
-    the foot pitch and the ankle (s, z).
-    """
-    pitch, ankle = back.rolled(body)
-    ds = np.minimum(np.abs(ankle[:, 0] - pelvis[0]), reach)
-    z = np.minimum(pelvis[1], ankle[:, 1] + np.sqrt(reach * reach - ds * ds))
-    hips = np.stack([np.full(len(z), pelvis[0]), z], axis=-1)
+    These depend only on the placements (not on the time line), so they are computed before
+    the per-step pass, the push-offs of all steps in one vectorised call.  Returns (k2 list,
+    K3 list (None for the last step), {step index: (K3, pitch3, ankle3, angle3, pitch2)})."""
+    cur = dict(current)
+    k2_all, k3_all, pending = [], [], []
+    for i in range(start_i, len(steps)):
+        side = side_all[2 + i]
+        stance, land = cur[-side], places[2 + i]
+        ctrl = np.asarray(steps[i].swing_control_points_sz, dtype=np.float64).reshape(4, 2)
+        a_st, b_land = stance.ankle_sz(body), land.ankle_sz(body)
+        length = b_land[0] - a_st[0]
+        # K2: heel strike (reconstruction §4), limited so the flat back ankle stays within its range.
+        k2 = np.array([a_st[0] + min(params.heel_strike_fraction * length, params.back_offset_max_leg * body.leg_m), 0.0])
+        # After a long descent of the swing curve (onto a lower step, or over an obstacle) the
+        # front knee lands a little bent, as in stair descent: it then does not have to
+        # straighten fully at the end of a fast descent (joint speed, SPEC §3).
+        drop = float(max(ctrl[1, 1], ctrl[2, 1]) - ctrl[3, 1])
+        down = min(1.0, max(0.0, (drop - params.bent_landing_from_m) / params.bent_landing_span_m))
+        d_hs_i = d_hs if down == 0.0 else reach_m(params.knee_heel_strike_rad
+                                                  + down * (params.knee_step_down_rad - params.knee_heel_strike_rad), body)
+        k2[1] = min(_height_for(b_land, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
+        k2_all.append(k2)
+        k3 = None
+        if i + 1 < len(steps):
+            # K3: toe-off of the back (stance) foot, which swings next (refined by _push_offs).
+            k3 = np.array([a_st[0] + max(params.toe_off_fraction * length, k2[0] - a_st[0]), 0.0])
+            k3[1] = _height_for(b_land, k3[0], d_load)
+            # (A foot seated higher by _seat touches the ground its yawed toe meets.)
+            if stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
+                pending.append((i, stance, k3, k2))
+        k3_all.append(k3)
+        cur[side] = land
+    return k2_all, k3_all, _push_offs(pending, body, params, d_max)
+
+
+def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
+    """Toe-off (K3) and the heel-strike roll of each ``(step, back foot, K3 start, K2)``.
+
+    K3: roll the back foot about its toe until its ankle angle reaches the target; every
+    candidate pitch lowers the pelvis as far as its ankle needs to be reached, and the choice
+    minimises the ankle-angle error plus the lowering (5 rad per metre).  K2: the back foot's
+    pitch is a share of that roll, more if the ankle would pass its dorsiflexion limit (long
+    strides lift the heel sooner; reconstruction §9).  All steps at once over _ROLL_GRID:
+    elementwise the same operations as one step at a time (see ``_heel_strike_roll``)."""
+    if not pending:
+        return {}
+    pelvis = np.array([p[2] for p in pending])                      # (m, 2)
+    k2 = np.array([p[3] for p in pending])
+    rolled = [p[1].rolled(body) for p in pending]
+    pitch = np.stack([q[0] for q in rolled])                        # (m, g)
+    ankle = np.stack([q[1] for q in rolled])                        # (m, g, 2)
+    ds = np.minimum(np.abs(ankle[..., 0] - pelvis[:, 0, None]), reach)
+    z = np.minimum(pelvis[:, 1, None], ankle[..., 1] + np.sqrt(reach * reach - ds * ds))
+    hips = np.stack([np.broadcast_to(pelvis[:, 0, None], z.shape), z], axis=-1)
     hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
     angle = pitch - (hip - knee)
-    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (pelvis[1] - z)
+    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (pelvis[:, 1, None] - z)
     cost = np.where((angle < body.ankle_min_rad + 0.05) | (hip < body.hip_min_rad + 0.05), cost + 10.0, cost)
-    j = int(np.argmin(cost))
-    return np.array([pelvis[0], z[j]]), float(pitch[j]), ankle[j], float(angle[j])
+    m = np.arange(len(pending))
+    j = np.argmin(cost, axis=1)
+    pitch3 = pitch[m, j]
+    back = np.array([p[1].pitch for p in pending])
+    nominal = back + params.heel_strike_roll_share * (pitch3 - back)
+    hip, knee, ok = leg_ik(np.broadcast_to(k2[:, None, :], ankle.shape), ankle, thigh_m=body.thigh_m,
+                           shank_m=body.shank_m)
+    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (pitch <= nominal[:, None] + 1e-12)
+    pitch2 = np.where(fine.any(axis=1), pitch[m, np.argmax(fine, axis=1)], nominal)
+    return {p[0]: (np.array([pelvis[q, 0], z[q, j[q]]]), float(pitch3[q]), ankle[q, j[q]], float(angle[q, j[q]]),
+                   float(pitch2[q])) for q, p in enumerate(pending)}
 
 
 def _roll_exponent(params, rise_m: float) -> float:
@@ -402,6 +458,8 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = _start_row(rows, current, side_all, steps, body,
                                                                          params, stand, d_stand)
 
+    k2_all, k3_all, push_offs = _keys_ahead(steps, start_i, current, side_all, places, body, params,
+                                            d_hs, d_load, d_max)
     for i in range(start_i, len(steps)):
         step = steps[i]
         side = side_all[2 + i]
@@ -409,17 +467,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         t1, t2, t3 = durations[i]
         ctrl = np.asarray(step.swing_control_points_sz, dtype=np.float64).reshape(4, 2)
         a_st, b_land = stance.ankle_sz(body), land.ankle_sz(body)
-        length = b_land[0] - a_st[0]
-        # K2: heel strike (reconstruction §4), limited so the flat back ankle stays within its range.
-        k2 = np.array([a_st[0] + min(params.heel_strike_fraction * length, params.back_offset_max_leg * body.leg_m), 0.0])
-        # After a long descent of the swing curve (onto a lower step, or over an obstacle) the
-        # front knee lands a little bent, as in stair descent: it then does not have to
-        # straighten fully at the end of a fast descent (joint speed, SPEC §3).
-        drop = float(max(ctrl[1, 1], ctrl[2, 1]) - ctrl[3, 1])
-        down = min(1.0, max(0.0, (drop - params.bent_landing_from_m) / params.bent_landing_span_m))
-        d_hs_i = d_hs if down == 0.0 else reach_m(params.knee_heel_strike_rad
-                                                  + down * (params.knee_step_down_rad - params.knee_heel_strike_rad), body)
-        k2[1] = min(_height_for(b_land, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
+        k2 = k2_all[i - start_i]
         # K1: mid-swing, the pelvis between K3 and K2 in proportion to time.
         tau_k1 = t3 / (t3 + t1)
         b_k1 = tau_k1 * tau_k1 * (3.0 - 2.0 * tau_k1)
@@ -437,13 +485,9 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
             # K3: toe-off of the back (stance) foot, which swings next.  Its push-off roll starts
             # in the last ``heel_rise_t1`` of T1 (terminal stance: the heel rises before the
             # other heel strikes) and ends at K3, pitch ~ progress ** roll_exponent.
-            k3_next = np.array([a_st[0] + max(params.toe_off_fraction * length, k2[0] - a_st[0]), 0.0])
-            k3_next[1] = _height_for(b_land, k3_next[0], d_load)
-            toe = stance.toe_sz(body)
-            # (A foot seated higher by _seat touches the ground its yawed toe meets.)
-            if toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
-                k3_next, pitch3, ankle3, angle3 = _toe_off(k3_next, stance, body, params, d_max)
-                pitch2 = _heel_strike_roll(k2, stance, body, params, pitch3)
+            k3_next = k3_all[i - start_i]
+            if i in push_offs:               # the stance toe touches: it pushes off about it
+                k3_next, pitch3, ankle3, angle3, pitch2 = push_offs[i]
                 u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), pitch2)
                 stance_t1 = _fixed_leg(stance, body, pitch1=pitch2, roll_u0=u0, roll_exp=exp_)
                 stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3)

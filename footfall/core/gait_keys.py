@@ -400,17 +400,18 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     half = 0.5 * body.hip_width_m
     s_all = [initial_left_s_m, initial_right_s_m] + [float(st.s_m) for st in steps]
     side_all = [1, -1] + [1 if st.foot == "left" else -1 for st in steps]
-    yaws = turning.placement_yaws_rad(path, s_all, side_all, threshold_rad=params.turn_threshold_rad)
-    xy = turning.placement_xy(path, s_all, np.asarray(side_all, dtype=np.float64) * half)
-    init_pitch = [_slope(profile, s) for s in (initial_left_s_m, initial_right_s_m)]
-    places = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
-                        init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k], float(yaws[k]))
-              for k in range(len(s_all))]
-    # Settling a placement onto the ground is the costly part: a resumed build reuses the
-    # placements it already settled (their inputs are the same steps).
+    # A resumed build reuses the placements it already made (their inputs are the same steps):
+    # their headings, positions and settling onto the ground; only the new ones are computed,
+    # the headings continuing from the known ones (each depends only on those before it).
     known = getattr(resume[0], "places", []) if resume is not None else []
     keep = min(len(known), 2 + (resume[1] if resume is not None else 0))
-    new = places[keep:]
+    yaws = turning.placement_yaws_rad(path, s_all, side_all, threshold_rad=params.turn_threshold_rad,
+                                      known_rad=[p.yaw for p in known[:keep]])
+    xy = turning.placement_xy(path, s_all[keep:], np.asarray(side_all[keep:], dtype=np.float64) * half)
+    init_pitch = [_slope(profile, s) for s in (initial_left_s_m, initial_right_s_m)] if keep < 2 else [0.0, 0.0]
+    new = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
+                     init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k - keep], float(yaws[k]))
+           for k in range(keep, len(s_all))]
     if new:
         # The ground under every new toe in one vectorised call (the settle test), then again
         # under the settled toes (the push-off test below): profile look-ups dominate otherwise.

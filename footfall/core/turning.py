@@ -25,18 +25,24 @@ def wrap_rad(angle_rad: object) -> np.ndarray:
     return np.pi - (np.pi - a) % (2.0 * np.pi)
 
 
-def placement_yaws_rad(path: Path2D, s_m: object, side: object, *, threshold_rad: float = math.radians(45.0)) -> np.ndarray:
+def placement_yaws_rad(path: Path2D, s_m: object, side: object, *, threshold_rad: float = math.radians(45.0),
+                       known_rad: object = ()) -> np.ndarray:
     """Unwrapped heading (rad) of each placement, in walking order.
 
     ``s_m``: (m,) ankle arc lengths; ``side``: (m,) +1 left / -1 right.  The first two entries are
-    the initial stance (both feet, taken as already aligned with the path).  Returns (m,).
+    the initial stance (both feet, taken as already aligned with the path).  ``known_rad``: the
+    headings of the first k placements, already computed by this function (a growing walk: they
+    never change, so only the rest is computed).  Returns (m,).
     """
     s = np.asarray(s_m, dtype=np.float64)
     sides = np.asarray(side)
-    target = path.heading_at(s)
+    k0 = len(known_rad)
     yaws = np.empty(len(s))
-    last = {}                                  # side -> the foot's current yaw
-    for k in range(len(s)):                    # sequential by nature: each yaw depends on the last
+    yaws[:k0] = known_rad
+    target = np.zeros(len(s))
+    target[k0:] = path.heading_at(s[k0:])
+    last = {int(sides[k]): yaws[k] for k in range(k0)}      # side -> the foot's current yaw
+    for k in range(k0, len(s)):                # sequential by nature: each yaw depends on the last
         foot = int(sides[k])
         if k < 2 or foot not in last:
             prev = yaws[k - 1] if k > 0 else float(target[0])

@@ -104,6 +104,9 @@ def _list(args: argparse.Namespace, bus) -> int:
         print("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
     if stats.malformed:
         print(f"({int(stats.malformed)} malformed frames dropped by the broker)")
+    if stats.capture_dropped:
+        print(f"({int(stats.capture_dropped)} messages forwarded but missed by the broker's counters"
+              " and cache: its capture queue overflowed)")
     return 0
 
 

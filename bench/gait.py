@@ -133,8 +133,8 @@ def main() -> None:
 
 {table_md}
 
-Where one walk's time goes: phase table {t_build * 1e3:.1f} ms ({t_build / steps * 1e3:.2f} ms per step, Python per step), lowering pass {t_prep * 1e3:.1f} ms, frame evaluation {t_eval * 1e3:.1f} ms ({n / t_eval:,.0f} frames/s on its own).
-The batch is one `generate_frames` per agent (no cross-agent vectorisation yet), so it scales like the single agent.
+Where one walk's time goes (wall): phase table {t_build * 1e3:.1f} ms ({t_build / steps * 1e3:.2f} ms per step: the push-offs are vectorised over steps, the rest is a short Python pass per step), lowering pass {t_prep * 1e3:.1f} ms (24 samples per phase, the swing reach bisection), frame evaluation {t_eval * 1e3:.1f} ms ({n / t_eval:,.0f} frames/s on its own).
+The batch is one `generate_frames` per agent: the table and the lowering pass are built per agent, so it scales like the single agent (no cross-agent vectorisation). The stream pays the fixed cost of one table extension and one small evaluation (about 40 numpy calls per bisection pass, 16 passes) per step.
 
 Motion checker on the same walk: {n / t_check:,.0f} frames/s checked; violations: {len(violations)} ({', '.join(sorted({v.kind for v in violations})) or 'none'}).
 """

@@ -398,7 +398,8 @@ def _swing_lifts(table: PhaseTable, seg: np.ndarray, hips: np.ndarray, feet: tup
         per_row = np.zeros(len(table))
         np.maximum.at(per_row, r, ratio)
         # One value per swing: the T3 row and the T1 row that follows it share it.
-        swing_rows = np.unique(r)
+        # (``r`` is sorted: the samples come in row order; this is np.unique without its sort.)
+        swing_rows = r[np.concatenate([[True], r[1:] != r[:-1]])]
         for row in swing_rows:
             partner = row + 1 if table.phase[row] == 3 else row - 1
             if 0 <= partner < len(table) and table.mode[partner, leg] == SWING:

@@ -101,12 +101,13 @@ class PhaseTable:
                  prefix: "PhaseTable | None" = None, prefix_rows: int = 0, snapshots: list | None = None) -> None:
         # ``rows`` come after the first ``prefix_rows`` rows of ``prefix`` (a stream's growing walk).
         keep = prefix_rows if prefix is not None else 0
+        lefts, rights = [row["legs"][0] for row in rows], [row["legs"][1] for row in rows]
         for name in self.COLUMNS:
             if name in _LEG_DEFAULTS:
                 # A leg column: (left, right) per row, the leg's own value or the default.
                 d = _LEG_DEFAULTS[name]
-                new = np.array([(row["legs"][0].get(name, d), row["legs"][1].get(name, d)) for row in rows],
-                               dtype=np.float64)
+                new = np.stack([np.array([leg.get(name, d) for leg in lefts], dtype=np.float64),
+                                np.array([leg.get(name, d) for leg in rights], dtype=np.float64)], axis=1)
             else:
                 new = np.array([row[name] for row in rows], dtype=np.float64)
             if keep:

@@ -221,7 +221,14 @@ def run(quick: bool) -> str:
         load_note = f" Load average at the end of the run: {' / '.join(load)} (1 / 5 / 15 min) on {os.cpu_count()} cores."
     except OSError:
         load_note = ""
+    compile_s, load_s = jit_cost()
     return "\n".join([
+        f"Step model compiled with numba (footfall/core/step_jit.py, swing_jit.py): the one-time JIT "
+        f"compile costs {compile_s:.1f} s of CPU in a fresh process with an empty cache (paid once per "
+        f"machine: `cache=True` keeps it in `footfall/core/__pycache__`); with the cache, importing "
+        f"numba and loading the kernels costs {load_s:.2f} s per process. Neither is in the times below "
+        "(the benchmark loads the kernels first).",
+        "",
         f"Horizon n = 4, step lengths 0.30-0.90 m on K levels, terrain-aware candidates on; one process, "
         f"OMP_NUM_THREADS=1. Cold call = fresh step model + empty cache + one call (median of {samples} stances "
         "along the walk); per step = all planning of a walk (cache warm after the first call) / steps. "
@@ -281,10 +288,35 @@ def run(quick: bool) -> str:
     ])
 
 
+def jit_cost() -> tuple[float, float]:
+    """CPU seconds of a fresh process's first step-model call: with an empty numba cache (the
+    compile), then with the cache that run wrote (numba import + cache load)."""
+    import subprocess
+    import tempfile
+
+    code = ("import time; t = time.process_time(); import numpy as np; "
+            "from footfall.core.legality import StepModel; from footfall.core.body import Body; "
+            "from footfall.core.profile import GroundProfile; "
+            "StepModel(GroundProfile([[-3.0, 0.0], [3.0, 0.0]]), Body()).evaluate_many([-0.6], [0.0], [0.6]); "
+            "print(time.process_time() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        runs = [float(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                                     text=True).stdout.split()[-1]) for _ in range(2)]
+    return runs[0], runs[1]
+
+
+def _warm() -> None:
+    """Compile or load the numba kernels before anything is timed."""
+    from footfall.core.profile import GroundProfile
+    StepModel(GroundProfile([[-3.0, 0.0], [3.0, 0.0]]), load_body(None)).evaluate_many([-0.6], [0.0], [0.6])
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="three terrains, K = 13 only")
     args = parser.parse_args()
+    _warm()
     body = run(args.quick)
     print(body)
     write_section("planning", "Footstep planning (bfp, exact, whole walk)", body)

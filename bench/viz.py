@@ -35,6 +35,7 @@ from footfall.launch.testing import free_broker, free_tcp_port  # noqa: E402
 from footfall.msg import Header, JointFrameMsg  # noqa: E402
 
 FPS = 60.0
+VIEWER_NICE = 10   # the crowd phases run the visualiser as launch/demo.yaml does (nice: 10)
 DRAIN_SCRIPT = """
 import signal, sys
 from footfall.bus.client import Bus
@@ -48,8 +49,8 @@ print(n, flush=True)
 """
 
 
-def start(argv: list[str], *, ready_fd: bool) -> subprocess.Popen:
-    """A child that signals readiness on FOOTFALL_READY_FD (or prints 'ready')."""
+def start(argv: list[str], *, ready_fd: bool, nice: int = 0) -> subprocess.Popen:
+    """A child that signals readiness on FOOTFALL_READY_FD (or prints 'ready'), at ``nice``."""
     if not ready_fd:
         proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
         line = proc.stdout.readline()
@@ -58,7 +59,8 @@ def start(argv: list[str], *, ready_fd: bool) -> subprocess.Popen:
         return proc
     r, w = os.pipe()
     proc = subprocess.Popen(argv, env=dict(os.environ, FOOTFALL_READY_FD=str(w)), pass_fds=(w,),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=(lambda: os.nice(nice)) if nice else None)
     os.close(w)
     ok, _, _ = select.select([r], [], [], 60)
     if not ok or not os.read(r, 16).startswith(b"ready"):
@@ -247,7 +249,7 @@ def crowd_phase(pub: str, sub: str, args, *, viewer: bool, browse: bool = False,
         port = free_tcp_port()
         vis = start([sys.executable, "-m", "footfall.cli.main", "run", "visualiser", "--log-level",
                      "WARNING", "--param", f"port={port}", "--param", f"stats_out={stats}",
-                     "--broker-pub", pub, "--broker-sub", sub], ready_fd=True)
+                     "--broker-pub", pub, "--broker-sub", sub], ready_fd=True, nice=VIEWER_NICE)
         if browse:
             from browser_cdp import Browser
             browser = Browser(tmp / f"crowd-profile-{time.monotonic_ns()}")
@@ -361,7 +363,8 @@ def main() -> int:
             "**The crowd launch** (`launch/crowd.yaml`: 20 agents on fig10a, two planner shards, one",
             "gait generator at real time; one whole walk per run, on the same broker). Gait lateness =",
             "each frame's header wall time minus its scheduled stamp, seen by a separate subscriber: a",
-            "gait generator slowed by the viewer would show here.",
+            "gait generator slowed by the viewer would show here. The visualiser runs at nice 10, as",
+            "launch/demo.yaml starts it; Chromium runs at normal priority.",
             "",
             "| | " + " | ".join(name for name, _ in crowd) + " |",
             "|---" * (len(crowd) + 1) + "|",

@@ -16,3 +16,4 @@ nodes:
   - name: visualiser
     node: visualiser
     params: {port: "{port}"}
+    nice: 10                  # an observer: on a busy machine the pipeline goes first

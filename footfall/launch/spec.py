@@ -57,7 +57,7 @@ MAX_INCLUDE_DEPTH = 8
 _TOP_KEYS = ("description", "args", "broker", "external", "include", "nodes")
 _NODE_KEYS = ("name", "node", "exec", "replay", "params", "params_file", "namespace", "remap", "env",
               "publishes", "subscribes", "ready", "respawn", "respawn_delay_s", "respawn_backoff",
-              "respawn_max_delay_s", "required", "grace_s", "ready_timeout_s")
+              "respawn_max_delay_s", "required", "grace_s", "ready_timeout_s", "nice")
 _KIND_KEYS = ("node", "exec", "replay")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _NS_RE = re.compile(r"^[A-Za-z0-9_\-]+(/[A-Za-z0-9_\-]+)*$")
@@ -116,6 +116,7 @@ class ProcessSpec:
     required: bool = False
     grace_s: float = 5.0
     ready_timeout_s: float = 30.0
+    nice: int = 0                       # OS scheduling niceness, 0..19: observers yield to the pipeline
 
     @property
     def base_name(self) -> str:
@@ -317,6 +318,10 @@ def _process(entry: Any, field_name: str, *, namespace: str) -> ProcessSpec:
             kw[key] = decode_value(tp, entry[key], field=f"{field_name}.{key}", parent=entry, key=key)
             if tp is float and kw[key] <= 0:
                 fail(entry, f"{field_name}.{key}", "must be > 0", key=key)
+    if "nice" in entry:
+        kw["nice"] = decode_value(int, entry["nice"], field=f"{field_name}.nice", parent=entry, key="nice")
+        if not 0 <= kw["nice"] <= 19:
+            fail(entry, f"{field_name}.nice", f"expected 0 (normal) to 19 (lowest priority), got {kw['nice']}", key="nice")
     if kw.get("required") and kw["respawn"].enabled:
         fail(entry, field_name, "a node cannot be both required and respawn")
     return ProcessSpec(**kw)

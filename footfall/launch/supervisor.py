@@ -55,6 +55,18 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
     _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM))
 
 
+def _child_setup(nice: int):
+    """What the child does between fork and exec: die with the launcher, lower its priority."""
+    if nice == 0:
+        return _die_with_parent if _PRCTL is not None else None
+
+    def setup() -> None:  # pragma: no cover - runs in the child
+        if _PRCTL is not None:
+            _die_with_parent()
+        os.nice(nice)
+    return setup
+
+
 @dataclass
 class Managed:
     """One supervised process and its state (mutable: the loop owns it)."""
@@ -191,7 +203,7 @@ class Supervisor:
             m.popen = subprocess.Popen(
                 m.command, stdin=subprocess.DEVNULL, stdout=out_w, stderr=out_w, env=env,
                 pass_fds=(ready_w,) if ready_w is not None else (), process_group=0,
-                preexec_fn=_die_with_parent if _PRCTL is not None else None,
+                preexec_fn=_child_setup(m.spec.nice),
             )
         except OSError as exc:
             for fd in (out_r, out_w, ready_r, ready_w):

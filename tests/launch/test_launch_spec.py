@@ -92,6 +92,8 @@ def test_params_file_then_inline(tmp_path):
     ("  - {name: a, exec: [x], required: true, respawn: true}\n", r"l.yaml:3: nodes\[0\]: a node cannot be both"),
     ("  - {name: a, exec: [x], ready: maybe}\n", r"l.yaml:3: nodes\[0\].ready: expected one of 'fd', 'started'"),
     ("  - {name: a, exec: [x], respawn_backoff: 0.5}\n", r"l.yaml:3: nodes\[0\]: respawn_backoff must be >= 1"),
+    ("  - {name: a, exec: [x], nice: 25}\n", r"l.yaml:3: nodes\[0\].nice: expected 0 \(normal\) to 19"),
+    ("  - {name: a, exec: [x], nice: low}\n", r"l.yaml:3: nodes\[0\].nice: expected a whole number"),
     ("  - {name: a, exec: [x], publishes: {'bad topic': PathRequest}}\n", r"l.yaml:3: nodes\[0\].publishes: expected a topic"),
     ("  - {name: a, exec: [x], params: {k: 1}}\n", r"l.yaml:3: nodes\[0\].params: only node: entries take params"),
     ("  - name: a\n    exec: [x]\n    subscribes: {t/x: PathRequest}\n", r"l.yaml:5: a subscribes to t/x \(PathRequest\) but nothing in the launch publishes it"),

@@ -4,6 +4,7 @@ The processes are tests/launch/fixtures/proc.py (an exec node that writes ``read
 FOOTFALL_READY_FD and logs every event to a file); no broker is started (``start: false``).
 """
 
+import os
 import pathlib
 import re
 import sys
@@ -179,3 +180,17 @@ def test_children_do_not_outlive_a_launcher_killed_with_sigkill(tmp_path):
             os.close(pidfd)
     assert readable, "the child outlived the launcher"
     assert "orphan term" in log.read_text()
+
+
+def test_nice_lowers_a_process_priority_and_only_its_own(tmp_path):
+    log = tmp_path / "log"
+    f = launch_file(tmp_path, node("viewer", log, nice=10) + node("pipeline", log))
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    with LaunchRun(f) as run:
+        run.wait_for(r"2 processes ready")
+        pids = {line.split()[0]: int(line.split("pid=")[1]) for line in log.read_text().splitlines()
+                if " start " in line}
+        got = {name: os.getpriority(os.PRIO_PROCESS, pid) for name, pid in pids.items()}
+        run.terminate()
+        assert run.wait() == 0
+    assert got == {"viewer": min(19, base + 10), "pipeline": base}

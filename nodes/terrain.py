@@ -38,6 +38,7 @@ class TerrainParams:
     agent_prefix: str = "a"             # their ids: a0, a1, ...
     agent_spacing_m: float = 0.0        # lateral spacing of those agents' paths (0 = all on the path)
     sample_m: float = 0.01              # ray-casting sample spacing along a path
+    switch_terrain: bool = True         # a path request naming another scenario switches the world to it
 
     def __post_init__(self) -> None:
         if self.agents < 0 or self.agents > 10_000:
@@ -67,33 +68,40 @@ class TerrainNode(Node):
     Params = TerrainParams
 
     def setup(self) -> None:
-        from footfall.terrain.mesh import load_terrain_mesh
-
         p = self.params
-        self.source = p.terrain or p.scenario
         self.mesh = None
         self.spec = None
         self.name_ = ""
+        self.load_error = self._load(p.terrain or p.scenario)
+        if self.load_error:
+            self.log.error("%s", self.load_error)   # no crash: the node stays up and says why
+
+    def _load(self, source: str) -> str:
+        """Load ``source`` as the world; returns '' or why it failed (the world is then unchanged)."""
+        from footfall.terrain.mesh import load_terrain_mesh
+
+        p = self.params
         try:
             width = p.width_m + max(0, p.agents - 1) * p.agent_spacing_m
-            self.mesh, self.spec = load_terrain_mesh(self.source, width_m=width, cell_m=p.cell_m or None,
-                                                     height_scale_m=p.height_scale_m)
-            self.name_ = self.spec.name if self.spec is not None else self.source.rsplit("/", 1)[-1].split(".")[0]
+            mesh, spec = load_terrain_mesh(source, width_m=width, cell_m=p.cell_m or None,
+                                           height_scale_m=p.height_scale_m)
         except (FootfallError, ValueError, OSError) as exc:
-            # No crash: the node stays up, says why, and answers nothing.
-            self.load_error = f"cannot load terrain {self.source!r}: {exc}"
-            self.log.error("%s", self.load_error)
-        else:
-            self.load_error = ""
+            return f"cannot load terrain {source!r}: {exc}"
+        self.source, self.mesh, self.spec, self.load_error = source, mesh, spec, ""
+        self.name_ = spec.name if spec is not None else source.rsplit("/", 1)[-1].split(".")[0]
+        return ""
+
+    def _publish_mesh(self) -> None:
+        v = np.ascontiguousarray(self.mesh.vertices, dtype="<f8")
+        f = np.ascontiguousarray(self.mesh.faces, dtype="<u4")
+        self.publish("terrain/mesh", TerrainMeshMsg(name=self.name_, vertices=v, faces=f), frame_id="world")
+        self.log.info("terrain %s: %d vertices, %d faces", self.name_, len(v), len(f))
 
     def on_start(self) -> None:
         if self.load_error:
             self.report(self.load_error, level="error", topic="terrain/mesh", field="terrain")
             return
-        v = np.ascontiguousarray(self.mesh.vertices, dtype="<f8")
-        f = np.ascontiguousarray(self.mesh.faces, dtype="<u4")
-        self.publish("terrain/mesh", TerrainMeshMsg(name=self.name_, vertices=v, faces=f), frame_id="world")
-        self.log.info("terrain %s: %d vertices, %d faces", self.name_, len(v), len(f))
+        self._publish_mesh()
         if self.spec is None:
             return
         n = self.params.agents
@@ -105,6 +113,8 @@ class TerrainNode(Node):
 
     def on_path(self, msg: PathRequestMsg, topic: str) -> None:
         agent = msg.header.agent
+        if msg.terrain and msg.terrain != self.name_:
+            self._switch(agent, msg.terrain)
         if self.load_error:
             self._diagnose(agent, "terrain", f"no terrain to plan on ({self.load_error})")
             return
@@ -115,6 +125,23 @@ class TerrainNode(Node):
                                               f"(goal {goal:.2f} m <= start {msg.start_s_m:.2f} m)")
             return
         self._answer(agent, path, start_s_m=msg.start_s_m, goal_s_m=goal, request_id=msg.request_id)
+
+    def _switch(self, agent: str, name: str) -> None:
+        """A request names another terrain (the viewer's scenario picker): with ``switch_terrain``
+        and a scenario of config/terrains/ by that name, it becomes the world for everyone and
+        terrain/mesh is published again; otherwise the request is answered on this terrain."""
+        from footfall.terrain.spec import scenario_names
+
+        if not self.params.switch_terrain or name not in scenario_names():
+            why = "switch_terrain is off" if not self.params.switch_terrain else "no such scenario"
+            self.log.warning("agent %s asked for terrain %r (%s): answering on %r", agent, name, why, self.name_)
+            return
+        self.log.info("agent %s asked for terrain %r: switching the world from %r", agent, name, self.name_)
+        error = self._load(name)
+        if error:
+            self._diagnose(agent, "terrain", f"{error}; still on {self.name_!r}")
+        else:
+            self._publish_mesh()
 
     def _diagnose(self, agent: str, field: str, reason: str) -> None:
         """An error about one agent's request: on ``diagnostics`` with the agent in the header

@@ -125,8 +125,8 @@ class VisualiserNode(Node):
         agent = self.viewer.selected or "a0"
         if self.terrain_name and self.terrain_name != spec.name:
             self.viewer.notify(f"Scenario {spec.name}", f"sent its path for {agent}; the terrain node "
-                               f"serves '{self.terrain_name}' (launch with scenario:={spec.name} "
-                               "to walk that terrain)")
+                               f"switches from '{self.terrain_name}' to it (unless its "
+                               "switch_terrain param is off)")
         with self._requests_lock:
             self._requests.append((agent, np.asarray(spec.path.waypoints_xy, dtype="<f8"), spec.name,
                                    spec.start_s_m, spec.goal_s_m))

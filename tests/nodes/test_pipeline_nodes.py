@@ -302,3 +302,24 @@ def test_terrain_from_a_heightmap_gives_the_slope_along_a_request(tmp_path):
     # without cell_m a heightmap cannot be placed: a diagnostic, no crash
     bad = NodeHarness(TerrainNode, params={"terrain": str(tmp_path / "ramp.npy")}).start()
     assert any("cell_m" in d.reason for d in bad.diagnostics())
+
+
+def test_terrain_switches_the_world_when_a_request_names_another_scenario():
+    h = NodeHarness(TerrainNode, params={"terrain": "flat", "agents": 0}).start()
+    spec = load_terrain("upstairs")
+    h.feed("nav/path", PathRequestMsg(waypoints_xy=np.ascontiguousarray(spec.path.waypoints_xy),
+                                      terrain="upstairs", start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m),
+           agent="v")
+    meshes = h.published("terrain/mesh")
+    assert [m.name for m in meshes] == ["flat", "upstairs"]
+    (prof,) = h.published("terrain/profile")
+    assert prof.terrain == "upstairs" and np.array_equal(prof.vertices_sz, spec.profile.vertices_sz)
+    # an unknown name, or switching turned off: answered on the loaded terrain, nothing reloaded
+    h.feed("nav/path", PathRequestMsg(waypoints_xy=np.array([[0.0, 0.0], [3.0, 0.0]]), terrain="atlantis"),
+           agent="v")
+    assert len(h.published("terrain/mesh")) == 2 and h.published("terrain/profile")[-1].terrain == "upstairs"
+    fixed = NodeHarness(TerrainNode, params={"terrain": "flat", "agents": 0, "switch_terrain": False}).start()
+    fixed.feed("nav/path", PathRequestMsg(waypoints_xy=np.array([[0.0, 0.0], [3.0, 0.0]]), terrain="upstairs"),
+               agent="v")
+    assert [m.name for m in fixed.published("terrain/mesh")] == ["flat"]
+    assert fixed.published("terrain/profile")[-1].terrain == "flat"

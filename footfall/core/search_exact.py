@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.core.search_space import StepTable, pair_keys
+from footfall.core.search_space import StepTable, legal_options, pair_keys
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,17 +73,10 @@ def build_graph(table: StepTable, lift_um: int, stance_um: int, horizon: int) ->
     has_final = False
     for depth in range(horizon):
         entries = table.complete_entries(a, b)
-        counts = np.array([len(e.landing_um) for e in entries])
         if depth == 0 and entries:
             e = entries[0]
             first_reasons = tuple(int(r) for r in e.reason[~e.legal])
-        src = np.repeat(np.arange(len(entries)), counts)
-        if len(src) == 0:
-            break
-        land = np.concatenate([e.landing_um for e in entries])
-        legal = np.concatenate([e.legal for e in entries])
-        energy = np.concatenate([e.energy for e in entries])
-        src, land, energy = src[legal], land[legal], energy[legal]
+        src, land, energy = legal_options(entries)
         if len(src) == 0:
             break
         stance = b[src]
@@ -201,15 +194,7 @@ def enumerate_best(table: StepTable, lift_um: int, stance_um: int, horizon: int)
     for depth in range(horizon):
         if len(a) == 0:
             break
-        entries = table.complete_entries(a, b)
-        counts = np.array([len(e.landing_um) for e in entries])
-        row = np.repeat(np.arange(len(a)), counts)
-        if len(row) == 0:
-            break
-        land = np.concatenate([e.landing_um for e in entries])
-        legal = np.concatenate([e.legal for e in entries])
-        en = np.concatenate([e.energy for e in entries])
-        row, land, en = row[legal], land[legal], en[legal]
+        row, land, en = legal_options(table.complete_entries(a, b))
         g = gain[row] + (land - b[row]) / 1e6
         e = energy[row] + en
         p = np.column_stack([paths[row], land])

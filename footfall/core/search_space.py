@@ -278,6 +278,20 @@ def _supported_runs_um(model: object, lo_m: float, hi_m: float, *, grid_m: float
     return np.column_stack([to_um(grid[starts]), to_um(grid[ends])]).astype(np.int64).reshape(-1, 2)
 
 
+def legal_options(entries: list[Entry]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The legal options of complete entries, flattened: ``(src, landing_um, energy)``, each (k,),
+    where ``src[j]`` is the index in ``entries`` of the state that option j leaves from."""
+    if not entries:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    counts = [len(e.landing_um) for e in entries]
+    src = np.repeat(np.arange(len(entries)), counts)
+    land = np.concatenate([e.landing_um for e in entries])
+    legal = np.concatenate([e.legal for e in entries])
+    energy = np.concatenate([e.energy for e in entries])
+    return src[legal], land[legal], energy[legal]
+
+
 def pair_keys(b_um: np.ndarray, c_um: np.ndarray) -> np.ndarray:
     """One int64 per (stance, landing) pair, landing ahead of stance by less than 2^21 um."""
     return (b_um << _PAIR_SHIFT) + (c_um - b_um)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.core.search_space import StepTable, pair_keys
+from footfall.core.search_space import StepTable, legal_options, pair_keys
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -63,17 +63,13 @@ def plan_whole(table: StepTable, lift_um: int, stance_um: int, *, max_states: in
         b_arr = np.array(b_list, dtype=np.int64)
         entries = table.complete_entries(a_arr, b_arr)
         cost = np.array([best[(a, b)][0] for a, b in zip(a_list, b_list)])
-        counts = [len(e.landing_um) for e in entries]
-        src = np.repeat(np.arange(len(a_list)), counts)
-        if len(src) == 0:
+        if sum(len(e.landing_um) for e in entries) == 0:
             continue
-        land = np.concatenate([e.landing_um for e in entries])
-        legal = np.concatenate([e.legal for e in entries])
-        energy = np.concatenate([e.energy for e in entries])
         for e in entries:
             if e.b_um == furthest[0] and not e.legal.any():
                 furthest_reasons = tuple(int(r) for r in e.reason)
-        src, land, total = src[legal], land[legal], cost[src[legal]] + energy[legal]
+        src, land, energy = legal_options(entries)
+        total = cost[src] + energy
         if len(src) == 0:
             continue
         terminal = land >= table.goal_um

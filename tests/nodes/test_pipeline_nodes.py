@@ -151,6 +151,18 @@ def frames_of(h, agent="a0"):
     return [f for f in h.published("gait/frames") if f.header.agent == agent]
 
 
+def gait_walking_flat(*, rate: float):
+    """A gait node at ``rate`` fed the flat scenario's profile and its complete plan:
+    ``(spec, plan, planner, gait)``, the planner a harness that planned it."""
+    spec, _, plan = offline("flat")
+    planner = NodeHarness(FootstepPlannerNode).start()
+    planner.feed("terrain/profile", profile_msg(spec), agent="a0")
+    h = NodeHarness(GaitGeneratorNode, params={"rate": rate, "check_motion": False}).start()
+    h.feed("terrain/profile", profile_msg(spec), agent="a0")
+    h.feed("planner/footsteps", planner.published("planner/footsteps")[-1], agent="a0")
+    return spec, plan, planner, h
+
+
 def test_gait_at_rate_0_streams_exactly_the_offline_frames_and_announces_the_end():
     spec, body, plan = offline("flat")
     planner = NodeHarness(FootstepPlannerNode, params={"update_period_s": 0.0}).start()
@@ -177,12 +189,7 @@ def test_gait_at_rate_0_streams_exactly_the_offline_frames_and_announces_the_end
 
 
 def test_gait_paces_frames_on_a_deadline_schedule():
-    spec, body, plan = offline("flat")
-    planner = NodeHarness(FootstepPlannerNode).start()
-    planner.feed("terrain/profile", profile_msg(spec), agent="a0")
-    h = NodeHarness(GaitGeneratorNode, params={"rate": 2.0, "check_motion": False}).start()
-    h.feed("terrain/profile", profile_msg(spec), agent="a0")
-    h.feed("planner/footsteps", planner.published("planner/footsteps")[-1], agent="a0")
+    spec, plan, planner, h = gait_walking_flat(rate=2.0)
     assert len(frames_of(h)) == 1                     # frame 0 at once, the rest on schedule
     h.advance(0.5, step_s=1 / 240)
     # 0.5 s at rate 2 = 1 s of walk = 60 frames after frame 0 (within one tick)
@@ -192,12 +199,7 @@ def test_gait_paces_frames_on_a_deadline_schedule():
 
 
 def test_gait_continues_a_replanned_walk_without_repeating_or_skipping_a_step():
-    spec, body, plan = offline("flat")
-    planner = NodeHarness(FootstepPlannerNode).start()
-    planner.feed("terrain/profile", profile_msg(spec), agent="a0")
-    h = NodeHarness(GaitGeneratorNode, params={"rate": 1.0, "check_motion": False}).start()
-    h.feed("terrain/profile", profile_msg(spec), agent="a0")
-    h.feed("planner/footsteps", planner.published("planner/footsteps")[-1], agent="a0")
+    spec, plan, planner, h = gait_walking_flat(rate=1.0)
     h.advance(1.2, step_s=1 / 240)
     for p in h.published("gait/progress"):
         planner.feed("gait/progress", p, agent="a0")
@@ -256,12 +258,7 @@ def test_terrain_from_a_mesh_file_finds_the_stairs_by_ray_casting(tmp_path):
 
 
 def test_a_replan_that_comes_too_late_is_reported_and_does_not_restart_the_walk():
-    spec, body, plan = offline("flat")
-    planner = NodeHarness(FootstepPlannerNode).start()
-    planner.feed("terrain/profile", profile_msg(spec), agent="a0")
-    h = NodeHarness(GaitGeneratorNode, params={"rate": 1.0, "check_motion": False}).start()
-    h.feed("terrain/profile", profile_msg(spec), agent="a0")
-    h.feed("planner/footsteps", planner.published("planner/footsteps")[-1], agent="a0")
+    spec, plan, planner, h = gait_walking_flat(rate=1.0)
     h.advance(2.0, step_s=1 / 60)                      # the gait is well into step 3 by now
     # a replan computed from old progress (step 0 in motion): keeps steps 0..1 only
     stale = NodeHarness(FootstepPlannerNode).start()

@@ -33,6 +33,7 @@ from footfall.core.path import Path2D
 from footfall.core.plan import Footstep, PlannerConfig, other_foot
 from footfall.core.profile import GroundProfile
 from footfall.msg import FootstepMsg, FootstepPlanMsg, GroundProfileMsg, JointFrameMsg
+from footfall.nodes.step_cache import ModelCache
 
 PATH_AGREEMENT_M = 0.01      # a replan's path must match the walked one this closely
 
@@ -114,6 +115,22 @@ class FootstepPlannerNode(Node):
         self.shard = shard_of(self.params.shard)
         self.agents: dict[str, AgentPlan] = {}
         self.progress: dict[str, tuple[int, bool]] = {}
+        self.models = ModelCache()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Plan a short flat walk before ready: the first call in a process loads the compiled
+        kernels (numba) and warms numpy's paths, ~0.3 s that would otherwise land on the first
+        request (and on the planner-capacity benchmark)."""
+        from footfall.core.energy import EnergyParams
+        from footfall.core.legality import StepModel, StepParams
+        from footfall.core.walk import plan_walk_with
+
+        t0 = time.perf_counter()
+        flat = GroundProfile(np.array([[-2.0, 0.0], [4.0, 0.0]]))
+        model = StepModel(flat, self.body, energy=EnergyParams(), step=StepParams())
+        plan_walk_with(model, self.config, start_s_m=0.0, goal_s_m=1.5)
+        self.log.debug("planner warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
 
     def on_progress(self, msg: JointFrameMsg, topic: str) -> None:
         agent = msg.header.agent
@@ -163,10 +180,10 @@ class FootstepPlannerNode(Node):
     def _plan(self, agent: str, msg: GroundProfileMsg, profile: GroundProfile, path: Path2D,
               kept: list[Footstep], kept_ms: list[float], initial, *, revision: int) -> None:
         from footfall.core.energy import EnergyParams
-        from footfall.core.legality import StepModel, StepParams
+        from footfall.core.legality import StepParams
         from footfall.core.walk import plan_walk_with
 
-        model = StepModel(profile, self.body, energy=EnergyParams(), step=StepParams())
+        model = self.models.get(profile, self.body, energy=EnergyParams(), step=StepParams())
         first = len(kept)
         pos = {"left": None, "right": None}
         for st in kept:

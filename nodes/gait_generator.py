@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from footfall.bus.node import Node, timer
-from footfall.core.gait import GaitParams, GaitStream
+from footfall.core import gait_eval
+from footfall.core.gait import Frames, GaitParams, GaitStream
 from footfall.core.path import Path2D
 from footfall.core.plan import Footstep
 from footfall.core.profile import GroundProfile
@@ -95,6 +96,30 @@ class GaitGeneratorNode(Node):
         self.walks: dict[str, Walk] = {}
         # Profile and plan come from two publishers, so a plan may arrive first: it waits here.
         self.waiting: dict[tuple[str, int], list[FootstepPlanMsg]] = {}
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Stream a short flat walk before ready: the first gait call in a process loads its
+        compiled kernels and warms numpy's paths, which would otherwise land on the first
+        request's first frame."""
+        import time
+
+        from footfall.core.motion_check import check_motion
+        from footfall.core.plan import PlannerConfig
+        from footfall.core.walk import plan_walk
+
+        t0 = time.perf_counter()
+        flat = GroundProfile(np.array([[-2.0, 0.0], [4.0, 0.0]]))
+        path = Path2D(np.array([[-2.0, 0.0], [4.0, 0.0]]))
+        plan = plan_walk(flat, self.body, PlannerConfig(), start_s_m=2.0, goal_s_m=3.0)
+        stream = GaitStream(flat, path, self.body, params=self.gait, initial_left_s_m=plan.initial_left_s_m,
+                            initial_right_s_m=plan.initial_right_s_m, initial_z_m=plan.initial_z_m)
+        stream.add_steps(plan.steps[:1])
+        first_frame(stream, flat, path, self.body, self.gait)
+        stream.add_steps(plan.steps[1:], complete=True)
+        frames = stream.next_frames(MAX_FRAMES_PER_TICK)
+        check_motion(frames, flat, path, self.body)
+        self.log.debug("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
 
     # ------------------------------------------------------------------ inputs
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:
@@ -190,7 +215,7 @@ class GaitGeneratorNode(Node):
     def _replaceable(walk: Walk, j: int) -> bool:
         stream = walk.stream
         try:
-            table = stream._current_table()        # the stream's own phase table (no copy)
+            table = _phase_table(stream)
             limit_s = table.step_lift_off_s(j) if j < len(stream.steps) else table.horizon_s
         except (IndexError, ValueError, AttributeError):
             return j >= len(stream.steps)
@@ -239,12 +264,14 @@ class GaitGeneratorNode(Node):
         walk = self.walks[agent]
         if walk.done:
             return
+        if walk.t0_ns is None:
+            if not self._send_first_frame(agent, walk):
+                return
+            if self.params.rate > 0:
+                return          # the rest on the schedule
         now = self.now_ns()
         fps, rate = self.gait.fps, self.params.rate
-        first = walk.t0_ns is None
-        if first:
-            want = 1            # frame 0 alone, at once: it is the request's latency (and t0)
-        elif rate > 0:
+        if rate > 0:
             due = int((now - walk.t0_ns) * 1e-9 * rate * fps) + 1
             want = max(0, min(MAX_FRAMES_PER_TICK, due - walk.sent))
         else:
@@ -256,21 +283,33 @@ class GaitGeneratorNode(Node):
         if n:
             block = walk.buffer.slice(walk.buf_i, walk.buf_i + n)
             walk.buf_i += n
-            if walk.t0_ns is None:
-                walk.t0_ns = now
             if rate > 0:
                 # Late: sent more than two ticks after its slot on the fixed schedule.
                 due_ns = walk.t0_ns + (np.arange(walk.sent, walk.sent + n) / (fps * rate)) * 1e9
                 walk.late += int(np.count_nonzero(now - due_ns > 2e9 / self.params.tick_hz))
             self._send_block(agent, walk, block)
-            if walk.body_pending:
-                walk.body_pending = False
-                self._publish_body(agent)
         drained = walk.buffer is None or walk.buf_i == len(walk.buffer)
         if walk.stream.finished and drained and not walk.done:
             self._finish(agent, walk)
-        elif first and n and rate == 0:
-            self._pump(agent)   # as fast as possible: the rest right away
+
+    def _send_first_frame(self, agent: str, walk: Walk) -> bool:
+        """Frame 0 of a walk, the moment its first steps are known: it is the request's latency
+        (bench/pipeline.py) and fixes t0.  It is evaluated alone (the stream evaluates a second of
+        frames ahead per call), sent, then checked and skipped in the stream.  False when the
+        stream has no frame yet."""
+        frame0 = first_frame(walk.stream, walk.profile, walk.path, self.body, self.gait)
+        if frame0 is None:
+            return False
+        walk.t0_ns = self.now_ns()
+        self._send_block(agent, walk, frame0)
+        if walk.body_pending:
+            walk.body_pending = False
+            self._publish_body(agent)
+        if self.params.check_motion:
+            self._check(agent, walk, frame0)        # a diagnostic: after the send, off the latency
+        walk.stream.next_frames(1)                  # the stream's own frame 0 (not sent again)
+        walk.buffer, walk.buf_i = None, 0
+        return True
 
     def _fill(self, agent: str, walk: Walk, want: int) -> None:
         """Compute frames ahead in blocks (one call per ``lookahead_s``, not per frame), checked
@@ -278,9 +317,7 @@ class GaitGeneratorNode(Node):
         left = len(walk.buffer) - walk.buf_i if walk.buffer is not None else 0
         if left >= want:
             return
-        if walk.t0_ns is None:
-            ahead = 0           # the first frame as soon as possible: it is the request's latency
-        elif self.params.rate == 0:
+        if self.params.rate == 0:
             ahead = MAX_FRAMES_PER_TICK
         else:
             ahead = int(self.params.lookahead_s * self.gait.fps)
@@ -289,7 +326,6 @@ class GaitGeneratorNode(Node):
             return
         if self.params.check_motion:
             self._check(agent, walk, new)
-        from footfall.core.gait import Frames
         rest = walk.buffer.slice(walk.buf_i, len(walk.buffer)) if left else None
         walk.buffer = Frames.concatenate([rest, new]) if rest is not None else new
         walk.buf_i = 0
@@ -313,7 +349,6 @@ class GaitGeneratorNode(Node):
             walk.sent += 1
 
     def _check(self, agent: str, walk: Walk, block) -> None:
-        from footfall.core.gait import Frames
         from footfall.core.motion_check import check_motion
 
         frames = Frames.concatenate([walk.prev_block, block]) if walk.prev_block is not None else block
@@ -348,6 +383,23 @@ class GaitGeneratorNode(Node):
         diag = DiagnosticMsg(level=level, node=self.name, topic=self.resolve("gait/frames"), field=field,
                              reason=reason[:1024], count=count)
         self.publish("diagnostics", diag, agent=agent)
+
+
+def first_frame(stream: GaitStream, profile: GroundProfile, path: Path2D, body, params: GaitParams) -> Frames | None:
+    """Frame 0 of ``stream`` (built on ``profile``, ``path``, ``body``, ``params``) evaluated
+    alone, without advancing the stream; None if it is not known yet.
+
+    Uses the stream's phase table: footfall.core.gait has no public way yet to evaluate frames
+    without its one-second look-ahead (see docs/nodes.md)."""
+    if stream.frames_emitted or not stream.steps:
+        return None
+    return gait_eval.evaluate(_phase_table(stream), np.arange(1), profile=profile, path=path, body=body,
+                              params=params)
+
+
+def _phase_table(stream: GaitStream):
+    """The stream's current phase table (built if stale; not a copy)."""
+    return stream._current_table()
 
 
 def _yaw(q_wxyz: np.ndarray) -> float:

@@ -378,10 +378,7 @@ class StepModel:
 
     def _geo(self) -> np.ndarray:
         """Body and key-frame constants in step_jit's order."""
-        b, sp = self.body, self.step
-        return np.array([b.heel_m, b.toe_m, b.ankle_height_m, b.thigh_m, b.shank_m, sp.reach_fraction * b.leg_m,
-                         sp.heel_strike_fraction, sp.toe_off_fraction, b.hip_min_rad, b.hip_max_rad,
-                         b.knee_min_rad, b.knee_max_rad, b.ankle_min_rad, b.ankle_max_rad], dtype=np.float64)
+        return step_geo(self.body, self.step)
 
     def _swing_consts(self) -> np.ndarray:
         """Swing start settings in step_jit's order."""
@@ -439,6 +436,14 @@ class StepModel:
         cand = np.unique(np.round(cand, 9))
         ok, _, _ = self.support(cand)
         return cand[ok]
+
+
+def step_geo(body: Body, step: StepParams) -> np.ndarray:
+    """Body and key-frame constants in footfall/core/step_jit.py's order, (14,)."""
+    b, sp = body, step
+    return np.array([b.heel_m, b.toe_m, b.ankle_height_m, b.thigh_m, b.shank_m, sp.reach_fraction * b.leg_m,
+                     sp.heel_strike_fraction, sp.toe_off_fraction, b.hip_min_rad, b.hip_max_rad,
+                     b.knee_min_rad, b.knee_max_rad, b.ankle_min_rad, b.ankle_max_rad], dtype=np.float64)
 
 
 def _pair(s: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -17,9 +17,9 @@ import math
 import numpy as np
 from numba import njit
 
-from footfall.core.swing_jit import _clearance, _max_over, _run, _search
+from footfall.core.swing_jit import _angles, _clearance, _hip_angle, _leg_angles, _max_over, _run, _search
 
-__all__ = ["kinematics_rows"]
+__all__ = ["keyframe_rotations", "kinematics_rows"]
 
 # geo: heel, toe, ankle height, thigh, shank, reach, heel-strike fraction, toe-off fraction,
 # hip min/max, knee min/max, ankle min/max (metres, radians)
@@ -43,16 +43,12 @@ def _pelvis(bs, bz, fs, fz, fraction, reach):
 
 @njit(cache=True)
 def _ik(hs, hz, as_, az, l1, l2):
-    """ik.leg_ik for one leg: (hip_rad, knee_rad, reachable)."""
-    ds = as_ - hs
-    dz = hz - az
-    d_raw = math.hypot(ds, dz)
-    d_max, d_min = l1 + l2, abs(l1 - l2)
-    reach = d_raw <= d_max + 1e-9 and d_raw >= d_min - 1e-9
-    d = min(max(d_raw, d_min + 1e-12), d_max)
-    knee = math.pi - math.acos(min(max((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0), 1.0))
-    hip = math.atan2(ds, dz) + math.acos(min(max((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0), 1.0))
-    return hip, knee, reach
+    """ik.leg_ik for one leg: (hip_rad, knee_rad, reachable, knee_s, knee_z, sin hip, cos hip,
+    the knee's cosine value);
+    the knee point from the hip angle's sine and cosine (swing_jit._leg_angles), not sin/cos calls."""
+    hip, knee, d_raw, sin_h, cos_h, q = _leg_angles(as_ - hs, hz - az, l1, l2)
+    reach = d_raw <= l1 + l2 + 1e-9 and d_raw >= abs(l1 - l2) - 1e-9
+    return hip, knee, reach, hs + l1 * sin_h, hz - l1 * cos_h, sin_h, cos_h, q
 
 
 @njit(cache=True)
@@ -61,6 +57,122 @@ def _within(hip, knee, reach, geo):
     tol = 1e-9
     return (reach and hip >= geo[_HIP_LO] - tol and hip <= geo[_HIP_HI] + tol
             and knee >= geo[_KNEE_LO] - tol and knee <= geo[_KNEE_HI] + tol)
+
+
+@njit(cache=True)
+def _swing_leg(p, n_t, hip, knee, sin_k, cos_k, q_k, geo, l1, l2):
+    """(within limits, hip rotation, knee rotation, largest knee flexion) of the swing leg on
+    the final curve: poses p (16, T + 2) at the samples (positions, reach, sin/cos of the hip,
+    the knee's cosine value; swing_jit._poses) and the key-frame angles hip/knee[4:7] (K0, K2,
+    K3) with their sines, cosines and knee cosine values.
+
+    Eq. 3 sums |d theta| along K0 -> samples -> K2 -> K3.  Over a run where theta moves one way
+    that sum is |theta(end) - theta(start)|, so the angles are needed only where the direction
+    turns, and a joint's extremes over the samples lie at turning points or the end samples.
+    The knee's direction is that of its cosine value (acos is monotonic); the hip's is the sign
+    of sin(theta_j - theta_{j-1}) = s_j c_{j-1} - c_j s_{j-1}, valid while consecutive angles
+    differ by less than 90 degrees (checked: otherwise every sample's angle is computed).
+    Equal to ik.leg_ik's angles summed sample by sample, to rounding."""
+    m = n_t + 3                      # 0 = K0, 1..n_t the samples, n_t + 1 = K2, n_t + 2 = K3
+    reach = True
+    for j in range(1, n_t + 1):
+        reach = reach and p[12, j] > 0.5
+    # -- knee: turning points of its cosine value
+    q_prev = q_k[4]
+    k_start = knee[4]
+    k_rot = 0.0
+    direction = 0
+    q_lo, q_hi = np.inf, -np.inf
+    for j in range(1, m):
+        if j <= n_t:
+            q = p[15, j]
+            q_lo = min(q_lo, q)
+            q_hi = max(q_hi, q)
+        else:
+            q = q_k[4 + j - n_t]
+        step = 1 if q > q_prev else (-1 if q < q_prev else 0)
+        if step != 0:
+            if direction != 0 and step != direction:
+                v = _knee_at(p, knee, j - 1, n_t)
+                k_rot += abs(v - k_start)
+                k_start = v
+            direction = step
+        q_prev = q
+    k_rot += abs(knee[6] - k_start)
+    k_min = math.pi - math.acos(q_lo)
+    k_max = math.pi - math.acos(q_hi)
+    # -- hip: turning points of its angle, and its angle at the first and last sample
+    h_lo = min(_hip_at(p, hip, 1, n_t), _hip_at(p, hip, n_t, n_t))
+    h_hi = max(_hip_at(p, hip, 1, n_t), _hip_at(p, hip, n_t, n_t))
+    h_start = hip[4]
+    h_rot = 0.0
+    direction = 0
+    s_prev, c_prev = sin_k[4], cos_k[4]
+    for j in range(1, m):
+        if j <= n_t:
+            s_j, c_j = p[13, j], p[14, j]
+        else:
+            s_j, c_j = sin_k[4 + j - n_t], cos_k[4 + j - n_t]
+        if s_j * s_prev + c_j * c_prev <= 0.0:     # 90 degrees or more apart: no shortcut
+            return _swing_leg_direct(p, n_t, hip, knee, geo, l1, l2)
+        cross = s_j * c_prev - c_j * s_prev
+        step = 1 if cross > 0.0 else (-1 if cross < 0.0 else 0)
+        if step != 0:
+            if direction != 0 and step != direction:
+                v = _hip_at(p, hip, j - 1, n_t)
+                h_rot += abs(v - h_start)
+                h_start = v
+                if 1 <= j - 1 <= n_t:
+                    h_lo = min(h_lo, v)
+                    h_hi = max(h_hi, v)
+            direction = step
+        s_prev, c_prev = s_j, c_j
+    h_rot += abs(hip[6] - h_start)
+    ok = reach and _within(h_lo, k_min, True, geo) and _within(h_hi, k_max, True, geo)
+    return ok, h_rot, k_rot, k_max
+
+
+@njit(cache=True)
+def _knee_at(p, knee, j, n_t):
+    """The swing knee angle at index j of K0, samples, K2, K3."""
+    if j == 0:
+        return knee[4]
+    if j <= n_t:
+        return math.pi - math.acos(p[15, j])
+    return knee[4 + j - n_t]
+
+
+@njit(cache=True)
+def _hip_at(p, hip, j, n_t):
+    """The swing hip angle at index j of K0, samples, K2, K3."""
+    if j == 0:
+        return hip[4]
+    if j <= n_t:
+        return _hip_angle(p[13, j], p[14, j], p[0, j] - p[8, j], p[9, j] - p[1, j])
+    return hip[4 + j - n_t]
+
+
+@njit(cache=True)
+def _swing_leg_direct(p, n_t, hip, knee, geo, l1, l2):
+    """``_swing_leg`` with every sample's angles computed and summed one by one."""
+    _angles(p, l1, l2)
+    ok = True
+    kmax = -np.inf
+    for i in range(1, n_t + 1):
+        ok = ok and _within(p[10, i], p[11, i], p[12, i] > 0.5, geo)
+        kmax = max(kmax, p[11, i])
+    prev_h, prev_k = hip[4], knee[4]
+    sw_h = 0.0
+    sw_k = 0.0
+    for i in range(1, n_t + 3):
+        if i <= n_t:
+            h, kn = p[10, i], p[11, i]
+        else:
+            h, kn = hip[5 + i - n_t - 1], knee[5 + i - n_t - 1]
+        sw_h += abs(h - prev_h)
+        sw_k += abs(kn - prev_k)
+        prev_h, prev_k = h, kn
+    return ok, sw_h, sw_k, kmax
 
 
 @njit(cache=True)
@@ -80,10 +192,13 @@ def kinematics_rows(lift_s, lift_z, stance_s, stance_z, land_s, land_z, pitch_li
     heel, toe, ankle_h, l1, l2, reach = (geo[_HEEL], geo[_TOE], geo[_ANKLE_H], geo[_THIGH],
                                          geo[_SHANK], geo[_REACH])
     geo_swing = (heel, toe, ankle_h, l1, l2)
-    p = np.empty((13, n_t + 2))
-    slack = np.empty(n_t)
+    p = np.empty((16, n_t + 2))
+    slack = np.empty(2 * n_t + 1)
     hip = np.empty(7)
     knee = np.empty(7)
+    sin_k = np.empty(7)
+    cos_k = np.empty(7)
+    q_k = np.empty(7)
     ps = np.empty(4)
     pz = np.empty(4)
     cs = np.empty(4)
@@ -108,12 +223,10 @@ def kinematics_rows(lift_s, lift_z, stance_s, stance_z, land_s, land_z, pitch_li
                 as_, az = a0s, a0z
             else:
                 as_, az = a2s, a2z
-            h, kn, rc = _ik(ps[pk], pz[pk], as_, az, l1, l2)
+            h, kn, rc, ks, kz, sin_k[k], cos_k[k], q_k[k] = _ik(ps[pk], pz[pk], as_, az, l1, l2)
             hip[k], knee[k] = h, kn
             limits = limits and _within(h, kn, rc, geo)
             # the shank knee -> ankle out of the ground (GroundQuery.segments_clear, no dilation)
-            ks = ps[pk] + l1 * math.sin(h)
-            kz = pz[pk] - l1 * math.cos(h)
             lo, hi = min(ks, as_), max(ks, as_)
             if min(kz, az) - _max_over(table, offsets, levels, s0, inv_bin, n_bins, lo, hi) < touch_m:
                 if _clearance(ground_sv, ground_zv, ks, kz, as_, az, 0.0) < touch_m:
@@ -152,45 +265,64 @@ def kinematics_rows(lift_s, lift_z, stance_s, stance_z, land_s, land_z, pitch_li
         z_top = max(a0z, a2z) + swing[_REGION_H]
         free, it = _run(cs, cz, a0s, a2s, mid_s, mid_z, s_lo, s_hi, z_top, pitch_lift[r], pitch_land[r],
                         knots, a1s, geo_swing, ground_sv, ground_zv, table, offsets, levels, gq, sched,
-                        consts, max_iterations, p, slack)
+                        consts, max_iterations, p, slack, False)
         if not free and box:
             cs[1], cs[2] = start1_s, start2_s
             cz[1] = cz[2] = start_z
             spent = it
             free, it = _run(cs, cz, a0s, a2s, mid_s, mid_z, s_lo, s_hi, z_top, pitch_lift[r],
                             pitch_land[r], knots, a1s, geo_swing, ground_sv, ground_zv, table, offsets,
-                            levels, gq, sched, consts, max_iterations, p, slack)
+                            levels, gq, sched, consts, max_iterations, p, slack, False)
             it += spent
         iterations[r] = it
         if not free:
             code[r] = swing_collision
             continue
-        ok = True
-        kmax = -np.inf
-        for i in range(1, n_t + 1):
-            ok = ok and _within(p[10, i], p[11, i], p[12, i] > 0.5, geo)
-            kmax = max(kmax, p[11, i])
+        # the swing leg's limits and Eq. 3 rotation amounts (stance leg K0..K3, swing leg
+        # K0 -> swing samples -> K2 -> K3) from its angles at the turning points only
+        ok, sw_h, sw_k, kmax = _swing_leg(p, n_t, hip, knee, sin_k, cos_k, q_k, geo, l1, l2)
         if not ok:
             code[r] = swing_limit
             continue
         code[r] = legal
-        # Eq. 3 rotation amounts: stance leg K0..K3, swing leg K0 -> swing samples -> K2 -> K3
-        h_rot = abs(hip[1] - hip[0]) + abs(hip[2] - hip[1]) + abs(hip[3] - hip[2])
-        k_rot = abs(knee[1] - knee[0]) + abs(knee[2] - knee[1]) + abs(knee[3] - knee[2])
-        prev_h, prev_k = hip[4], knee[4]
-        sw_h = 0.0
-        sw_k = 0.0
-        for i in range(1, n_t + 3):
-            if i <= n_t:
-                h, kn = p[10, i], p[11, i]
-            else:
-                h, kn = hip[5 + i - n_t - 1], knee[5 + i - n_t - 1]
-            sw_h += abs(h - prev_h)
-            sw_k += abs(kn - prev_k)
-            prev_h, prev_k = h, kn
-        hip_rot[r] = h_rot + sw_h
-        knee_rot[r] = k_rot + sw_k
+        hip_rot[r] = abs(hip[1] - hip[0]) + abs(hip[2] - hip[1]) + abs(hip[3] - hip[2]) + sw_h
+        knee_rot[r] = abs(knee[1] - knee[0]) + abs(knee[2] - knee[1]) + abs(knee[3] - knee[2]) + sw_k
         for k in range(4):
             cps[r, k, 0] = cs[k]
             cps[r, k, 1] = cz[k]
         knee_max[r] = kmax
+
+
+@njit(cache=True)
+def keyframe_rotations(lift_s, lift_z, stance_s, stance_z, land_s, land_z, geo, hip_rot, knee_rot):
+    """Eq. 3's rotation amounts over the key frames only, per step (the ankle joints (s, z) of
+    lift-off, stance and landing): the stance leg K0..K3 and the swing leg K0 -> K2 -> K3, by
+    the same pelvis and IK arithmetic as ``kinematics_rows``.  The model's swing leg passes
+    through its Bezier samples between K0 and K2, and sum |d theta| along a path is at least its
+    end-to-end change, so these are lower bounds of the model's rotation amounts (the lazy
+    exact search's energy bound, footfall/core/search_lazy.py).  Outputs filled in place."""
+    l1, l2, reach = geo[_THIGH], geo[_SHANK], geo[_REACH]
+    ps = np.empty(4)
+    pz = np.empty(4)
+    hip = np.empty(7)
+    knee = np.empty(7)
+    for r in range(lift_s.shape[0]):
+        a0s, a0z, a1s, a1z, a2s, a2z = lift_s[r], lift_z[r], stance_s[r], stance_z[r], land_s[r], land_z[r]
+        ps[0], pz[0], _ = _pelvis(a0s, a0z, a1s, a1z, geo[_TO], reach)
+        ps[2], pz[2], _ = _pelvis(a1s, a1z, a2s, a2z, geo[_HS], reach)
+        ps[3], pz[3], _ = _pelvis(a1s, a1z, a2s, a2z, geo[_TO], reach)
+        ps[1], pz[1] = a1s, a1z + reach
+        for k in range(7):
+            pk = k if k < 4 else (0, 2, 3)[k - 4]
+            if k < 4:
+                as_, az = a1s, a1z
+            elif k == 4:
+                as_, az = a0s, a0z
+            else:
+                as_, az = a2s, a2z
+            h, kn, _, _, _, _, _, _ = _ik(ps[pk], pz[pk], as_, az, l1, l2)
+            hip[k], knee[k] = h, kn
+        hip_rot[r] = (abs(hip[1] - hip[0]) + abs(hip[2] - hip[1]) + abs(hip[3] - hip[2])
+                      + abs(hip[5] - hip[4]) + abs(hip[6] - hip[5]))
+        knee_rot[r] = (abs(knee[1] - knee[0]) + abs(knee[2] - knee[1]) + abs(knee[3] - knee[2])
+                       + abs(knee[5] - knee[4]) + abs(knee[6] - knee[5]))

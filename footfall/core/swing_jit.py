@@ -77,8 +77,14 @@ def _clearance(sv, zv, a_s, a_z, b_s, b_z, dil):
 
 @njit(cache=True)
 def _poses(cs, cz, basis, t, pitch0, pitch1, knots, k1_s, heel_m, toe_m, ankle_h, l1, l2, out):
-    """swing_pose._poses for one row; out (13, T + 2): ankle s z, heel s z, toe s z, knee s z,
-    hip s z, hip_rad, knee_rad, reachable (1.0/0.0)."""
+    """swing_pose._poses for one row, positions only; out (16, T + 2): ankle s z, heel s z,
+    toe s z, knee s z, hip s z, (rows 10, 11 left for ``_angles``), reachable (1.0/0.0), and
+    the sine and cosine of the hip angle and the knee's law-of-cosines value (rows 13-15).
+
+    The knee is placed without trigonometry: with alpha = atan2(ds, dz) (hip to ankle) and
+    beta = acos(c) (the law of cosines), sin and cos of alpha + beta follow from ds / d, dz / d,
+    c and sqrt(1 - c^2), the same point as hip + l1 (sin, -cos)(alpha + beta) to rounding.  The
+    adjustment loop needs only positions; the angles are computed once, on the final curve."""
     n = t.shape[0]
     for j in range(n):
         out[0, j] = cs[0] * basis[j, 0] + cs[1] * basis[j, 1] + cs[2] * basis[j, 2] + cs[3] * basis[j, 3]
@@ -92,13 +98,15 @@ def _poses(cs, cz, basis, t, pitch0, pitch1, knots, k1_s, heel_m, toe_m, ankle_h
         out[4, j] = out[0, j] + toe_m
         out[3, j] = sole_z - heel_m * tp
         out[5, j] = sole_z + toe_m * tp
-    # hip on K0 -> K1 -> K2 by the ankle's arc-length progress (swing_pose._hip_path)
-    arc = np.empty(n)
+    # hip on K0 -> K1 -> K2 by the ankle's arc-length progress (swing_pose._hip_path); the
+    # cumulative arc length goes to row 10 for the moment (``_angles`` overwrites it)
+    arc = out[10]
     arc[0] = 0.0
     behind_sum = 0.0
     for j in range(n - 1):
         sa, sb = out[0, j], out[0, j + 1]
-        seg = math.hypot(sb - sa, out[1, j + 1] - out[1, j])
+        dzj = out[1, j + 1] - out[1, j]
+        seg = math.sqrt((sb - sa) * (sb - sa) + dzj * dzj)
         arc[j + 1] = arc[j] + seg
         lo, hi = min(sa, sb), max(sa, sb)
         behind = min(max((k1_s - lo) / max(hi - lo, 1e-12), 0.0), 1.0)
@@ -120,18 +128,72 @@ def _poses(cs, cz, basis, t, pitch0, pitch1, knots, k1_s, heel_m, toe_m, ankle_h
         d_raw = math.sqrt(ds * ds + dz * dz)
         out[12, j] = 1.0 if (d_raw <= d_max + 1e-9) and (d_raw >= d_min - 1e-9) else 0.0
         d = min(max(d_raw, d_min + 1e-12), d_max)
-        out[11, j] = math.pi - math.acos(min(max((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0), 1.0))
-        hip_rad = math.atan2(ds, dz) + math.acos(min(max((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0), 1.0))
-        out[10, j] = hip_rad
-        out[6, j] = hip_s + l1 * math.sin(hip_rad)
-        out[7, j] = hip_z - l1 * math.cos(hip_rad)
+        sin_h, cos_h = _hip_sin_cos(ds, dz, d_raw, d, l1, l2)
+        out[6, j] = hip_s + l1 * sin_h
+        out[7, j] = hip_z - l1 * cos_h
+        out[13, j], out[14, j] = sin_h, cos_h
+        out[15, j] = _knee_cos(d, l1, l2)
+
+
+@njit(cache=True)
+def _hip_sin_cos(ds, dz, d_raw, d, l1, l2):
+    """sin and cos of the IK hip angle atan2(ds, dz) + acos(c), without calling either."""
+    if d_raw > 0.0:
+        sa, ca = ds / d_raw, dz / d_raw
+    else:
+        sa, ca = 0.0, 1.0                 # atan2(0, 0) = 0
+    cb = min(max((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d), -1.0), 1.0)
+    sb = math.sqrt(max((1.0 - cb) * (1.0 + cb), 0.0))
+    return sa * cb + ca * sb, ca * cb - sa * sb
+
+
+@njit(cache=True)
+def _knee_cos(d, l1, l2):
+    """The knee's law-of-cosines value: knee_rad = pi - acos(this), increasing with it."""
+    return min(max((l1 * l1 + l2 * l2 - d * d) / (2.0 * l1 * l2), -1.0), 1.0)
+
+
+@njit(cache=True)
+def _hip_angle(sin_h, cos_h, ds, dz):
+    """The IK hip angle atan2(ds, dz) + acos(c) from its sine and cosine (``_hip_sin_cos``), on
+    the branch atan2(ds, dz) + [0, pi]: when atan2(ds, dz) > 0 (ds > 0, or ds = 0 with the ankle
+    above the hip) the sum lies in (0, 2 pi)."""
+    hip = math.atan2(sin_h, cos_h)
+    if hip < 0.0 and (ds > 0.0 or (ds == 0.0 and dz < 0.0)):
+        hip += 2.0 * math.pi
+    return hip
+
+
+@njit(cache=True)
+def _leg_angles(ds, dz, l1, l2):
+    """ik.leg_ik's (hip_rad, knee_rad) for the ankle (ds, dz) from the hip (ds along s, dz down),
+    with the hip-ankle distance, the hip angle's sine and cosine and the knee's cosine value.
+
+    The hip atan2(ds, dz) + acos(c) is one atan2 of its sine and cosine (``_hip_sin_cos``),
+    taken on the branch of atan2(ds, dz) + [0, pi]: equal to rounding, one call fewer."""
+    d_min, d_max = abs(l1 - l2), l1 + l2
+    d_raw = math.sqrt(ds * ds + dz * dz)
+    d = min(max(d_raw, d_min + 1e-12), d_max)
+    q = _knee_cos(d, l1, l2)
+    sin_h, cos_h = _hip_sin_cos(ds, dz, d_raw, d, l1, l2)
+    return _hip_angle(sin_h, cos_h, ds, dz), math.pi - math.acos(q), d_raw, sin_h, cos_h, q
+
+
+@njit(cache=True)
+def _angles(p, l1, l2):
+    """The swing hip and knee angles (rows 10, 11 of poses p) at the interior samples, from the
+    hip and ankle positions: ik.leg_ik to rounding, run once on the final curve."""
+    for j in range(1, p.shape[1] - 1):
+        p[10, j] = _hip_angle(p[13, j], p[14, j], p[0, j] - p[8, j], p[9, j] - p[1, j])
+        p[11, j] = math.pi - math.acos(p[15, j])
 
 
 @njit(cache=True)
 def _slack(p, sv, zv, table, offsets, levels, s0, inv_bin, n_bins, margin, side, slack):
-    """swing._collisions for one row: slack (T,) from poses p (13, T + 2)."""
+    """swing._collisions for one row: slack[:T] from poses p (16, T + 2); slack (2 T + 1,), its
+    tail a scratch buffer (no allocation per iteration)."""
     n_t = p.shape[1] - 2
-    foot = np.empty(n_t + 1)
+    foot = slack[n_t:]
     for j in range(n_t + 1):
         k = j + 1
         d_cell = max(side[j], side[k])
@@ -160,10 +222,12 @@ def _slack(p, sv, zv, table, offsets, levels, s0, inv_bin, n_bins, margin, side,
 
 @njit(cache=True)
 def _run(cs, cz, p0s, p3s, mid_s, mid_z, s_lo, s_hi, z_top, pitch0, pitch1, knots, k1_s, geo,
-         ground_sv, ground_zv, table, offsets, levels, gq, sched, consts, max_iterations, p, slack):
+         ground_sv, ground_zv, table, offsets, levels, gq, sched, consts, max_iterations, p, slack,
+         angles=True):
     """The adjustment loop of one row from control points cs, cz (4,) (moved in place).
 
-    Returns (free, iterations)."""
+    Returns (free, iterations); when free, p holds the final curve's poses, with the angles
+    (rows 10, 11) only if ``angles``."""
     basis, t, margin, side, w_first, w_second = sched
     heel_m, toe_m, ankle_h, l1, l2 = geo
     s0, inv_bin, n_bins = gq
@@ -178,6 +242,8 @@ def _run(cs, cz, p0s, p3s, mid_s, mid_z, s_lo, s_hi, z_top, pitch0, pitch1, knot
                 clean = False
                 break
         if clean:
+            if angles:
+                _angles(p, l1, l2)
             return True, it
         if it == max_iterations:
             return False, it
@@ -236,8 +302,8 @@ def adjust_rows(cp, cs, cz, box, p0_sz, p3_sz, hip_knots_sz, pitch_rad, k1_s_m, 
     first start (moved in place, the final points), box (n,) rows that retry from cp."""
     n = cs.shape[0]
     n_t = sched[1].shape[0] - 2
-    p = np.empty((13, n_t + 2))
-    slack = np.empty(n_t)
+    p = np.empty((16, n_t + 2))
+    slack = np.empty(2 * n_t + 1)
     for r in range(n):
         p0s, p3s = p0_sz[r, 0], p3_sz[r, 0]
         mid_s = 0.5 * (p0s + p3s)

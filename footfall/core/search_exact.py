@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footfall.core.search_exact_store import store_of
 from footfall.core.search_space import StepTable, legal_options, pair_keys
 
 
@@ -64,19 +65,24 @@ class Graph:
 def build_graph(table: StepTable, lift_um: int, stance_um: int, horizon: int) -> Graph:
     """Evaluate every step reachable in ``horizon`` legal steps from (lift-off, stance).
 
-    One model call per depth (the missing triples of the whole depth in one batch).
+    One model call per depth (the missing triples of the whole depth in one batch); the states
+    and their evaluated options are kept in the table's ``StateStore`` (search_exact_store.py)
+    across the calls of a walk.
     """
     a = np.array([lift_um], dtype=np.int64)
     b = np.array([stance_um], dtype=np.int64)
     layers: list[Layer] = []
     first_reasons: tuple[int, ...] = ()
     has_final = False
+    store = store_of(table)
     for depth in range(horizon):
-        entries = table.complete_entries(a, b)
-        if depth == 0 and entries:
-            e = entries[0]
-            first_reasons = tuple(int(r) for r in e.reason[~e.legal])
-        src, land, energy = legal_options(entries)
+        src, rows = store.rows_of(table, a, b)
+        store.evaluate(table, rows)
+        legal = store.legal[rows]
+        if depth == 0:
+            first_reasons = tuple(int(r) for r in store.reason[rows][~legal])
+        src, rows = src[legal], rows[legal]
+        land, energy = store.land[rows], store.energy[rows]
         if len(src) == 0:
             break
         stance = b[src]

@@ -10,12 +10,18 @@
   small bounded queue that a 20 Hz timer of the node's own loop drains.
 - Serves http://HOST:PORT/ (loopback by default). ``stats_out``: a JSON file written on stop
   with frames received and lag percentiles (receive wall time minus the header's wall time).
+- Yields to the pipeline: the render thread keeps to ``cpu_budget`` of one core, and with
+  ``sched_idle`` (the default) every thread of the process runs under Linux's SCHED_IDLE
+  policy, so the node only gets CPU time no other process wants. ``nice`` alone is weaker: a
+  nice-10 process still takes ~10 % of a core from busy nice-0 neighbours and, once running,
+  delays their wake-ups by up to a scheduler slice (see docs/viewer.md, "Measured").
 """
 
 from __future__ import annotations
 
 import collections
 import json
+import os
 import pathlib
 import threading
 import time
@@ -43,12 +49,16 @@ class VisualiserParams:
     display_hz: float = 30.0     # at most this many skeleton updates per agent per second
     history_s: float = 60.0      # seconds of frames kept per agent for scrubbing (at 60 fps)
     stats_out: str = ""          # JSON file written on stop (frames, lag p50/p99), "" = none
+    cpu_budget: float = 0.1      # render thread: at most this share of one core (ticks spaced out)
+    sched_idle: bool = True      # run under SCHED_IDLE (Linux): only CPU nothing else wants
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
             raise ValueError("port must be in 0..65535")
         if not (self.display_hz > 0 and self.history_s > 0):
             raise ValueError("display_hz and history_s must be > 0")
+        if not 0 < self.cpu_budget <= 1:
+            raise ValueError("cpu_budget must be in (0, 1] (a share of one core)")
 
 
 class VisualiserNode(Node):
@@ -68,6 +78,8 @@ class VisualiserNode(Node):
                               f"(pip install -e '.[viz]'): {exc}") from None
 
         p = self.params
+        if p.sched_idle:
+            self.sched_idle_threads = set_sched_idle()   # before viser starts its threads
         self._requests: collections.deque = collections.deque(maxlen=MAX_PENDING_REQUESTS)
         self._requests_lock = threading.Lock()
         self._request_id = 0
@@ -78,9 +90,11 @@ class VisualiserNode(Node):
         self.viewer = Viewer(host=p.host, port=p.port, display_hz=p.display_hz,
                              track_capacity=max(2, int(p.history_s * 60)),
                              scenarios=scenario_names(), on_path_request=self._queue_path,
-                             on_scenario=self._queue_scenario)
+                             on_scenario=self._queue_scenario, cpu_budget=p.cpu_budget)
         self.feed = ViewerFeed(self.viewer)
         self.viewer.start()
+        if p.sched_idle:
+            self.sched_idle_threads += set_sched_idle()  # viser's threads inherit; this is a check
         self.log.info("visualiser at http://%s:%d/", p.host, self.viewer.port)
 
     # inputs ---------------------------------------------------------------------------------
@@ -151,7 +165,9 @@ class VisualiserNode(Node):
         return {"frames": self.frames, "lag_p50_ms": float(np.percentile(lags, 50)),
                 "lag_p99_ms": float(np.percentile(lags, 99)),
                 "lag_max_ms": float(lags.max()), "updates_sent": self.viewer.updates_sent,
-                "ticks": self.viewer.ticks, "late_ticks": self.viewer.late_ticks}
+                "ticks": self.viewer.ticks, "late_ticks": self.viewer.late_ticks,
+                "deferred": self.viewer.deferred, "tick_cpu_ms": 1e3 * self.viewer.tick_cpu_s,
+                "sched_idle_threads": getattr(self, "sched_idle_threads", 0)}
 
     def on_stop(self) -> None:
         stats = self.lag_stats()
@@ -160,6 +176,25 @@ class VisualiserNode(Node):
         if self.params.stats_out:
             pathlib.Path(self.params.stats_out).write_text(json.dumps(stats))
         self.viewer.close()
+
+
+def set_sched_idle() -> int:
+    """Put every thread of this process under SCHED_IDLE (threads started later inherit it).
+
+    Returns how many threads were changed; 0 where the OS has no SCHED_IDLE (then the launch
+    file's ``nice`` is what is left)."""
+    policy = getattr(os, "SCHED_IDLE", None)
+    if policy is None:
+        return 0
+    changed = 0
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            if os.sched_getscheduler(int(tid)) != policy:
+                os.sched_setscheduler(int(tid), policy, os.sched_param(0))
+                changed += 1
+        except OSError:      # a thread that just ended
+            continue
+    return changed
 
 
 NODE = VisualiserNode

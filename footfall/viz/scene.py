@@ -1,15 +1,17 @@
 """The 3-D scene over viser: terrain, skeletons, footstep markers, swing curves, paths.
 
 ``SceneLayer`` turns plain arrays into viser scene nodes and keeps one handle per drawable, so
-a frame update is a property assignment (one small websocket message), never a rebuild. It is
-used both live (``Viewer``) and to write static pages (``static.py``).
+a frame update is a property assignment (one small websocket message), never a rebuild. All
+agents' skeletons share ONE bones node and ONE soles node: a crowd's tick is two messages, not
+two per agent (each viser message costs the sender ~40 us of Python and the browser a scene
+update). It is used both live (``Viewer``) and to write static pages (``static.py``).
 """
 
 from __future__ import annotations
 
 import logging
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import viser
@@ -52,8 +54,11 @@ class SceneLayer:
         self.scene.add_light_directional("/lights/key", intensity=1.5, position=(-3.0, -5.0, 8.0))
         self._terrain: viser.MeshHandle | None = None
         self._terrain_vf: tuple[np.ndarray, np.ndarray] | None = None
-        self._legs: dict[str, viser.LineSegmentsHandle] = {}
-        self._soles: dict[str, viser.LineSegmentsHandle] = {}
+        self._bones: dict[str, np.ndarray] = {}       # agent -> (11, 2, 3) its bones now
+        self._sole_segs: dict[str, np.ndarray] = {}   # agent -> (2, 2, 3) its soles now
+        self._skel_order: tuple[str, ...] | None = None
+        self._legs: viser.LineSegmentsHandle | None = None
+        self._soles: viser.LineSegmentsHandle | None = None
         self._steps: dict[str, viser.BatchedMeshHandle] = {}
         self._swing: dict[str, viser.LineSegmentsHandle] = {}
         self._paths: dict[str, viser.LineSegmentsHandle] = {}
@@ -107,18 +112,41 @@ class SceneLayer:
     # per agent ----------------------------------------------------------------------------
     def set_pose(self, agent: str, positions_m: np.ndarray) -> None:
         """Move one agent's skeleton: positions_m (11, 3) in ``geometry.POINTS`` order."""
-        bones = geo.bone_segments(positions_m)
-        soles = geo.sole_segments(positions_m)
-        legs = self._legs.get(agent)
-        if legs is None:
-            base = f"/agents/{node_name(agent)}"
-            self._legs[agent] = self.scene.add_line_segments(
-                f"{base}/legs", bones, self._bone_colors, thickness=LEG_THICKNESS_M)
-            self._soles[agent] = self.scene.add_line_segments(
-                f"{base}/soles", soles, (30, 30, 30), thickness=SOLE_THICKNESS_M)
+        self.set_poses({agent: positions_m})
+
+    def set_poses(self, poses: Mapping[str, np.ndarray]) -> None:
+        """Move the skeletons of ``poses`` (agent -> (11, 3) points); the others stay put.
+
+        Every agent's bones go in one line-segments node (and soles in another), so this is two
+        websocket messages whatever the crowd; the nodes are rebuilt only when an agent comes
+        or goes."""
+        for agent, positions_m in poses.items():
+            self._bones[agent] = geo.bone_segments(positions_m)
+            self._sole_segs[agent] = geo.sole_segments(positions_m)
+        if poses or self._skel_order != tuple(self._bones):
+            self._draw_skeletons()
+
+    def _draw_skeletons(self) -> None:
+        order = tuple(self._bones)
+        if not order:
+            for handle in (self._legs, self._soles):
+                if handle is not None:
+                    handle.remove()
+            self._legs = self._soles = None
+            self._skel_order = order
             return
-        legs.points = bones
-        self._soles[agent].points = soles
+        bones = np.concatenate([self._bones[a] for a in order])
+        soles = np.concatenate([self._sole_segs[a] for a in order])
+        if order == self._skel_order and self._legs is not None:
+            self._legs.points = bones
+            self._soles.points = soles
+            return
+        colors = np.tile(self._bone_colors, (len(order), 1, 1))
+        self._legs = self.scene.add_line_segments("/agents/skeletons/legs", bones, colors,
+                                                  thickness=LEG_THICKNESS_M)
+        self._soles = self.scene.add_line_segments("/agents/skeletons/soles", soles, (30, 30, 30),
+                                                   thickness=SOLE_THICKNESS_M)
+        self._skel_order = order
 
     def set_steps(self, agent: str, steps: StepsView) -> None:
         """Foot-shaped markers at every planned landing, coloured by step energy."""
@@ -164,10 +192,13 @@ class SceneLayer:
                 f"/agents/{node_name(agent)}/path", segs, PATH_RGB, thickness=0.008)
 
     def remove_agent(self, agent: str) -> None:
-        for table in (self._legs, self._soles, self._steps, self._swing, self._paths):
+        for table in (self._steps, self._swing, self._paths):
             handle = table.pop(agent, None)
             if handle is not None:
                 handle.remove()
+        if self._bones.pop(agent, None) is not None:
+            self._sole_segs.pop(agent, None)
+            self._draw_skeletons()
 
     def frame_view(self, centre_m: np.ndarray, *, distance_m: float = 4.0) -> None:
         """Initial camera for clients that connect from now on: behind-left, looking down."""

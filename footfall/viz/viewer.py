@@ -5,6 +5,13 @@ render thread wakes ``display_hz`` times a second on a deadline schedule and pus
 skeleton update per agent per tick to viser. So a crowd streaming at 60 fps each never builds a
 queue: the view shows the newest frame (or the scrubbed instant) and skips the rest. Browsers
 that connect late get the current scene from viser's own state buffer (latched, in effect).
+
+The render thread's CPU is bounded, so a viewer on the pipeline's machine does not take time the
+gait generator needs: plan updates are coalesced per agent (a marker rebuild at most every
+``STEPS_MIN_INTERVAL_S``), a tick rebuilds at most ``MAX_REBUILDS_PER_TICK`` footstep/path
+nodes and ``MAX_SWINGS_PER_TICK`` swing curves (the rest wait for the next ticks), and when a
+tick's own CPU time would exceed ``cpu_budget`` of one core at ``display_hz`` the ticks are
+spaced out instead.
 """
 
 from __future__ import annotations
@@ -25,6 +32,10 @@ from footfall.viz.walk import StepsView
 log = logging.getLogger(__name__)
 
 FOLLOW_OFFSET_M = np.array([-2.0, -3.2, 1.6])      # camera from the walker: behind-left, above
+STEPS_MIN_INTERVAL_S = 0.5   # a planner sends a plan in pieces (~4 per agent per walk start)
+MAX_REBUILDS_PER_TICK = 2    # footstep-marker / path node rebuilds per tick (a crowd's burst)
+MAX_SWINGS_PER_TICK = 6      # swing-curve redraws per tick (20 agents step ~40 times a second)
+CPU_EWMA = 0.2               # weight of the newest tick in the render CPU average
 PathRequestFn = Callable[[str, np.ndarray], None]   # (agent, waypoints (m, 2) xy metres)
 ScenarioFn = Callable[[str], None]                  # scenario name (config/terrains/NAME.yaml)
 
@@ -36,10 +47,12 @@ class AgentState:
     track: Track
     steps: StepsView = dataclasses.field(default_factory=StepsView.empty)
     steps_dirty: bool = False
+    steps_drawn_s: float = -1e9     # monotonic time of the last marker rebuild
     path_xyz_m: np.ndarray | None = None
     path_dirty: bool = False
     shown_stamp_ns: int | None = None
-    shown_step: int | None = None
+    shown_step: int | None = None   # step whose swing curves are drawn
+    pose_step: int | None = None    # step of the pose on screen
     frames_received: int = 0
     lag_ms: float = float("nan")   # receive wall time minus header wall time, last frame
 
@@ -55,9 +68,12 @@ class Viewer:
     def __init__(self, *, host: str = "127.0.0.1", port: int = 8080, display_hz: float = 30.0,
                  track_capacity: int = 3600, scenarios: Sequence[str] = (),
                  on_path_request: PathRequestFn | None = None,
-                 on_scenario: ScenarioFn | None = None, gui: bool = True) -> None:
+                 on_scenario: ScenarioFn | None = None, gui: bool = True,
+                 cpu_budget: float = 0.1) -> None:
         if not display_hz > 0:
             raise ValueError(f"display_hz must be > 0, got {display_hz!r}")
+        if not 0 < cpu_budget <= 1:
+            raise ValueError(f"cpu_budget must be in (0, 1] of one core, got {cpu_budget!r}")
         self.server = start_server(host=host, port=port)
         self.layer = SceneLayer(self.server)
         self.layer.on_terrain_click = self._terrain_clicked
@@ -72,6 +88,9 @@ class Viewer:
         self.ticks = 0
         self.updates_sent = 0
         self.late_ticks = 0
+        self.cpu_budget = float(cpu_budget)
+        self.tick_cpu_s = 0.0          # moving average of one tick's CPU time (render thread)
+        self.deferred = 0              # rebuilds put off to a later tick by the per-tick caps
         self._lock = threading.Lock()
         self._frames_cv = threading.Condition(self._lock)
         self._terrain: tuple[np.ndarray, np.ndarray] | None = None
@@ -135,7 +154,7 @@ class Viewer:
             state = self.agents.get(agent)
             if state is not None:
                 state.track.clear()
-                state.shown_stamp_ns = state.shown_step = None
+                state.shown_stamp_ns = state.shown_step = state.pose_step = None
 
     def replay_from_start(self) -> None:
         """Play what is buffered from its oldest frame (offline viewing: the whole walk is there)."""
@@ -200,18 +219,24 @@ class Viewer:
             self._thread.join(timeout=5.0)
         stop_server(self.server)
 
+    def period_s(self) -> float:
+        """Seconds between ticks: 1 / display_hz, longer when ticks cost more than the budget."""
+        return max(1.0 / self.display_hz, self.tick_cpu_s / self.cpu_budget)
+
     def _run(self) -> None:
-        period = 1.0 / self.display_hz
         next_tick = time.monotonic()
         last = next_tick
         while not self._stop.is_set():
             now = time.monotonic()
+            cpu0 = time.thread_time()
             try:
                 self.tick(now - last)
             except Exception:  # a draw error must not stop the view; it is logged with its cause
                 log.exception("viewer tick failed")
+            cpu = time.thread_time() - cpu0
+            self.tick_cpu_s += CPU_EWMA * (cpu - self.tick_cpu_s)
             last = now
-            next_tick += period
+            next_tick += self.period_s()
             delay = next_tick - time.monotonic()
             if delay < 0:
                 self.late_ticks += 1
@@ -225,43 +250,62 @@ class Viewer:
         return (min(olds), max(news)) if olds else (None, None)
 
     def tick(self, wall_dt_s: float) -> None:
-        """Draw what changed since the last tick (at most one pose per agent)."""
+        """Draw what changed since the last tick: at most one pose per agent (all in one
+        message), and a bounded number of marker, path and swing rebuilds."""
+        mono = time.monotonic()
         with self._lock:
             oldest, newest = self.window()
             view_ns = self.playback.advance(wall_dt_s, oldest_ns=oldest, newest_ns=newest)
             terrain = self._terrain if self._terrain_dirty else None
             self._terrain_dirty = False
-            work = []
+            poses: dict[str, Pose] = {}
+            rebuilds = []          # (agent, state, steps or None, path or None)
             for agent, state in self.agents.items():
                 idx = state.track.index_at(view_ns)
-                pose = None
                 if idx is not None and state.track.stamp(idx) != state.shown_stamp_ns:
-                    pose = state.track.pose(idx)
-                    state.shown_stamp_ns = pose.stamp_ns
-                steps = state.steps if state.steps_dirty else None
+                    pose = poses[agent] = state.track.pose(idx)
+                    state.shown_stamp_ns, state.pose_step = pose.stamp_ns, pose.step_index
+                want_steps = state.steps_dirty and mono - state.steps_drawn_s >= STEPS_MIN_INTERVAL_S
+                if not (want_steps or state.path_dirty):
+                    continue
+                if len(rebuilds) >= MAX_REBUILDS_PER_TICK:
+                    self.deferred += 1
+                    continue
+                steps = state.steps if want_steps else None
                 path = state.path_xyz_m if state.path_dirty else None
-                state.steps_dirty = state.path_dirty = False
-                work.append((agent, state, pose, steps, path))
+                if want_steps:
+                    state.steps_dirty, state.steps_drawn_s = False, mono
+                state.path_dirty = False
+                rebuilds.append((agent, state, steps, path))
+            swings = []
+            for agent, state in self.agents.items():
+                step = state.pose_step
+                if step is not None and step != state.shown_step:
+                    if len(swings) >= MAX_SWINGS_PER_TICK:
+                        self.deferred += 1
+                        continue
+                    swings.append((agent, state, state.steps, step))
         with self.server.atomic():
             if terrain is not None:
                 self.layer.set_terrain(*terrain)
                 lo, hi = terrain[0].min(axis=0), terrain[0].max(axis=0)
                 self.layer.frame_view((lo + hi) / 2,
                                       distance_m=float(np.clip(0.6 * (hi - lo).max(), 3.0, 12.0)))
-            for agent, state, pose, steps, path in work:
+            for agent, state, steps, path in rebuilds:
                 if steps is not None:
                     self.layer.set_steps(agent, steps)
-                    state.shown_step = None
+                    state.shown_step = None        # its swing curves come from the new plan
                 if path is not None:
                     self.layer.set_path(agent, path)
-                if pose is not None:
-                    self.layer.set_pose(agent, pose.positions_m)
-                    self.updates_sent += 1
-                    if pose.step_index != state.shown_step:
-                        self.layer.set_swings(agent, state.steps, pose.step_index)
-                        state.shown_step = pose.step_index
-                    if agent == self.selected and self.follow:
-                        self._follow(pose)
+            if poses:
+                self.layer.set_poses({a: p.positions_m for a, p in poses.items()})
+                self.updates_sent += len(poses)
+            for agent, state, steps, step in swings:
+                self.layer.set_swings(agent, steps, step)
+                state.shown_step = step
+            pose = poses.get(self.selected) if self.selected is not None else None
+            if pose is not None and self.follow:
+                self._follow(pose)
         self.ticks += 1
         if self.panel is not None:
             self.panel.refresh(view_ns)

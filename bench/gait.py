@@ -1,14 +1,18 @@
-"""Benchmark: gait frame generation, one agent and a batch of agents; the motion checker on top.
+"""Benchmark: gait frame generation, one agent, a batch of agents and the stream; the checker on top.
 
 Run by ``make bench``; ``--quick`` for a smoke run.  Writes its section of docs/benchmarks.md.
 
 - one agent: a long level walk (``--steps`` steps of 0.6 m) at 60 fps, frames per second of
-  ``generate_frames`` (median of runs), split into the phase table build, the lowering pass and
-  the frame evaluation; the real-time factor is frames/s over 60;
-- a batch: ``generate_frames_batch`` over ``--agents`` agents each on its own walk;
-- streaming: the same walk through ``GaitStream`` in blocks of 6 frames (how the node runs it);
+  ``generate_frames`` (median CPU time of runs), split into the phase table build, the lowering
+  pass and the frame evaluation; beside it the numpy reference of the last two (gait_ref.py),
+  measured in the same run; the real-time factor is frames/s over 60;
+- a batch: ``generate_frames_batch`` over ``--agents`` agents each on its own walk, and the
+  same split for the batch (tables, then one lowering and evaluation call for all agents);
+- streaming: the same walk through ``GaitStream`` a step at a time in blocks of 6 frames (how
+  the node runs it);
 - the checker: ``check_motion`` on the long walk (frames checked per second) and its verdict.
 Bars (SPEC §6): >= 100,000 frames/s for one agent and >= 1,000,000 frames/s batched, one core.
+All times are CPU seconds of this process (``time.process_time``): the machine is shared.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")        # one core, as the bars are
 
 import numpy as np  # noqa: E402
 
-from footfall.core import gait_eval, gait_keys  # noqa: E402
+from footfall.core import gait_eval, gait_keys, gait_ref  # noqa: E402
 from footfall.core.body import Body  # noqa: E402
 from footfall.core.gait import GaitParams, GaitStream, generate_frames, generate_frames_batch  # noqa: E402
 from footfall.core.motion_check import check_motion  # noqa: E402
@@ -53,20 +57,40 @@ def level_walk(n: int, *, step_m: float, body: Body, offset_m: float = 0.0) -> W
                     initial_right_s_m=offset_m, initial_z_m=0.0, steps=tuple(steps), planner=PlannerConfig())
 
 
-CPU: dict[str, float] = {}      # label -> median CPU seconds (process_time), beside the wall times
-
-
-def timed(fn, repeat: int, label: str = "") -> tuple[float, object]:
-    """Median wall seconds of ``fn()`` and its result; the median CPU seconds go to ``CPU[label]``
-    (the machine is shared: wall time includes other people's load, CPU time does not)."""
-    times, cpus, out = [], [], None
+def cpu(fn, repeat: int) -> tuple[float, object]:
+    """Median CPU seconds of ``fn()`` (process_time: other people's load is not counted) and its result."""
+    times, out = [], None
     for _ in range(repeat):
-        t0, c0 = time.perf_counter(), time.process_time()
+        c0 = time.process_time()
         out = fn()
-        times.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
-    CPU[label] = statistics.median(cpus)
+        times.append(time.process_time() - c0)
     return statistics.median(times), out
+
+
+def split(make_tables, profiles, paths, body, params, counts, repeat: int, *, reference: bool = False):
+    """CPU seconds of (tables, lowering pass, evaluation) for the tables ``make_tables()`` gives."""
+    t_tab, t_low, t_eval = [], [], []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        tables = make_tables()
+        c1 = time.process_time()
+        if reference:
+            for t, g, q in zip(tables, profiles, paths):
+                gait_ref.prepare(t, profile=g, path=q, body=body, params=params)
+        else:
+            gait_eval.prepare_many(tables, profiles, paths, body, params)
+        c2 = time.process_time()
+        if reference:
+            for t, g, q, n in zip(tables, profiles, paths, counts):
+                gait_ref.evaluate(t, np.arange(n), profile=g, path=q, body=body, params=params)
+        else:
+            gait_eval.evaluate_many(tables, [np.arange(n) for n in counts], profiles=profiles, paths=paths, body=body,
+                                    params=params)
+        c3 = time.process_time()
+        t_tab.append(c1 - c0)
+        t_low.append(c2 - c1)
+        t_eval.append(c3 - c2)
+    return statistics.median(t_tab), statistics.median(t_low), statistics.median(t_eval)
 
 
 def main() -> None:
@@ -81,28 +105,31 @@ def main() -> None:
     length = steps * 0.6 + 5.0
     profile, path = GroundProfile([[-2.0, 0.0], [length, 0.0]]), Path2D.straight(length)
     plan = level_walk(steps, step_m=0.6, body=body)
-
-    generate_frames(plan, profile, path, body, params=params)                 # warm-up
-    t_one, frames = timed(lambda: generate_frames(plan, profile, path, body, params=params), repeat, "one")
-    n = len(frames)
     kw = dict(profile=profile, path=path, body=body, params=params, initial_left_s_m=0.0, initial_right_s_m=0.0,
               initial_z_m=0.0, complete=True)
-    t_build, table = timed(lambda: gait_keys.build_table(plan.steps, **kw), repeat)
-    preps = []
-    for _ in range(repeat):
-        fresh = gait_keys.build_table(plan.steps, **kw)
-        t0 = time.perf_counter()
-        gait_eval.prepare(fresh, profile=profile, path=path, body=body, params=params)
-        preps.append(time.perf_counter() - t0)
-    t_prep = statistics.median(preps)
-    gait_eval.prepare(table, profile=profile, path=path, body=body, params=params)
-    t_eval = timed(lambda: gait_eval.evaluate(table, np.arange(n), profile=profile, path=path, body=body,
-                                              params=params), repeat)[0]
+
+    c0 = time.process_time()
+    generate_frames(plan, profile, path, body, params=params)        # loads (or compiles) the numba kernels
+    t_first = time.process_time() - c0
+    t_one, frames = cpu(lambda: generate_frames(plan, profile, path, body, params=params), repeat)
+    n = len(frames)
+    one_tab, one_low, one_eval = split(lambda: [gait_keys.build_table(plan.steps, **kw)], [profile], [path], body,
+                                       params, [n], repeat)
+    _, ref_low, ref_eval = split(lambda: [gait_keys.build_table(plan.steps, **kw)], [profile], [path], body,
+                                 params, [n], max(1, repeat // 2), reference=True)
 
     plans = [level_walk(steps, step_m=0.55 + 0.1 * (k % 3) / 2, body=body, offset_m=0.01 * k) for k in range(agents)]
-    t_batch, batch = timed(lambda: generate_frames_batch(plans, [profile] * agents, [path] * agents, body,
-                                                         params=params), 1 if args.quick else 2, "batch")
-    n_batch = sum(len(f) for f in batch)
+    profiles, paths = [profile] * agents, [path] * agents
+    batch_repeat = 1 if args.quick else 3
+    t_batch, batch = cpu(lambda: generate_frames_batch(plans, profiles, paths, body, params=params), batch_repeat)
+    counts = [len(f) for f in batch]
+    n_batch = sum(counts)
+
+    def batch_tables():
+        return [gait_keys.build_table(p.steps, **{**kw, "initial_left_s_m": p.initial_left_s_m,
+                                                   "initial_right_s_m": p.initial_right_s_m}) for p in plans]
+
+    b_tab, b_low, b_eval = split(batch_tables, profiles, paths, body, params, counts, batch_repeat)
 
     def stream_all() -> int:
         stream = GaitStream(profile, path, body, params=params, initial_left_s_m=0.0, initial_right_s_m=0.0,
@@ -114,27 +141,37 @@ def main() -> None:
                 count += len(block)
         return count
 
-    t_stream, n_stream = timed(stream_all, 1, "stream")
-    t_check, violations = timed(lambda: check_motion(frames, profile, path, body), 1 if args.quick else 3)
+    t_stream, n_stream = cpu(stream_all, 1 if args.quick else 2)
+    t_check, violations = cpu(lambda: check_motion(frames, profile, path, body), 1 if args.quick else 3)
 
-    one, many = n / CPU["one"], n_batch / CPU["batch"]
-    rows = [
-        ("one agent, generate_frames", f"{n:,}", f"{t_one * 1e3:.1f}", f"{CPU['one'] * 1e3:.1f}", f"{one:,.0f}",
-         f"{one / params.fps:,.0f}", f"{'ok' if one >= BAR_ONE else 'below'} {BAR_ONE:,}"),
-        (f"batch of {agents} agents", f"{n_batch:,}", f"{t_batch * 1e3:.0f}", f"{CPU['batch'] * 1e3:.0f}", f"{many:,.0f}",
-         f"{many / params.fps:,.0f}", f"{'ok' if many >= BAR_BATCH else 'below'} {BAR_BATCH:,}"),
-        ("one agent, GaitStream (6-frame blocks, a step at a time)", f"{n_stream:,}", f"{t_stream * 1e3:.0f}",
-         f"{CPU['stream'] * 1e3:.0f}", f"{n_stream / CPU['stream']:,.0f}", f"{n_stream / CPU['stream'] / params.fps:,.0f}", ""),
-    ]
-    table_md = "\n".join(["| run | frames | wall ms | CPU ms | frames/s (CPU) | real-time factor | bar |",
-                          "|---|---|---|---|---|---|---|"]
-                         + [f"| {' | '.join(r)} |" for r in rows])
-    body_md = f"""{steps} level steps of 0.6 m per walk at {params.fps:.0f} fps ({n:,} frames, {n / params.fps:.0f} s of walking); median of {repeat} runs; one process, OMP_NUM_THREADS=1.
+    def row(label: str, count: int, seconds: float, bar: int | None) -> str:
+        rate = count / seconds
+        verdict = "" if bar is None else f"{'ok' if rate >= bar else 'below'} {bar:,}"
+        return f"| {label} | {count:,} | {seconds * 1e3:.1f} | {rate:,.0f} | {rate / params.fps:,.0f} | {verdict} |"
 
-{table_md}
+    def ms(x: float) -> str:
+        return f"{x * 1e3:.1f}"
 
-Where one walk's time goes (wall): phase table {t_build * 1e3:.1f} ms ({t_build / steps * 1e3:.2f} ms per step: the push-offs are vectorised over steps, the rest is a short Python pass per step), lowering pass {t_prep * 1e3:.1f} ms (24 samples per phase, the swing reach bisection), frame evaluation {t_eval * 1e3:.1f} ms ({n / t_eval:,.0f} frames/s on its own).
-The batch is one `generate_frames` per agent: the table and the lowering pass are built per agent, so it scales like the single agent (no cross-agent vectorisation). The stream pays the fixed cost of one table extension and one small evaluation (about 40 numpy calls per bisection pass, 16 passes) per step.
+    rows = "\n".join([
+        "| run | frames | CPU ms | frames/s | real-time factor | bar |", "|---|---|---|---|---|---|",
+        row("one agent, generate_frames", n, t_one, BAR_ONE),
+        row(f"batch of {agents} agents, generate_frames_batch", n_batch, t_batch, BAR_BATCH),
+        row("one agent, GaitStream (a step at a time, 6-frame blocks)", n_stream, t_stream, None),
+        row(f"batch of {agents}, lowering + evaluation only (the compiled part)", n_batch, b_low + b_eval, None),
+    ])
+    body_md = f"""{steps} level steps of 0.6 m per walk at {params.fps:.0f} fps ({n:,} frames, {n / params.fps:.0f} s of walking); CPU time (`process_time`) of this process, median of {repeat} runs (batch {batch_repeat}); OMP_NUM_THREADS=1. Kernels loaded before timing (first call {t_first * 1e3:.0f} ms: numba cache load, or compile when the cache is cold).
+
+{rows}
+
+Where the time goes (CPU ms), measured side by side:
+
+| stage | one agent | one agent, numpy reference | batch of {agents} |
+|---|---|---|---|
+| phase table (gait_keys.build_table, per agent) | {ms(one_tab)} | (same) | {ms(b_tab)} |
+| lowering pass (24 samples per phase, swing reach bisection, swing lifts) | {ms(one_low)} | {ms(ref_low)} | {ms(b_low)} |
+| frame evaluation | {ms(one_eval)} | {ms(ref_eval)} | {ms(b_eval)} |
+
+Lowering and evaluation are compiled with numba (footfall/core/gait_jit.py), a sample or frame at a time, all agents' tables in one call; they are {(ref_low + ref_eval) / (one_low + one_eval):.1f}x faster than the numpy reference here. The phase table is {one_tab / (one_tab + one_low + one_eval):.0%} of one walk's time and {b_tab / (b_tab + b_low + b_eval):.0%} of the batch's.
 
 Motion checker on the same walk: {n / t_check:,.0f} frames/s checked; violations: {len(violations)} ({', '.join(sorted({v.kind for v in violations})) or 'none'}).
 """

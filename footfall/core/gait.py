@@ -167,8 +167,21 @@ def generate_frames(plan: WalkPlan, profile: GroundProfile, path: Path2D, body: 
 def generate_frames_batch(plans: Sequence[WalkPlan], profiles: Sequence[GroundProfile],
                           paths: Sequence[Path2D], body: Body, *,
                           params: GaitParams = GaitParams()) -> list[Frames]:
-    """``generate_frames`` for many agents (one list entry each)."""
-    return [generate_frames(p, g, q, body, params=params) for p, g, q in zip(plans, profiles, paths, strict=True)]
+    """``generate_frames`` for many agents (one list entry each, equal to it bit for bit).
+
+    One phase table per agent; the lowering pass and the frames of all agents are then computed
+    in one compiled call over the concatenated tables (gait_eval.evaluate_many).  The returned
+    frames are views of arrays shared by the batch."""
+    plans, profiles, paths = list(plans), list(profiles), list(paths)
+    if not len(plans) == len(profiles) == len(paths):
+        raise ValueError(f"generate_frames_batch: {len(plans)} plans, {len(profiles)} profiles, {len(paths)} paths")
+    tables = [gait_keys.build_table(p.steps, profile=g, path=q, body=body, params=params,
+                                    initial_left_s_m=p.initial_left_s_m, initial_right_s_m=p.initial_right_s_m,
+                                    initial_z_m=p.initial_z_m, complete=True)
+              for p, g, q in zip(plans, profiles, paths)]
+    counts = [int(math.floor(t.end_s * params.fps + 1e-9)) + 1 for t in tables]
+    return gait_eval.evaluate_many(tables, [np.arange(n) for n in counts], profiles=profiles, paths=paths,
+                                   body=body, params=params)
 
 
 class GaitStream:
@@ -261,6 +274,17 @@ class GaitStream:
             self._buffer = (first, buf)
         self._next_frame = stop
         return buf.slice(start - first, stop - first)
+
+    @property
+    def params(self) -> GaitParams:
+        return self._params
+
+    def lift_off_s(self, index: int) -> float:
+        """When step ``index``'s foot starts to move (s, walk time); for a step not known yet
+        (``index >= len(steps)``) the horizon: frames before it are final whatever comes next.
+        Steps ``index``.. can be replaced while no frame after this time has been pulled."""
+        table = self._current_table()
+        return table.step_lift_off_s(index) if index < len(self._steps) else table.horizon_s
 
     def _current_table(self) -> "gait_keys.PhaseTable":
         if self._table is None or self._stale:

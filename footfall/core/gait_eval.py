@@ -1,483 +1,189 @@
-"""Evaluate a phase table at frame times: pelvis arcs, feet, 3-D two-link IK (paper §5.1).
+"""Evaluate phase tables at frame times: pelvis arcs, feet, 3-D two-link IK (paper §5.1).
 
-Everything is vectorised over frames.  Per frame: the phase row and its local time ``u`` in
-[0, 1]; the pelvis on its arc about the stance ankle, lowered where the interpolation would
-overstretch a leg (reconstruction §4: "lower the pelvis or reject"; here a smooth per-phase
-correction computed once per table from ``lowering_samples`` samples); each foot planted,
-rolling about its toe, or on its swing Bezier; then each leg by two-link IK in the plane that
-contains the hip, the ankle and the foot's forward axis (footfall/core/skeleton.py).
+The public entry of the lowering pass (``prepare``) and the frame evaluation (``evaluate``,
+``evaluate_many`` for many agents at once).  The work runs in one compiled loop per call
+(footfall/core/gait_jit.py) over the samples or frames of every agent; the numpy reference it
+reproduces, and the description of the motion between key frames (the pelvis on its arc about
+the stance ankle, lowered where a leg would overstretch; the swing ankle on its Bezier, re-timed
+to stay within reach; the sole lifted off the ground; each leg by IK in its own plane), is
+footfall/core/gait_ref.py.  ``compiled=False`` runs the reference instead (tests compare both).
+
+Many agents: their tables' columns are concatenated row-wise, their profiles' vertices and
+paths' legs likewise, and one kernel call evaluates everything (a Python loop per agent would
+pay numba's dispatch and numpy's small-call costs 100 times).
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Sequence
+
 import numpy as np
 
+from footfall.core import gait_ref
 from footfall.core.body import Body
-from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, rotate_sz
-from footfall.core.ik import leg_ik
+from footfall.core.gait_jit import evaluate_agents, prepare_agents
+from footfall.core.gait_jit_parts import N_CONSTANTS
+from footfall.core.gait_keys import PhaseTable
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
-from footfall.core.skeleton import foot_points, leg_axes, yaw_quaternion_wxyz
+
+__all__ = ["prepare", "prepare_many", "evaluate", "evaluate_many", "constants"]
+
+# Column groups passed to the kernels (names of PhaseTable columns), see gait_jit_parts.
+_PV = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower")
+_FX = ("mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp")
+_SW = ("ctrl", "unroll_b", "land_b", "off0", "off1", "swing_lift", "pitch_ll", "lift_s", "land_s", "yaw_ll",
+       "lift_xy", "land_xy", "b01", "reach_start", "reach_shift")
+_INT = {"ease": np.int64, "mode": np.int64, "phase": np.int8, "step": np.int64}
+_WRITTEN = ("lower", "swing_lift", "end_deficit")       # what prepare fills
 
 
-def _smooth(x: np.ndarray) -> np.ndarray:
-    x = np.minimum(np.maximum(x, 0.0), 1.0)     # = np.clip, without its per-call overhead
-    return x * x * (3.0 - 2.0 * x)
+@functools.lru_cache(maxsize=64)
+def constants(body: Body, params) -> np.ndarray:
+    """The kernels' constants (gait_jit_parts.K_*), computed by the reference's expressions."""
+    l1, l2 = body.thigh_m, body.shank_m
 
+    def reach_for(knee_rad: float) -> float:        # gait_ref._reach_limited.reach_for
+        return float(np.sqrt(l1**2 + l2**2 + 2 * l1 * l2 * np.cos(knee_rad)))
 
-def _ease(u: np.ndarray, kind: np.ndarray) -> np.ndarray:
-    smooth = u * u * (3.0 - 2.0 * u)
-    out = u + u * u - u * u * u          # leaves at the phase's speed, arrives at rest
-    return np.where(kind == EASE_SMOOTH, smooth, np.where(kind == EASE_OUT, out, u))
-
-
-def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray) -> np.ndarray:
-    """How far a sole segment (heel, toe: (k, 2)) must rise to clear the polyline ground."""
-    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
-    lo, hi = np.minimum(heel_sz[:, 0], toe_sz[:, 0]), np.maximum(heel_sz[:, 0], toe_sz[:, 0])
-    ds = toe_sz[:, 0] - heel_sz[:, 0]
-    slope = (toe_sz[:, 1] - heel_sz[:, 1]) / np.where(np.abs(ds) > 1e-12, ds, 1.0)
-    lift = np.maximum(profile.height_max_at(heel_sz[:, 0]) - heel_sz[:, 1],
-                      profile.height_max_at(toe_sz[:, 0]) - toe_sz[:, 1])
-    i0 = np.searchsorted(sv, lo, side="left")
-    i1 = np.searchsorted(sv, hi, side="right")
-    k = int((i1 - i0).max()) if len(lo) else 0
-    if k > 0:
-        idx = i0[:, None] + np.arange(k)
-        inside = idx < i1[:, None]
-        idx = np.minimum(idx, len(sv) - 1)
-        line = heel_sz[:, 1, None] + (sv[idx] - heel_sz[:, 0, None]) * slope[:, None]
-        lift = np.maximum(lift, np.where(inside, zv[idx] - line, -np.inf).max(axis=1))
-    return np.maximum(lift, 0.0)
-
-
-class _SwingRows:
-    """The phase-table columns of the swing at rows ``r`` of one leg, gathered once (the reach
-    limit's bisection evaluates the same rows many times)."""
-
-    __slots__ = ("c", "unroll_b", "land_b", "land_den", "off0", "off1", "lift", "pl", "lift_s", "span", "ok",
-                 "span_safe", "yl", "lift_xy", "dxy")
-
-    def __init__(self, table: PhaseTable | None = None, r: np.ndarray | None = None,
-                 leg: "int | np.ndarray" = 0) -> None:
-        if table is None:
-            return
-        self.c = table.ctrl[r, leg]
-        self.unroll_b = table.unroll_b[r, leg]
-        self.land_b = table.land_b[r, leg]
-        self.land_den = np.maximum(1.0 - self.land_b, 1e-9)
-        self.off0, self.off1 = table.off0[r, leg], table.off1[r, leg]
-        self.lift = table.swing_lift[r, leg]
-        self.pl = table.pitch_ll[r, leg]
-        self.lift_s = table.lift_s[r, leg]
-        self.span = table.land_s[r, leg] - self.lift_s
-        self.ok = np.abs(self.span) > 1e-9
-        self.span_safe = np.where(self.ok, self.span, 1.0)
-        self.yl = table.yaw_ll[r, leg]
-        self.lift_xy = table.lift_xy[r, leg]
-        self.dxy = table.land_xy[r, leg] - self.lift_xy
-
-    def take(self, idx: np.ndarray) -> "_SwingRows":
-        out = _SwingRows()
-        for name in self.__slots__:
-            setattr(out, name, getattr(self, name)[idx])
-        return out
-
-
-def _swing_pose(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b: np.ndarray, params):
-    """Swing ankle at Bezier parameters ``b`` of rows ``r``: world (k, 3), yaw, pitch, sagittal (k, 2)."""
-    return _swing_pose_rows(_SwingRows(table, r, leg), b, params)
-
-
-def _swing_pose_rows(g: _SwingRows, b: np.ndarray, params):
-    c = g.c
-    v = 1.0 - b
-    bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
-           + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
-    g0 = _smooth(b / g.unroll_b)
-    g1 = _smooth((b - g.land_b) / g.land_den)
-    # The push-off offset (rolled ankle - Bezier start) fades over the first part of the
-    # swing: the foot keeps rising after toe-off instead of dropping back to the curve.
-    g_off = _smooth(b / params.offset_fade_b)
-    a_sz = bez + g.off0 * (1.0 - g_off)[:, None] + g.off1 * g1[:, None]
-    # A smooth rise over the whole swing where the sole would graze the ground (set by prepare).
-    a_sz[:, 1] += g.lift * np.sin(np.pi * b)
-    pl = g.pl
-    p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)      # provisional; evaluate() sets the final pitch
-    lift_s, span = g.lift_s, g.span
-    lam = np.where(g.ok, np.minimum(np.maximum((bez[:, 0] - lift_s) / g.span_safe, 0.0), 1.0), b)
-    yl = g.yl
-    fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
-    base = g.lift_xy + lam[:, None] * g.dxy
-    a3 = np.empty((len(b), 3))
-    shift = a_sz[:, 0] - (lift_s + lam * span)
-    a3[:, 0] = base[:, 0] + shift * np.cos(fy)
-    a3[:, 1] = base[:, 1] + shift * np.sin(fy)
-    a3[:, 2] = a_sz[:, 1]
-    return a3, fy, p, a_sz
-
-
-def _swing_ankle_rows(g: _SwingRows, b: np.ndarray, params):
-    """``_swing_pose_rows``' world ankle (k, 3) and foot yaw (k,) only, by the same operations
-    (bit for bit): the reach bisection evaluates it 16 times per call."""
-    c = g.c
-    v = 1.0 - b
-    bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
-           + (3 * v * b * b)[:, None] * c[:, 2] + (b**3)[:, None] * c[:, 3])
-    g1 = _smooth((b - g.land_b) / g.land_den)
-    g_off = _smooth(b / params.offset_fade_b)
-    a_sz = bez + g.off0 * (1.0 - g_off)[:, None] + g.off1 * g1[:, None]
-    lam = np.where(g.ok, np.minimum(np.maximum((bez[:, 0] - g.lift_s) / g.span_safe, 0.0), 1.0), b)
-    yl = g.yl
-    fy = yl[:, 0] + _smooth(lam) * (yl[:, 1] - yl[:, 0])
-    base = g.lift_xy + lam[:, None] * g.dxy
-    a3 = np.empty((len(b), 3))
-    shift = a_sz[:, 0] - (g.lift_s + lam * g.span)
-    a3[:, 0] = base[:, 0] + shift * np.cos(fy)
-    a3[:, 1] = base[:, 1] + shift * np.sin(fy)
-    a3[:, 2] = a_sz[:, 1] + g.lift * np.sin(np.pi * b)
-    return a3, fy
-
-
-def _reach_limited(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b: np.ndarray, b01: np.ndarray,
-                   hips: np.ndarray, body: Body, params, tau: np.ndarray) -> np.ndarray:
-    """Keep the swing ankle within the leg's reach by re-timing it along its Bezier (its
-    collision-free path is kept): in terminal swing (T1) it waits until the hip comes near
-    enough, in initial swing (T3) it hurries ahead of a hip that would leave it behind; so the
-    pelvis is not pulled down for the swing leg's sake."""
-    # T1 may arrive straight (heel strike); a leg lifting off in T3 keeps its knee bent.
-    def reach_for(knee_rad: float) -> float:
-        return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
-
-    legs = np.broadcast_to(np.asarray(leg), r.shape)        # a leg per row (or one for all)
-    reach_t1 = reach_for(params.knee_swing_min_rad)       # the swing knee stays this bent until it lands
-    reach_t3 = reach_for(params.knee_lift_min_rad)
-    reach_land = reach_for(params.knee_heel_strike_rad)
-    rows_all = _SwingRows(table, r, leg)
-    a3, fy, _, _ = _swing_pose_rows(rows_all, b, params)
-    dist = np.linalg.norm(a3 - hips, axis=1)
-    # Only where the foot is ahead of the hip in T1 (behind it in T3): there the distance grows
-    # monotonically along the curve, which the bisection needs.
-    ahead = (a3[:, 0] - hips[:, 0]) * np.cos(fy) + (a3[:, 1] - hips[:, 1]) * np.sin(fy)
-    out = b.copy()
     soft = params.reach_soft_m
-    # The T1 and T3 rows are disjoint and every step below is per row, so both are searched in
-    # one bisection (``late`` per row): half the passes of searching them one after the other.
-    picked, targets, edges, lates = [], [], [], []
-    for phase, late, reach in ((1, True, reach_t1), (3, False, reach_t3)):
-        # The limit engages softly: the distance kept is R - w log(1 + exp((R - d) / w)), a smooth
-        # minimum of the free distance d and the reach R, so the foot slows into the limit
-        # instead of stopping at it.  (The landing itself, b = 1, is never re-timed.)
-        side = ahead > 0.0 if late else ahead < 0.0
-        near = dist > reach - 4.0 * soft
-        rows = np.nonzero(near & (table.phase[r] == phase) & (tau < 1.0) & side)[0]
-        if not len(rows):
-            continue
-        limit = np.full(len(rows), reach)
-        if not late:
-            # From lift-off the allowed reach closes smoothly from the distance the leg had then.
-            u = (tau[rows] - b01[rows, 0]) / np.maximum(b01[rows, 1] - b01[rows, 0], 1e-9)
-            start = np.maximum(table.reach_start[r[rows], legs[rows]], reach)
-            limit = reach + (start - reach) * (1.0 - _smooth(u / 0.6))
-        if late:
-            # Toward heel strike the allowed reach opens smoothly to the straight-leg landing.
-            u = (tau[rows] - b01[rows, 0]) / np.maximum(b01[rows, 1] - b01[rows, 0], 1e-9)
-            limit = reach + (reach_land - reach) * _smooth((u - 0.5) / 0.5)
-        target = limit - soft * np.logaddexp(0.0, (limit - dist[rows]) / soft)
-        if not late:
-            # A leg lifting from standing starts at the limit: shifted so that it is not hurried.
-            shift = table.reach_shift[r[rows], legs[rows]] * soft * np.log(2.0)
-            target = np.where(shift > 0.0, np.minimum(limit, target + shift), target)
-        edge = b01[rows, 0] if late else b01[rows, 1]
-        picked.append(rows)
-        targets.append(target)
-        edges.append(edge * edge * (3.0 - 2.0 * edge))
-        lates.append(np.full(len(rows), late))
-    if not picked:
-        return out
-    rows, target, edge, late = (np.concatenate(x) for x in (picked, targets, edges, lates))
-    # First the point of the curve beside the hip (the foot's forward offset changes sign
-    # there), so the distance is monotonic on the stretch searched next.
-    lo, hi = edge, b[rows].copy()
-    sub = rows_all.take(rows)
-    hip_rows = hips[rows]
-    for _ in range(7):
-        mid = 0.5 * (lo + hi)
-        a_mid, f_mid = _swing_ankle_rows(sub, mid, params)
-        fwd = (a_mid[:, 0] - hip_rows[:, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hip_rows[:, 1]) * np.sin(f_mid)
-        beyond = np.where(late, fwd > 0.0, fwd < 0.0)
-        lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
-    ok_side, bad_side = (lo, b[rows].copy())
-    for _ in range(9):
-        mid = 0.5 * (ok_side + bad_side)
-        a_mid, _ = _swing_ankle_rows(sub, mid, params)
-        ok = np.linalg.norm(a_mid - hip_rows, axis=1) <= target
-        ok_side = np.where(ok, mid, ok_side)
-        bad_side = np.where(ok, bad_side, mid)
-    out[rows] = ok_side
-    return out
+    reach_t1, reach_t3 = reach_for(params.knee_swing_min_rad), reach_for(params.knee_lift_min_rad)
+    w = float(np.radians(10.0))
+    kc = np.array([
+        l1, l2, l1**2 + l2**2, 2 * l1 * l2, 0.5 * body.hip_width_m, body.ankle_height_m, body.heel_m, body.toe_m,
+        body.ankle_min_rad, body.ankle_max_rad, reach_t1, reach_t3, reach_for(params.knee_heel_strike_rad), soft,
+        params.offset_fade_b, params.swing_toe_down_rad, body.leg_m - params.reach_margin_m,
+        params.swing_clearance_m, params.lift_jump_m, params.fps, reach_t1 - 4.0 * soft, reach_t3 - 4.0 * soft,
+        float(np.log(2.0)), w, 0.5 * w, float(np.radians(1.0)), l1**2, l2**2, 2.0 * l1], dtype=np.float64)
+    assert len(kc) == N_CONSTANTS
+    kc.setflags(write=False)
+    return kc
 
 
-def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, profile: GroundProfile,
-          body: Body, params, hips: np.ndarray | None = None):
-    """Per leg (n, 2): ankle xyz (n, 2, 3), foot yaw, foot pitch, planted flag."""
-    n = len(seg)
-    ankle = np.empty((n, 2, 3))
-    yaw = np.empty((n, 2))
-    pitch = np.empty((n, 2))
-    planted = np.zeros((n, 2), dtype=bool)
-    swinging = np.zeros((n, 2), dtype=bool)
-    sagittal = np.zeros((n, 2, 2))
-    swing_b = np.zeros((n, 2))
-    h, toe_m = body.ankle_height_m, body.toe_m
-    swings = []
-    for leg in (0, 1):
-        mode = table.mode[seg, leg]
-        fixed = np.nonzero(mode == FIXED)[0]
-        if len(fixed):
-            r = seg[fixed]
-            p0, p1, u0 = table.pitch0[r, leg], table.pitch1[r, leg], table.roll_u0[r, leg]
-            # Push-off roll: pitch ~ progress ** roll_exponent, so the nearly straight back knee
-            # (whose flexion goes as the square root of the leg's shortening) bends steadily.
-            local = np.clip((u[fixed] - u0) / np.maximum(1.0 - u0, 1e-9), 0.0, 1.0)
-            progress = local ** table.roll_exp[r, leg]
-            p = p0 + progress * (p1 - p0)
-            dx, dz = rotate_sz(toe_m, -h, p)
-            a_s = table.toe_sz[r, leg, 0] - dx
-            fy = table.foot_yaw[r, leg]
-            f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
-            ankle[fixed, leg, :2] = table.place_xy[r, leg] + (a_s - table.place_s[r, leg])[:, None] * f
-            ankle[fixed, leg, 2] = table.toe_sz[r, leg, 1] - dz
-            yaw[fixed, leg], pitch[fixed, leg] = fy, p
-            planted[fixed, leg] = True          # flat, or pivoting on its fixed toe: never sliding
-        swing = np.nonzero(mode == SWING)[0]
-        if len(swing):
-            swings.append((swing, np.full(len(swing), leg)))
-    if swings:
-        # Both legs' swings in one pass (every step is per frame and leg; the reach bisection's
-        # many small passes cost per call, not per frame).
-        swing, legs = (np.concatenate(x) for x in zip(*swings))
-        r = seg[swing]
-        b01 = table.b01[r, legs]
-        # Swing time tau in [0, 1] over T3 + T1; the Bezier parameter eases out of lift-off
-        # and into the landing (smoothstep), so a nearly straight leg never has to fold or
-        # unfold at once (knee flexion changes as 1/sin(knee/2) times the leg's shortening).
-        tau = b01[:, 0] + ue[swing] * (b01[:, 1] - b01[:, 0])
-        b = tau * tau * (3.0 - 2.0 * tau)
-        if hips is not None:
-            b = _reach_limited(table, r, legs, b, b01, hips[swing, legs], body, params, tau)
-        a3, fy, p, a_sz = _swing_pose(table, r, legs, b, params)
-        ankle[swing, legs] = a3
-        yaw[swing, legs], pitch[swing, legs] = fy, p
-        swinging[swing, legs] = True
-        sagittal[swing, legs] = a_sz
-        swing_b[swing, legs] = b
-    return ankle, yaw, pitch, planted, swinging, sagittal, swing_b
+def _normalised(table: PhaseTable) -> PhaseTable:
+    """The table's columns as the kernels take them (C-contiguous, float64 or the integer
+    types); converted in place on the table, so that prepare's writes land in its own arrays."""
+    for name in _PV + _FX + _SW + ("end_deficit",):
+        arr = getattr(table, name)
+        dtype = _INT.get(name, np.float64)
+        if arr.dtype != dtype or not arr.flags.c_contiguous:
+            setattr(table, name, np.ascontiguousarray(arr, dtype=dtype))
+    return table
 
 
-def _pelvis(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, *, path: Path2D, body: Body, lowered: bool):
-    th = table.th[seg, 0] + ue * (table.th[seg, 1] - table.th[seg, 0])
-    knee = table.r[seg, 0] + ue * (table.r[seg, 1] - table.r[seg, 0])     # pivot leg's knee (rad)
-    r = np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee))
-    s = table.pivot[seg, 0] + r * np.sin(th)
-    z = table.pivot[seg, 1] + r * np.cos(th)
-    if lowered:
-        k = table.lower[seg]
-        z = z - (k[:, 0] * (1.0 - ue) + k[:, 1] * ue + k[:, 2] * np.sin(np.pi * ue))
-    yaw = table.yaw[seg, 0] + ue * (table.yaw[seg, 1] - table.yaw[seg, 0])
-    xy = path.point_at(s)
-    return np.column_stack([xy, z]), yaw
+def _groups(src) -> tuple[tuple, tuple, tuple]:
+    return (tuple(src[n] for n in _PV), tuple(src[n] for n in _FX), tuple(src[n] for n in _SW))
 
 
-def _hips(pelvis: np.ndarray, yaw: np.ndarray, half: float) -> np.ndarray:
-    left = np.stack([-np.sin(yaw), np.cos(yaw), np.zeros_like(yaw)], axis=-1)
-    return np.stack([pelvis + half * left, pelvis - half * left], axis=1)      # (n, 2, 3)
+def _profile_arrays(profiles: Sequence[GroundProfile]):
+    verts = [p.vertices_sz for p in profiles]
+    counts = np.array([len(v) for v in verts], dtype=np.int64)
+    hi = np.cumsum(counts)
+    allv = verts[0] if len(verts) == 1 else np.concatenate(verts)
+    return (np.ascontiguousarray(allv[:, 0]), np.ascontiguousarray(allv[:, 1])), hi - counts, hi
 
 
-def _deficit_m(hips: np.ndarray, ankle: np.ndarray, reach: float) -> np.ndarray:
-    """How much lower each hip must be for its ankle to be within ``reach``: (n, 2)."""
-    d = ankle - hips
-    horiz2 = d[..., 0] ** 2 + d[..., 1] ** 2
-    drop = -d[..., 2]
-    return drop - np.sqrt(np.maximum(reach * reach - horiz2, 0.0))
+def _path_arrays(paths: Sequence[Path2D]):
+    # Per path: cum (n_legs + 1), heading cos/sin (padded to n_legs + 1), waypoints; cos and sin
+    # by numpy, as Path2D.point_at computes them.
+    cums, heads, ways = [], [], []
+    for p in paths:
+        cum = p.cumulative_s_m
+        cums.append(cum)
+        heads.append(np.append(p.heading_at(cum[:-1]), 0.0))
+        ways.append(p.waypoints_xy)
+    cum = np.concatenate(cums) if len(cums) > 1 else np.ascontiguousarray(cums[0])
+    head = np.concatenate(heads) if len(heads) > 1 else heads[0]
+    way = np.concatenate(ways) if len(ways) > 1 else ways[0]
+    counts = np.array([len(c) for c in cums], dtype=np.int64)
+    lo = np.cumsum(counts) - counts
+    arrays = (cum, np.cos(head), np.sin(head), np.ascontiguousarray(way[:, 0]), np.ascontiguousarray(way[:, 1]))
+    return arrays, lo, counts - 1
 
 
-def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Body, params) -> None:
-    """Fill ``table.lower``: per phase, key-frame lowering at both ends and a mid-phase bump.
-
-    Incremental: rows prepared before (a stream's table extended by a step) are kept; a row's
-    start lowering is the previous row's end lowering, so rows depend only on rows before them.
-    """
-    m0, m, k = table.prepared_rows, len(table), params.lowering_samples
-    if m0 >= m:
+def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Body, params,
+            compiled: bool = True) -> None:
+    """Fill ``table.lower`` (per phase: key-frame lowering at both ends and a mid-phase bump) and
+    ``table.swing_lift``; incremental (rows prepared before are kept), see gait_ref.prepare."""
+    if not compiled:
+        gait_ref.prepare(table, profile=profile, path=path, body=body, params=params)
         return
-    rows = np.arange(m0, m)
-    u = np.tile(np.linspace(0.0, 1.0, k), len(rows))
-    seg = np.repeat(rows, k)
-    ue = _ease(u, table.ease[seg])
-    pelvis, yaw = _pelvis(table, seg, ue, path=path, body=body, lowered=False)
-    hips = _hips(pelvis, yaw, 0.5 * body.hip_width_m)
-    ankle, foot_yaw, _, _, _, sagittal, swing_b = _feet(table, seg, ue, u, profile=profile, body=body,
-                                                         params=params, hips=hips)
-    deficit = _deficit_m(hips, ankle, body.leg_m - params.reach_margin_m).max(axis=1).reshape(len(rows), k)
-    deficit = np.where(deficit > 0.0, deficit + 1e-4, 0.0)
-    ue = ue.reshape(len(rows), k)
-    lower = np.zeros((len(rows), 3))
-    lower[:, 1] = deficit[:, -1]
-    lower[1:, 0] = deficit[:-1, -1]
-    lower[0, 0] = table.end_deficit[m0 - 1] if m0 > 0 else deficit[0, 0]
-    lin = lower[:, 0, None] * (1.0 - ue) + lower[:, 1, None] * ue
-    bump = np.sin(np.pi * ue[:, 1:-1])
-    lower[:, 2] = np.maximum(((deficit[:, 1:-1] - lin[:, 1:-1]) / np.maximum(bump, 1e-3)).max(axis=1), 0.0)
-    table.lower[m0:] = lower
-    _swing_lifts(table, seg, hips, (ankle, foot_yaw, sagittal, swing_b), profile=profile, body=body, params=params)
-    table.end_deficit[m0:] = deficit[:, -1]
-    table.prepared_rows = m
+    _prepare_many([table], [profile], [path], body, params)
 
 
-def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shank: np.ndarray, body: Body, params):
-    """The swing foot's pitch: from its toe-off pitch to a neutral ankle, then onto its landing
-    pitch, always inside the ankle's range (1 degree margin)."""
-    g0 = _smooth(b / table.unroll_b[r, leg])
-    lb = table.land_b[r, leg]
-    g1 = _smooth((b - lb) / np.maximum(1.0 - lb, 1e-9))
-    # Neutral ankle, but the toe hangs at most ``swing_toe_down_rad`` below the landing pitch: a
-    # folded leg over a riser would otherwise point the toe into the step above (the planner's
-    # curve assumed a level foot), and lifting the ankle there jumps.
-    # Half of the excess is taken out (smoothly), so the ankle turns at most half as fast as the shank.
-    excess = table.pitch_ll[r, leg, 1] - params.swing_toe_down_rad - shank
-    w = np.radians(10.0)
-    neutral = shank + 0.5 * w * np.logaddexp(0.0, excess / w)
-    want = (1.0 - g0) * table.pitch_ll[r, leg, 0] + g0 * neutral
-    p = (1.0 - g1) * want + g1 * table.pitch_ll[r, leg, 1]
-    margin = np.radians(1.0)
-    return np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
-
-
-def _swing_lifts(table: PhaseTable, seg: np.ndarray, hips: np.ndarray, feet: tuple, *, profile: GroundProfile,
+def prepare_many(tables: Sequence[PhaseTable], profiles: Sequence[GroundProfile], paths: Sequence[Path2D],
                  body: Body, params) -> None:
-    """Per swing (its T3 and T1 rows together) the height of a ``sin(pi t)`` rise of the ankle
-    that keeps the sole (at its provisional pitch) off the ground at every sample, so that the
-    per-frame clearance lift rarely has anything left to do (it would jump at a riser).
+    """``prepare`` for many agents in one kernel call."""
+    if len(tables) == 1:
+        _prepare_many(tables, profiles, paths, body, params)
+    elif len(tables):
+        _prepare_many(tables, profiles, paths, body, params, _concatenated(tables))
 
-    ``feet`` = (ankle, yaw, sagittal, swing b) of ``_feet`` at these samples: a leg's swing there
-    was re-timed with its ``swing_lift`` as it is before this call changes it (leg by leg)."""
-    ankle, foot_yaw, sagittal, swing_b = feet
-    for leg in (0, 1):
-        sw = np.nonzero(table.mode[seg, leg] == SWING)[0]
-        if not len(sw):
-            continue
-        r = seg[sw]
-        b, a3, fy, a_sz = swing_b[sw, leg], ankle[sw, leg], foot_yaw[sw, leg], sagittal[sw, leg]
-        d = a3 - hips[sw, leg]
-        c, s_ = np.cos(fy), np.sin(fy)
-        d_u, d_l = d[:, 0] * c + d[:, 1] * s_, -d[:, 0] * s_ + d[:, 1] * c
-        hip_rad, knee_rad, _ = leg_ik(np.zeros((len(sw), 2)), np.stack([d_u, -np.hypot(d_l, d[:, 2])], axis=-1),
-                                      thigh_m=body.thigh_m, shank_m=body.shank_m)
-        p = _swing_pitch(table, r, leg, b, hip_rad - knee_rad, body, params)
-        hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
-        tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
-        need = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
-                            np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
-        # What the terrain adds over level ground at the higher end of the swing: a toe that
-        # merely brushes a level floor is left to the per-frame lift (continuous there); a riser
-        # or a bump in the way is not.
-        ends = table.ctrl[r, leg][:, [0, 3], 1] - body.ankle_height_m
-        level = np.maximum(ends.max(axis=1) - np.minimum(a_sz[:, 1] + hz, a_sz[:, 1] + tz), 0.0)
-        # ... unless the per-frame lift would jump (the sole passing a riser's edge onto the
-        # higher level): then the whole need is covered by the smooth rise.
-        key = np.where(table.phase[r] == 1, r - 1, r)
-        jump = np.zeros(len(table))
-        same = key[1:] == key[:-1]
-        np.maximum.at(jump, key[1:][same], np.abs(np.diff(need))[same])
-        need = np.where(jump[key] > params.lift_jump_m, need, need - level)
-        # Grazes under a centimetre are left to the per-frame lift (it is continuous there).
-        # Only the middle of the swing (the ends are the lift-off and landing, handled per frame).
-        bump = np.sin(np.pi * b)
-        ratio = np.where((need > 0.01) & (bump > 0.3), (need + 0.002) / np.maximum(bump, 0.3), 0.0)
-        per_row = np.zeros(len(table))
-        np.maximum.at(per_row, r, ratio)
-        # One value per swing: the T3 row and the T1 row that follows it share it.
-        # (``r`` is sorted: the samples come in row order; this is np.unique without its sort.)
-        swing_rows = r[np.concatenate([[True], r[1:] != r[:-1]])]
-        for row in swing_rows:
-            partner = row + 1 if table.phase[row] == 3 else row - 1
-            if 0 <= partner < len(table) and table.mode[partner, leg] == SWING:
-                value = max(per_row[row], per_row[partner], table.swing_lift[partner, leg])
-                table.swing_lift[row, leg] = table.swing_lift[partner, leg] = value
-            else:
-                table.swing_lift[row, leg] = max(per_row[row], table.swing_lift[row, leg])
+
+def _concatenated(tables: Sequence[PhaseTable]) -> dict:
+    for t in tables:
+        _normalised(t)
+    return {n: np.concatenate([getattr(t, n) for t in tables]) for n in _PV + _FX + _SW + ("end_deficit",)}
+
+
+def _prepare_many(tables: Sequence[PhaseTable], profiles, paths, body: Body, params, cat: dict | None = None) -> None:
+    todo = [i for i, t in enumerate(tables) if t.prepared_rows < len(t)]
+    if not todo:
+        return
+    lengths = np.array([len(t) for t in tables], dtype=np.int64)
+    row_hi = np.cumsum(lengths)
+    row_lo = row_hi - lengths
+    row_m0 = row_lo + np.array([t.prepared_rows for t in tables], dtype=np.int64)
+    prof, prof_lo, prof_hi = _profile_arrays(profiles)
+    pth, path_lo, path_n = _path_arrays(paths)
+    if cat is None:
+        cat = {n: getattr(_normalised(tables[0]), n) for n in _PV + _FX + _SW + ("end_deficit",)}
+    lin_u = np.linspace(0.0, 1.0, params.lowering_samples)
+    pv, fx, sw = _groups(cat)
+    prepare_agents(pv, fx, sw, prof, pth, constants(body, params), lin_u, row_lo, row_m0, row_hi, prof_lo,
+                   prof_hi, path_lo, path_n, cat["end_deficit"])
+    for i, t in enumerate(tables):
+        if len(tables) > 1:
+            for name in _WRITTEN:
+                getattr(t, name)[:] = cat[name][row_lo[i]:row_hi[i]]
+        t.prepared_rows = len(t)
 
 
 def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfile, path: Path2D, body: Body,
-             params):
+             params, compiled: bool = True):
     """Frames (footfall.core.gait.Frames) at ``t = frame_index / fps``."""
+    if not compiled:
+        return gait_ref.evaluate(table, frame_index, profile=profile, path=path, body=body, params=params)
+    return evaluate_many([table], [frame_index], profiles=[profile], paths=[path], body=body, params=params)[0]
+
+
+def evaluate_many(tables: Sequence[PhaseTable], frame_indices: Sequence[np.ndarray], *,
+                  profiles: Sequence[GroundProfile], paths: Sequence[Path2D], body: Body, params) -> list:
+    """``evaluate`` for many agents in one kernel call: a Frames per agent (views of shared arrays)."""
     from footfall.core.gait import Frames          # the data type lives with the public API
 
-    prepare(table, profile=profile, path=path, body=body, params=params)
-    t = np.asarray(frame_index, dtype=np.float64) / params.fps
-    seg = np.clip(np.searchsorted(table.t0, t, side="right") - 1, 0, len(table) - 1)
-    u = np.clip((t - table.t0[seg]) / table.dur[seg], 0.0, 1.0)
-    ue = _ease(u, table.ease[seg])
-    pelvis, pelvis_yaw = _pelvis(table, seg, ue, path=path, body=body, lowered=True)
-    hips = _hips(pelvis, pelvis_yaw, 0.5 * body.hip_width_m)
-    ankle, foot_yaw, pitch, planted, swinging, sagittal, swing_b = _feet(table, seg, ue, u, profile=profile, body=body,
-                                                                params=params, hips=hips)
+    if not len(tables):
+        return []
+    if len(tables) == 1:
+        cat = {n: getattr(_normalised(tables[0]), n) for n in _PV + _FX + _SW + ("end_deficit",)}
+    else:
+        cat = _concatenated(tables)
+    _prepare_many(tables, profiles, paths, body, params, cat)
+    ts = [np.asarray(f, dtype=np.float64) / params.fps for f in frame_indices]
+    counts = np.array([len(t) for t in ts], dtype=np.int64)
+    frame_hi = np.cumsum(counts)
+    frame_lo = frame_hi - counts
+    t = ts[0] if len(ts) == 1 else np.concatenate(ts)
     n = len(t)
-    positions = np.empty((n, 11, 3))
-    positions[:, 0] = pelvis
-    angles = np.zeros((n, 7))
-    rotation, adduction = np.empty((n, 2)), np.empty((n, 2))
-    for leg in (0, 1):
-        fy = foot_yaw[:, leg]
-        d = ankle[:, leg] - hips[:, leg]
-        c, s = np.cos(fy), np.sin(fy)
-        d_u = d[:, 0] * c + d[:, 1] * s
-        d_l = -d[:, 0] * s + d[:, 1] * c
-        alpha = np.arctan2(d_l, -d[:, 2])
-        d_n = np.hypot(d_l, d[:, 2])
-        hip_rad, knee_rad, _ = leg_ik(np.zeros((n, 2)), np.stack([d_u, -d_n], axis=-1),
-                                      thigh_m=body.thigh_m, shank_m=body.shank_m)
-        sw = np.nonzero(swinging[:, leg])[0]
-        if len(sw):
-            # The swing foot goes from its toe-off pitch to a neutral ankle over the first part of
-            # the swing, then levels onto its landing pitch; always inside the joint
-            # range.  It need not follow the planner's foot pose exactly (push-off roll, landing
-            # blend), so the ankle is lifted where the sole would touch the ground.
-            r, b = seg[sw], swing_b[sw, leg]
-            for _ in range(2):
-                p = _swing_pitch(table, r, leg, b, hip_rad[sw] - knee_rad[sw], body, params)
-                pitch[sw, leg] = p
-                a_sz = sagittal[sw, leg]
-                hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
-                tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
-                # Lifted to a clearance of ``swing_clearance_m`` (the ground under a point off a
-                # curved path's tangent line differs a little from the sagittal profile).
-                m = params.swing_clearance_m
-                lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz - m], axis=-1),
-                                    np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz - m], axis=-1))
-                if not (lift > 0).any():
-                    break
-                ankle[sw, leg, 2] += lift
-                sagittal[sw, leg, 1] += lift
-                d = ankle[:, leg] - hips[:, leg]
-                alpha = np.arctan2(d_l, -d[:, 2])
-                d_n = np.hypot(d_l, d[:, 2])
-                hip_rad, knee_rad, _ = leg_ik(np.zeros((n, 2)), np.stack([d_u, -d_n], axis=-1),
-                                              thigh_m=body.thigh_m, shank_m=body.shank_m)
-        f, w = leg_axes(fy, alpha)
-        knee = hips[:, leg] + body.thigh_m * (np.sin(hip_rad)[:, None] * f - np.cos(hip_rad)[:, None] * w)
-        heel, toe = foot_points(ankle[:, leg], fy, pitch[:, leg], body=body)
-        base = 1 + 5 * leg
-        positions[:, base], positions[:, base + 1], positions[:, base + 2] = hips[:, leg], knee, ankle[:, leg]
-        positions[:, base + 3], positions[:, base + 4] = heel, toe
-        angles[:, 1 + 3 * leg] = hip_rad
-        angles[:, 2 + 3 * leg] = knee_rad
-        angles[:, 3 + 3 * leg] = pitch[:, leg] - (hip_rad - knee_rad)
-        rotation[:, leg] = fy - pelvis_yaw
-        adduction[:, leg] = alpha
-    support = np.where(planted[:, 0] & planted[:, 1], 0,
-                       np.where(planted[:, 0], 1, np.where(planted[:, 1], 2, 3))).astype(np.int8)
-    pose = np.concatenate([pelvis, yaw_quaternion_wxyz(pelvis_yaw)], axis=1)
-    return Frames(t, positions, angles, pose, rotation, adduction, support,
-                  table.step[seg].astype(np.int64), table.phase[seg].astype(np.int8))
+    lengths = np.array([len(x) for x in tables], dtype=np.int64)
+    row_hi = np.cumsum(lengths)
+    prof, prof_lo, prof_hi = _profile_arrays(profiles)
+    pth, path_lo, path_n = _path_arrays(paths)
+    out = (np.empty((n, 11, 3)), np.empty((n, 7)), np.empty((n, 7)), np.empty((n, 2)), np.empty((n, 2)),
+           np.empty(n, np.int8), np.empty(n, np.int64), np.empty(n, np.int8))
+    pv, fx, sw = _groups(cat)
+    evaluate_agents(pv, fx, sw, prof, pth, constants(body, params), t, frame_lo, frame_hi, row_hi - lengths, row_hi,
+                    prof_lo, prof_hi, path_lo, path_n, *out)
+    return [Frames(t[a:b], *(x[a:b] for x in out)) for a, b in zip(frame_lo.tolist(), frame_hi.tolist())]
+

@@ -196,90 +196,54 @@ def phase(pub, sub, points, angles, args, *, viewer: bool, browse: bool = False,
     return out
 
 
-class GaitWatch:
-    """A subscriber thread on gait/frames: the gait generator's own lateness per frame (header
-    wall time minus its scheduled stamp) and the frames per agent."""
-
-    def __init__(self, pub: str, sub: str) -> None:
-        import threading
-        self.late_ms: list[float] = []
-        self.agents: dict[str, int] = {}
-        self._stop = threading.Event()
-        self._ready = threading.Event()
-        self._thread = threading.Thread(target=self._run, args=(pub, sub), daemon=True)
-        self._thread.start()
-        if not self._ready.wait(15):
-            raise RuntimeError("gait/frames watcher not ready")
-
-    def _run(self, pub: str, sub: str) -> None:
-        bus = Bus(pub_addr=pub, sub_addr=sub)
+def crowd_rounds(pub: str, sub: str, args, tmp: pathlib.Path) -> list[tuple[str, dict]]:
+    """launch/crowd.yaml runs on one broker, alternating: alone, with the visualiser (its
+    defaults: SCHED_IDLE), with the visualiser at nice 10 only (sched_idle=false); then once
+    with Chromium on the page too. Alternating rounds put the machine's drifting load on every
+    mode alike; each visualiser starts before its walk and gets the last walk from the broker's
+    latched cache, as a late joiner would."""
+    from _viz_crowd import crowd_run
+    modes = [("crowd alone", None), ("crowd + visualiser", ()),
+             ("crowd + visualiser, nice 10 only", ("sched_idle=false",))]
+    plan = [m for _ in range(args.rounds) for m in modes]
+    if not args.no_browser:
+        plan.append(("crowd + visualiser + Chromium", ()))
+    runs = []
+    for k, (mode, params) in enumerate(plan):
+        vis = browser = None
+        stats = tmp / f"crowd_vis_{k}.json"
+        if params is not None:
+            port = free_tcp_port()
+            argv = [sys.executable, "-m", "footfall.cli.main", "run", "visualiser", "--log-level",
+                    "WARNING", "--param", f"port={port}", "--param", f"stats_out={stats}",
+                    "--broker-pub", pub, "--broker-sub", sub]
+            for p in params:
+                argv += ["--param", p]
+            vis = start(argv, ready_fd=True, nice=VIEWER_NICE)
         try:
-            bus.subscribe("gait/frames", JointFrameMsg)
-            bus.wait_ready(10)
-            self._ready.set()
-            while not self._stop.is_set():
-                raw = bus.recv_raw(0.05)
-                if raw is None:
-                    continue
-                from footfall.bus.codec import peek_header
-                h = peek_header(raw.payload)
-                self.late_ms.append((h.wall_ns - h.stamp_ns) / 1e6)
-                self.agents[h.agent] = self.agents.get(h.agent, 0) + 1
+            if vis is not None and "Chromium" in mode:
+                from browser_cdp import Browser
+                browser = Browser(tmp / f"crowd-profile-{k}")
+                page = browser.open(f"http://127.0.0.1:{port}/")
+                page.wait_for("document.querySelector('canvas')", timeout_s=30)
+                page.screenshot()
+            out = crowd_run(ROOT, pub, sub, vis_pid=vis.pid if vis else None,
+                            browser_sid=browser.proc.pid if browser else None,
+                            session_cpu=session_cpu_s)
+            if vis is not None:
+                time.sleep(0.5)   # frames in flight reach the visualiser before it counts (bench only)
         finally:
-            bus.close()
-
-    def stop(self) -> dict:
-        self._stop.set()
-        self._thread.join(10)
-        lat = np.array(self.late_ms) if self.late_ms else np.array([np.nan])
-        return {"gait_frames": len(self.late_ms), "gait_agents": len(self.agents),
-                "gait_late_p50_ms": float(np.percentile(lat, 50)),
-                "gait_late_p99_ms": float(np.percentile(lat, 99))}
-
-
-def crowd_phase(pub: str, sub: str, args, *, viewer: bool, browse: bool = False,
-                tmp: pathlib.Path) -> dict:
-    """launch/crowd.yaml (20 agents, two planner shards, one gait generator) on our broker,
-    one whole walk, optionally with the visualiser and a browser on its page."""
-    from footfall.launch.testing import LaunchRun
-    out: dict = {}
-    vis = browser = None
-    stats = tmp / "crowd_vis.json"
-    if viewer:
-        port = free_tcp_port()
-        vis = start([sys.executable, "-m", "footfall.cli.main", "run", "visualiser", "--log-level",
-                     "WARNING", "--param", f"port={port}", "--param", f"stats_out={stats}",
-                     "--broker-pub", pub, "--broker-sub", sub], ready_fd=True, nice=VIEWER_NICE)
-        if browse:
-            from browser_cdp import Browser
-            browser = Browser(tmp / f"crowd-profile-{time.monotonic_ns()}")
-            page = browser.open(f"http://127.0.0.1:{port}/")
-            page.wait_for("document.querySelector('canvas')", timeout_s=30)
-            page.screenshot()
-    watch = GaitWatch(pub, sub)
-    try:
-        c0, w0 = (cpu_s(vis.pid), time.monotonic()) if vis else (0.0, time.monotonic())
-        b0 = session_cpu_s(browser.proc.pid) if browser else 0.0
-        run = LaunchRun(str(ROOT / "launch" / "crowd.yaml"), "--no-broker", "--broker-pub", pub,
-                        "--broker-sub", sub, "--exit-when-done", cwd=str(ROOT))
-        try:
-            out["launch_exit"] = run.wait(timeout_s=180)
-        finally:
-            run.close()
-        if browser:
-            out["browser_cpu_pct"] = 100.0 * (session_cpu_s(browser.proc.pid) - b0) / (time.monotonic() - w0)
-        if vis:
-            out["vis_cpu_pct"] = 100.0 * (cpu_s(vis.pid) - c0) / (time.monotonic() - w0)
-            time.sleep(0.5)   # frames in flight reach the visualiser before it counts (bench only)
-    finally:
-        out.update(watch.stop())
-        if browser is not None:
-            browser.close()
+            if browser is not None:
+                browser.close()
+            if vis is not None:
+                stop(vis)
         if vis is not None:
-            stop(vis)
-    if viewer:
-        out.update(json.loads(stats.read_text()))
-    return out
+            out.update(json.loads(stats.read_text()))
+        print(f"{mode}: p99 {out.get('gait_late_p99_ms', float('nan')):.1f} ms "
+              f"(start {out.get('start_p99_ms', float('nan')):.1f}, steady "
+              f"{out.get('steady_p99_ms', float('nan')):.1f}), load {out['load_1min']:.1f}", flush=True)
+        runs.append((mode, out))
+    return runs
 
 
 def main() -> int:
@@ -289,9 +253,11 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--no-browser", action="store_true")
     ap.add_argument("--no-crowd", action="store_true", help="skip the launch/crowd.yaml phases")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating crowd rounds (alone, "
+                    "visualiser, visualiser at nice 10 only)")
     args = ap.parse_args()
     if args.quick:
-        args.seconds = 3.0
+        args.seconds, args.rounds = 3.0, 1
     points, angles = crowd_frames(args.agents)
     load_before = os.getloadavg()[0]
     pub, sub = free_broker()
@@ -306,11 +272,7 @@ def main() -> int:
                     phase(pub, sub, points, angles, args, viewer=True, browse=True, tmp=t))
             crowd = None
             if (ROOT / "launch" / "crowd.yaml").exists() and not args.no_crowd:
-                crowd = [("crowd alone", crowd_phase(pub, sub, args, viewer=False, tmp=t)),
-                         ("crowd + visualiser", crowd_phase(pub, sub, args, viewer=True, tmp=t))]
-                if not args.no_browser:
-                    crowd.append(("crowd + visualiser + Chromium",
-                                  crowd_phase(pub, sub, args, viewer=True, browse=True, tmp=t)))
+                crowd = crowd_rounds(pub, sub, args, t)
     finally:
         stop(broker)
     load_after = os.getloadavg()[0]
@@ -353,34 +315,37 @@ def main() -> int:
         "bounded buffers; nothing queues.",
     ])
     if crowd is not None:
-        def crow(label, fmt):
-            return f"| {label} | " + " | ".join(fmt(c) for _, c in crowd) + " |"
-
-        def opt(key, f):
-            return lambda c: f.format(c[key]) if key in c else "-"
-        md += "\n".join([
-            "", "",
-            "**The crowd launch** (`launch/crowd.yaml`: 20 agents on fig10a, two planner shards, one",
-            "gait generator at real time; one whole walk per run, on the same broker). Gait lateness =",
-            "each frame's header wall time minus its scheduled stamp, seen by a separate subscriber: a",
-            "gait generator slowed by the viewer would show here. The visualiser runs at nice 10, as",
-            "launch/demo.yaml starts it; Chromium runs at normal priority.",
-            "",
-            "| | " + " | ".join(name for name, _ in crowd) + " |",
-            "|---" * (len(crowd) + 1) + "|",
-            crow("gait frames seen (agents)", lambda c: f"{c['gait_frames']} ({c['gait_agents']})"),
-            crow("gait lateness p50 / p99 (ms)",
-                 lambda c: f"{c['gait_late_p50_ms']:.2f} / {c['gait_late_p99_ms']:.2f}"),
-            crow("visualiser CPU (% of one core)", opt("vis_cpu_pct", "{:.0f}")),
-            crow("Chromium CPU, all its processes (%)", opt("browser_cpu_pct", "{:.0f}")),
-            crow("visualiser lag p50 / p99 (ms)", lambda c: f"{c['lag_p50_ms']:.2f} / {c['lag_p99_ms']:.2f}"
-                 if "lag_p50_ms" in c else "-"),
-            crow("frames the visualiser received", opt("frames", "{}")),
-            crow("launch exit code", opt("launch_exit", "{}")),
-        ]) + "\n"
+        md += "\n\n" + crowd_markdown(crowd, args.rounds) + "\n"
     print(md)
     write_section("viz", "Visualiser under a crowd", md)
     return 0
+
+
+def crowd_markdown(crowd: list[tuple[str, dict]], rounds: int) -> str:
+    from _viz_crowd import medians, summary_rows
+    p99 = medians(crowd, "gait_late_p99_ms")
+    start99, steady99 = medians(crowd, "start_p99_ms"), medians(crowd, "steady_p99_ms")
+    wait, vcpu = medians(crowd, "gait_wait_pct"), medians(crowd, "vis_cpu_pct")
+    lag = medians(crowd, "lag_p99_ms")
+    lines = [
+        "**The crowd launch** (`launch/crowd.yaml`: 20 agents on fig10a, two planner shards, one",
+        "gait generator at real time; one whole walk per run, on the same broker), "
+        f"{rounds} alternating round(s) of: alone, with the visualiser (its defaults: SCHED_IDLE), with",
+        "the visualiser at nice 10 only (`sched_idle=false`); the visualisers run at nice 10 as",
+        "launch/demo.yaml starts them. Gait lateness = each frame's header wall time minus its",
+        "scheduled stamp, seen by a separate subscriber; \"walk start\" = until 0.5 s after the last",
+        "plan message (the planners still planning), \"steady\" = after. \"Waited for CPU\" = the gait",
+        "generator's run-queue delay (/proc schedstat) as a share of wall time.",
+        "", *summary_rows(crowd), "",
+        "Medians over the rounds (ms; CPU in % of one core):", "",
+        "| mode | lateness p99 | p99 at start | p99 steady | gait waited for CPU (%) | visualiser CPU (%) | visualiser lag p99 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for mode in p99:
+        def g(d):
+            return f"{d[mode]:.1f}" if mode in d else "-"
+        lines.append(f"| {mode} | {g(p99)} | {g(start99)} | {g(steady99)} | {g(wait)} | {g(vcpu)} | {g(lag)} |")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -154,8 +154,8 @@ class StepModel:
         self.body = body
         self.energy = energy
         self.step = step
-        self._sv = profile.vertices_sz[:, 0]
-        self._zv = profile.vertices_sz[:, 1]
+        self._sv = np.ascontiguousarray(profile.vertices_sz[:, 0])
+        self._zv = np.ascontiguousarray(profile.vertices_sz[:, 1])
         self._risers_s = profile.risers()[:, 0].copy()
         self._ground = GroundQuery(profile.vertices_sz)
 
@@ -167,9 +167,23 @@ class StepModel:
         very heel or toe only touches its face: fine), and the ground under it must lie within
         ``flatness_tolerance_m`` below the sole line, which rests on the ground's highest points
         (chord heel-to-toe, lifted over any bump).  ``z_m`` is the sole line's height under the
-        ankle, ``pitch_rad`` its slope (+ toe up); both NaN where not ok.
+        ankle, ``pitch_rad`` its slope (+ toe up); both NaN where not ok.  With ``compiled`` the
+        loop runs in footfall/core/swing_jit.py (``support_rows``), bit for bit the numpy below.
         """
         s = np.asarray(s_m, dtype=np.float64)
+        if self.compiled:
+            from footfall.core.swing_jit import support_rows
+
+            # the same arithmetic compiled (footfall/core/swing_jit.py), the pitch by numpy's arctan
+            flat = np.ascontiguousarray(s.reshape(-1))
+            ok, z, slope = np.empty(flat.size, dtype=bool), np.empty(flat.size), np.empty(flat.size)
+            sp = self.step
+            support_rows(flat, float(self.body.heel_m), float(self.body.toe_m), float(sp.riser_touch_m),
+                         self._risers_s, self._sv, self._zv, float(sp.flatness_tolerance_m), ok, z, slope)
+            pitch = np.arctan(slope)
+            ok &= np.abs(pitch) <= sp.max_sole_pitch_rad
+            return (ok.reshape(s.shape), np.where(ok, z, np.nan).reshape(s.shape),
+                    np.where(ok, pitch, np.nan).reshape(s.shape))
         flat = s.reshape(-1)
         finite = np.isfinite(flat)
         flat = np.where(finite, flat, 0.0)

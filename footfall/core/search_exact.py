@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footfall.core.search_exact_jit import best_path_flat
 from footfall.core.search_exact_store import store_of
 from footfall.core.search_space import StepTable, legal_options, pair_keys
 
@@ -107,40 +108,51 @@ def build_graph(table: StepTable, lift_um: int, stance_um: int, horizon: int) ->
                  has_final=has_final and len(layers) > 0, first_reasons=first_reasons)
 
 
+class _Flat:
+    """A graph's layers concatenated for ``search_exact_jit.best_path_flat`` (built once per
+    optimisation; only the weights change between Dinkelbach iterations)."""
+
+    __slots__ = ("src", "gain", "energy", "final", "dest", "row_off", "state_off", "value", "back")
+
+    def __init__(self, graph: Graph) -> None:
+        layers = graph.layers
+        last = graph.horizon - 1
+        n = [len(l.src) for l in layers]
+        self.row_off = np.concatenate([[0], np.cumsum(n)]).astype(np.int64)
+        states = [1] + [len(l.next_a_um) for l in layers]
+        self.state_off = np.concatenate([[0], np.cumsum(states)]).astype(np.int64)
+        cat = np.concatenate
+        self.src = cat([l.src for l in layers]).astype(np.int64, copy=False)
+        self.gain = cat([l.gain_m for l in layers])
+        self.energy = cat([l.energy for l in layers])
+        self.final = cat([l.terminal if i < last else np.ones(len(l.src), dtype=bool) for i, l in enumerate(layers)])
+        self.dest = cat([l.dest for l in layers]).astype(np.int64, copy=False)
+        self.value = np.empty(int(self.state_off[-1]))
+        self.back = np.empty(int(self.state_off[-1]), dtype=np.int64)
+
+    def best(self, w: np.ndarray) -> tuple[float, list[int]] | None:
+        """``best_path`` for flat weights w (rows,): (value, local row per layer) or None."""
+        v, r, layer = best_path_flat(self.src, w, self.final, self.dest, self.row_off, self.state_off,
+                                     self.value, self.back)
+        if r < 0:
+            return None
+        rows = [int(r)]
+        for k in range(layer, 0, -1):
+            r = self.back[self.state_off[k] + self.src[r]]
+            rows.append(int(r))
+        rows = rows[::-1]
+        return float(v), [g - int(self.row_off[i]) for i, g in enumerate(rows)]
+
+
 def best_path(graph: Graph, weights: list[np.ndarray]) -> tuple[float, list[int]] | None:
     """Max-sum final configuration for per-step weights (``weights[i]`` aligned with layer i).
 
-    Returns (value, row index per layer along the path), or None when nothing is final.
+    Returns (value, row index per layer along the path), or None when nothing is final.  Ties
+    go to the first best row in layer order (search_exact_jit.py runs the pass).
     """
-    value = np.zeros(1)
-    back: list[np.ndarray] = []
-    best_v, best_at = -np.inf, None
-    last = graph.horizon - 1
-    for i, layer in enumerate(graph.layers):
-        ev = value[layer.src] + weights[i]
-        final = layer.terminal if i < last else np.ones(len(ev), dtype=bool)
-        if final.any():
-            j = int(np.flatnonzero(final)[np.argmax(ev[final])])
-            if ev[j] > best_v:
-                best_v, best_at = float(ev[j]), (i, j)
-        if i == last or len(layer.starts) == 0:
-            break
-        grouped = ev[layer.order]
-        seg_max = np.maximum.reduceat(grouped, layer.starts)
-        counts = np.diff(np.append(layer.starts, len(grouped)))
-        hit = np.flatnonzero(grouped == np.repeat(seg_max, counts))
-        group = np.searchsorted(layer.starts, hit, side="right") - 1
-        firsts = hit[np.concatenate([[True], group[1:] != group[:-1]])]
-        back.append(layer.order[firsts])
-        value = seg_max
-    if best_at is None:
+    if not graph.layers:
         return None
-    i, j = best_at
-    rows = [j]
-    for k in range(i, 0, -1):
-        j = int(back[k - 1][graph.layers[k].src[j]])
-        rows.append(j)
-    return best_v, rows[::-1]
+    return _Flat(graph).best(np.concatenate(weights))
 
 
 def path_totals(graph: Graph, rows: list[int]) -> tuple[float, float, list[int]]:
@@ -154,10 +166,14 @@ def dinkelbach(graph: Graph, *, max_iterations: int = 64) -> tuple[float, list[i
     """The most efficient final configuration: (efficiency, landings um, iterations) or None."""
     lam = 0.0
     best: tuple[float, list[int]] | None = None
+    if not graph.layers:
+        return None
+    flat = _Flat(graph)
+    finite = np.isfinite(flat.energy)
     for iteration in range(1, max_iterations + 1):
         with np.errstate(invalid="ignore"):     # 0 * inf for known-illegal steps, masked
-            weights = [np.where(np.isfinite(l.energy), l.gain_m - lam * l.energy, -np.inf) for l in graph.layers]
-        found = best_path(graph, weights)
+            weights = np.where(finite, flat.gain - lam * flat.energy, -np.inf)
+        found = flat.best(weights)
         if found is None:
             return None
         value, rows = found

@@ -44,24 +44,33 @@ log = logging.getLogger(__name__)
 def keyframe_energy_bound(model: object, a_um: np.ndarray, b_um: np.ndarray, c_um: np.ndarray) -> np.ndarray:
     """Lower bound on each step's energy (J/kg), +inf where a placement is not supported.
 
-    Needs only the model's ``body``, ``step``, ``energy`` and ``support``; the key frames run in
-    footfall/core/step_jit.py (``keyframe_rotations``), support once per distinct position.
+    Needs only the model's ``body``, ``step``, ``energy`` and ``support``.  The key frames run
+    in footfall/core/step_jit.py (``keyframe_rotations``) once per distinct (lift-off, stance)
+    and (stance, landing) pair, support once per distinct position.
     """
     from footfall.core.legality import step_geo
     from footfall.core.step_jit import keyframe_rotations
 
+    n = len(a_um)
     pos, inverse = np.unique(np.concatenate([a_um, b_um, c_um]), return_inverse=True)
     ok_u, z_u, _ = model.support(to_m(pos))
-    n = len(a_um)
-    ok3 = np.asarray(ok_u, dtype=bool)[inverse].reshape(3, n)
-    zz = np.where(ok3, np.asarray(z_u, dtype=np.float64)[inverse].reshape(3, n), 0.0)
-    h = model.body.ankle_height_m
-    a, b, c = to_m(a_um), to_m(b_um), to_m(c_um)
+    ok_u = np.asarray(ok_u, dtype=bool)
+    ground_z = np.where(ok_u, np.asarray(z_u, dtype=np.float64), 0.0)
+    joint_z = ground_z + model.body.ankle_height_m
+    ia, ib, ic = inverse[:n], inverse[n:2 * n], inverse[2 * n:]
+    s_m = to_m(pos)
+    m = len(pos)
+    ab_keys, ab_idx = np.unique(ia * m + ib, return_inverse=True)
+    bc_keys, bc_idx = np.unique(ib * m + ic, return_inverse=True)
+    ab = np.column_stack([s_m[ab_keys // m], joint_z[ab_keys // m], s_m[ab_keys % m], joint_z[ab_keys % m]])
+    bc = np.column_stack([s_m[bc_keys // m], joint_z[bc_keys // m], s_m[bc_keys % m], joint_z[bc_keys % m]])
     hip, knee = np.empty(n), np.empty(n)
-    keyframe_rotations(a, zz[0] + h, b, zz[1] + h, c, zz[2] + h, step_geo(model.body, model.step), hip, knee)
+    keyframe_rotations(ab, bc, ab_idx.astype(np.int64), bc_idx.astype(np.int64),
+                       step_geo(model.body, model.step), hip, knee)
     with np.errstate(invalid="ignore", over="ignore"):
-        bound = step_energy_j_per_kg(c - b, zz[2] - zz[1], hip, knee, params=model.energy)
-    return np.where(ok3.all(axis=0) & np.isfinite(bound), bound, np.inf)
+        bound = step_energy_j_per_kg(to_m(c_um) - to_m(b_um), ground_z[ic] - ground_z[ib], hip, knee,
+                                     params=model.energy)
+    return np.where(ok_u[ia] & ok_u[ib] & ok_u[ic] & np.isfinite(bound), bound, np.inf)
 
 
 def supports_lazy(model: object) -> bool:
@@ -170,9 +179,10 @@ class _Optimistic:
         return np.concatenate(picks) if picks else np.zeros(0, dtype=np.int64)
 
 
-# Thresholds as fractions of the optimistic optimum while no evaluated configuration exists
-# (a cold call): high first (few steps, likely the optimum's), lower only when nothing is left.
-_NO_INCUMBENT_FRACTIONS = (0.97, 0.9, 0.75, 0.5, 0.0)
+# Thresholds as fractions of the optimistic optimum: the first round's, and the next ones' while
+# no evaluated configuration is final (lower only when nothing is left above).
+_FIRST_FRACTION = 0.995
+_NO_INCUMBENT_FRACTIONS = (0.98, 0.95, 0.9, 0.75, 0.5, 0.0)
 
 
 def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
@@ -185,18 +195,14 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
     opt = _Optimistic(table, store, lift_um, stance_um, horizon)
     if not opt.layers:
         return None
-    lam, level, upper = store.last_lambda, 0, None
-    rounds = 0
+    upper = dinkelbach(opt.graph(known_only=False))
+    if upper is None:
+        return None
+    # the first threshold: just below the optimistic optimum (the bound is a few % low), or the
+    # previous call's optimum when that is higher (then usually one round)
+    lam = min(max(_FIRST_FRACTION * upper[0], store.last_lambda or 0.0), upper[0])
+    level, rounds = 0, 0
     while rounds < max_rounds:
-        if lam is None:
-            if upper is None:
-                upper = dinkelbach(opt.graph(known_only=False))
-                if upper is None:
-                    return None
-            if level >= len(_NO_INCUMBENT_FRACTIONS):
-                return None
-            lam = _NO_INCUMBENT_FRACTIONS[level] * upper[0]
-            level += 1
         work = opt.useful_unknown(lam)
         if len(work):
             rounds += 1
@@ -206,9 +212,14 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
         if found is not None and found[0] >= lam:
             store.last_lambda = found[0]
             return found[0], found[1], rounds
-        # below lambda: a real configuration's efficiency, the next round ends; nothing final
-        # among the evaluated steps: the next threshold of the schedule
-        lam = found[0] if found is not None else None
+        if found is not None:
+            lam = found[0]          # a real configuration's efficiency: the next round ends
+            continue
+        # nothing evaluated is final: the next threshold of the schedule
+        if level >= len(_NO_INCUMBENT_FRACTIONS):
+            return None
+        lam = min(lam, _NO_INCUMBENT_FRACTIONS[level] * upper[0])
+        level += 1
     found = dinkelbach(opt.graph(known_only=True))   # pragma: no cover - rounds are bounded
     return None if found is None else (found[0], found[1], rounds)
 

@@ -294,35 +294,53 @@ def kinematics_rows(lift_s, lift_z, stance_s, stance_z, land_s, land_z, pitch_li
 
 
 @njit(cache=True)
-def keyframe_rotations(lift_s, lift_z, stance_s, stance_z, land_s, land_z, geo, hip_rot, knee_rot):
-    """Eq. 3's rotation amounts over the key frames only, per step (the ankle joints (s, z) of
-    lift-off, stance and landing): the stance leg K0..K3 and the swing leg K0 -> K2 -> K3, by
-    the same pelvis and IK arithmetic as ``kinematics_rows``.  The model's swing leg passes
-    through its Bezier samples between K0 and K2, and sum |d theta| along a path is at least its
-    end-to-end change, so these are lower bounds of the model's rotation amounts (the lazy
-    exact search's energy bound, footfall/core/search_lazy.py).  Outputs filled in place."""
+def keyframe_rotations(ab, bc, ab_idx, bc_idx, geo, hip_rot, knee_rot):
+    """Eq. 3's rotation amounts over the key frames only, per step: the stance leg K0..K3 and
+    the swing leg K0 -> K2 -> K3, by the same pelvis and IK arithmetic as ``kinematics_rows``.
+
+    The model's swing leg passes through its Bezier samples between K0 and K2, and sum |d theta|
+    along a path is at least its end-to-end change, so these are lower bounds of the model's
+    rotation amounts (the lazy exact search's energy bound, footfall/core/search_lazy.py).
+    Steps share frames: K0 and K1 depend on (lift-off, stance) only, K2 and K3 on (stance,
+    landing).  ``ab`` (m, 4): distinct (lift-off, stance) ankle joints as (s0, z0, s1, z1);
+    ``bc`` (k, 4): distinct (stance, landing) as (s1, z1, s2, z2); step r uses ``ab[ab_idx[r]]``
+    and ``bc[bc_idx[r]]``.  Outputs (n,) filled in place."""
     l1, l2, reach = geo[_THIGH], geo[_SHANK], geo[_REACH]
-    ps = np.empty(4)
-    pz = np.empty(4)
-    hip = np.empty(7)
-    knee = np.empty(7)
-    for r in range(lift_s.shape[0]):
-        a0s, a0z, a1s, a1z, a2s, a2z = lift_s[r], lift_z[r], stance_s[r], stance_z[r], land_s[r], land_z[r]
-        ps[0], pz[0], _ = _pelvis(a0s, a0z, a1s, a1z, geo[_TO], reach)
-        ps[2], pz[2], _ = _pelvis(a1s, a1z, a2s, a2z, geo[_HS], reach)
-        ps[3], pz[3], _ = _pelvis(a1s, a1z, a2s, a2z, geo[_TO], reach)
-        ps[1], pz[1] = a1s, a1z + reach
-        for k in range(7):
-            pk = k if k < 4 else (0, 2, 3)[k - 4]
-            if k < 4:
-                as_, az = a1s, a1z
-            elif k == 4:
-                as_, az = a0s, a0z
-            else:
-                as_, az = a2s, a2z
-            h, kn, _, _, _, _, _, _ = _ik(ps[pk], pz[pk], as_, az, l1, l2)
-            hip[k], knee[k] = h, kn
-        hip_rot[r] = (abs(hip[1] - hip[0]) + abs(hip[2] - hip[1]) + abs(hip[3] - hip[2])
-                      + abs(hip[5] - hip[4]) + abs(hip[6] - hip[5]))
-        knee_rot[r] = (abs(knee[1] - knee[0]) + abs(knee[2] - knee[1]) + abs(knee[3] - knee[2])
-                       + abs(knee[5] - knee[4]) + abs(knee[6] - knee[5]))
+    # per (lift-off, stance): stance leg at K0 and K1, swing leg at K0 (hip, knee each)
+    first = np.empty((ab.shape[0], 6))
+    for i in range(ab.shape[0]):
+        a0s, a0z, a1s, a1z = ab[i, 0], ab[i, 1], ab[i, 2], ab[i, 3]
+        ps, pz, _ = _pelvis(a0s, a0z, a1s, a1z, geo[_TO], reach)
+        first[i, 0], first[i, 1], _, _, _, _, _, _ = _ik(ps, pz, a1s, a1z, l1, l2)
+        first[i, 2], first[i, 3], _, _, _, _, _, _ = _ik(a1s, a1z + reach, a1s, a1z, l1, l2)
+        first[i, 4], first[i, 5], _, _, _, _, _, _ = _ik(ps, pz, a0s, a0z, l1, l2)
+    # per (stance, landing): stance leg at K2 and K3, swing leg at K2 and K3
+    second = np.empty((bc.shape[0], 8))
+    for i in range(bc.shape[0]):
+        a1s, a1z, a2s, a2z = bc[i, 0], bc[i, 1], bc[i, 2], bc[i, 3]
+        s2, z2, _ = _pelvis(a1s, a1z, a2s, a2z, geo[_HS], reach)
+        s3, z3, _ = _pelvis(a1s, a1z, a2s, a2z, geo[_TO], reach)
+        second[i, 0], second[i, 1], _, _, _, _, _, _ = _ik(s2, z2, a1s, a1z, l1, l2)
+        second[i, 2], second[i, 3], _, _, _, _, _, _ = _ik(s3, z3, a1s, a1z, l1, l2)
+        second[i, 4], second[i, 5], _, _, _, _, _, _ = _ik(s2, z2, a2s, a2z, l1, l2)
+        second[i, 6], second[i, 7], _, _, _, _, _, _ = _ik(s3, z3, a2s, a2z, l1, l2)
+    for r in range(ab_idx.shape[0]):
+        f, g = first[ab_idx[r]], second[bc_idx[r]]
+        hip_rot[r] = (abs(f[2] - f[0]) + abs(g[0] - f[2]) + abs(g[2] - g[0])
+                      + abs(g[4] - f[4]) + abs(g[6] - g[4]))
+        knee_rot[r] = (abs(f[3] - f[1]) + abs(g[1] - f[3]) + abs(g[3] - g[1])
+                       + abs(g[5] - f[5]) + abs(g[7] - g[5]))
+
+
+def _load() -> None:
+    """Compile, or load from numba's cache, the lazy bound's kernel at import (the step model's
+    kernel loads on its first call; the planner's benchmark makes that call before timing)."""
+    from footfall.core.legality import StepParams, step_geo
+    from footfall.core.body import Body
+
+    pair = np.array([[0.0, 0.1, 0.6, 0.1]])
+    idx = np.zeros(1, dtype=np.int64)
+    keyframe_rotations(pair, pair, idx, idx, step_geo(Body(), StepParams()), np.empty(1), np.empty(1))
+
+
+_load()

@@ -330,3 +330,56 @@ def adjust_rows(cp, cs, cz, box, p0_sz, p3_sz, hip_knots_sz, pitch_rad, k1_s_m, 
                 hip_out[r, i] = p[10, i + 1]
                 knee_out[r, i] = p[11, i + 1]
                 reach_out[r, i] = p[12, i + 1] > 0.5
+
+
+@njit(cache=True)
+def _height_side(sv, zv, s, right):
+    """legality.StepModel._height for one s: the right (or left) limit at a riser."""
+    n = sv.shape[0]
+    i = min(max(_search(sv, s, right) - 1, 0), n - 2)
+    s0, s1, z0, z1 = sv[i], sv[i + 1], zv[i], zv[i + 1]
+    width = s1 - s0
+    if width > 0.0:
+        z = z0 + min(max((s - s0) / width, 0.0), 1.0) * (z1 - z0)
+    else:
+        z = z1 if right else z0
+    if s <= sv[0]:
+        z = zv[0]
+    if s >= sv[n - 1]:
+        z = zv[n - 1]
+    return z
+
+
+@njit(cache=True)
+def support_rows(s, heel_m, toe_m, eps, risers_s, sv, zv, tolerance_m, ok, z, slope_out):
+    """legality.StepModel.support for positions s (n,), the same arithmetic in the same order:
+    the sole s - heel .. s + toe on one riser-free stretch, the ground under it within
+    ``tolerance_m`` of the chord lifted over any bump.  Fills ok (bool, before the pitch test),
+    z (the sole line under the ankle) and the chord's slope; the caller takes the pitch with
+    numpy's arctan, so that the results are the reference's bit for bit."""
+    for r in range(s.shape[0]):
+        x = s[r]
+        finite = math.isfinite(x)
+        if not finite:
+            x = 0.0
+        heel = x - heel_m
+        toe = x + toe_m
+        straddle = _search(risers_s, toe - eps, False) - _search(risers_s, heel + eps, True) > 0
+        z_heel = _height_side(sv, zv, heel + eps, True)
+        z_toe = _height_side(sv, zv, toe - eps, False)
+        slope = (z_toe - z_heel) / (toe - heel - 2 * eps)
+        i0 = _search(sv, heel + eps, True)
+        i1 = _search(sv, toe - eps, False)
+        lift = 0.0
+        dip = 0.0
+        if i1 > i0:
+            hi, lo = -np.inf, np.inf
+            for i in range(i0, i1):
+                excess = zv[i] - (z_heel + (sv[i] - heel - eps) * slope)
+                hi = max(hi, excess)
+                lo = min(lo, excess)
+            lift = max(hi, 0.0)
+            dip = max(-lo, 0.0)
+        ok[r] = finite and not straddle and lift + dip <= tolerance_m + 1e-12
+        z[r] = z_heel + (x - heel - eps) * slope + lift
+        slope_out[r] = slope

@@ -1,0 +1,62 @@
+"""The exact optimiser's dynamic programme over a layered graph, compiled with numba.
+
+``search_exact.best_path`` runs one pass per Dinkelbach iteration over the horizon's layers
+(paper §4.2's configurations as paths; docs/planning.md "Exact").  In numpy each layer costs a
+dozen array calls (segment maxima, first-of-group picks), which on a receding-horizon call is
+more than the arithmetic.  This is the same pass over the layers concatenated: the same values,
+and the same tie-breaking (the first row, in layer order, of a best value wins), so the same
+path as the numpy version.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["best_path_flat"]
+
+
+@njit(cache=True)
+def best_path_flat(src, w, final, dest, row_off, state_off, value, back):
+    """Max-sum path over layers given as flat rows.
+
+    Layer i holds rows ``row_off[i]:row_off[i + 1]``; row r leaves state ``src[r]`` of its layer
+    (states of layer i are ``state_off[i]:state_off[i + 1]`` in ``value``) with weight ``w[r]``;
+    ``final[r]``: a configuration may end with it; ``dest[r]``: the state it leads to in layer
+    i + 1 (-1: none).  ``value``, ``back`` (states,): scratch, the best value into each state and
+    the row achieving it.  Returns (best value, its row, its layer), row -1 when nothing is
+    final.
+    """
+    n_layers = row_off.shape[0] - 1
+    value[0] = 0.0
+    best_v = -np.inf
+    best_r = -1
+    best_layer = -1
+    for i in range(n_layers):
+        s_in = state_off[i]
+        propagate = i + 1 < n_layers
+        if propagate:
+            s_out = state_off[i + 1]
+            for k in range(s_out, state_off[i + 2]):
+                value[k] = -np.inf
+                back[k] = -1
+        for r in range(row_off[i], row_off[i + 1]):
+            ev = value[s_in + src[r]] + w[r]
+            if final[r] and ev > best_v:
+                best_v, best_r, best_layer = ev, r, i
+            if propagate and dest[r] >= 0:
+                k = s_out + dest[r]
+                if ev > value[k]:
+                    value[k] = ev
+                    back[k] = r
+    return best_v, best_r, best_layer
+
+
+def _load() -> None:
+    """Compile, or load from numba's cache, at import: a planning call never pays for it."""
+    one = np.zeros(1, dtype=np.int64)
+    best_path_flat(one, np.zeros(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
+                   np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1), one.copy())
+
+
+_load()

@@ -269,15 +269,25 @@ def _ring(space: _Space, configs: list[Config], seen: set[Config]) -> list[Confi
 
 def bfp(table: StepTable, lift_um: int, stance_um: int, horizon: int, *,
         init_budget: int = 64, max_expansions: int = 20_000, prefetch_rings: int = 1,
-        look_ahead: bool = True, extra_starts_um: tuple[int, ...] | None = None) -> BfpResult:
+        look_ahead: bool = True, extra_starts_um: tuple[int, ...] | None = None,
+        compiled: bool | None = None) -> BfpResult:
     """FIND_INIT then Fig. 4's best-first search to a local optimum of efficiency.
 
     ``extra_starts_um`` (default ``table.bfp_extra_starts_um``): more initial step lengths; the
     same local search runs from each q_init = (s, ..., s) (FIND_INIT's rings only: the paper's
     start keeps the fallbacks), and the best local optimum of all the starts is returned.  An
-    empty tuple is the paper's single-start search.
+    empty tuple is the paper's single-start search.  ``compiled`` (default
+    ``table.compiled_bfp``): run the compiled search of search_fast.py, which returns the same
+    result; ``prefetch_rings`` and ``look_ahead`` only steer this reference's model calls.
     """
     extra = table.bfp_extra_starts_um if extra_starts_um is None else tuple(extra_starts_um)
+    if table.compiled_bfp if compiled is None else compiled:
+        # the same search compiled (search_fast.py); None on its rare reference-only paths
+        from footfall.core.search_fast import bfp_compiled      # noqa: PLC0415 (imports this module)
+        result = bfp_compiled(table, lift_um, stance_um, horizon, init_budget=init_budget,
+                              max_expansions=max_expansions, extra_starts_um=extra)
+        if result is not None:
+            return result
     spaces = [_Space(table, lift_um, stance_um, horizon)]
     spaces += [_Space(table, lift_um, stance_um, horizon, int(s)) for s in extra if int(s) != table.initial_um]
     if prefetch_rings:

@@ -31,6 +31,7 @@ import bisect
 import numpy as np
 
 from footfall.core.plan import PlannerConfig
+from footfall.core.search_store import StepStore
 
 UM_PER_M = 1_000_000
 # bfp also runs its local search from q_init = (0.75, ...): the paper's single start from 0.6 m
@@ -77,12 +78,14 @@ class StepTable:
 
     ``span_s_m``: the stretch of path the walk may use (for the terrain-aware candidates, asked
     of the model once).  Counters ``triples_evaluated`` and ``model_calls`` tell the benchmark
-    where the time goes.
+    where the time goes.  ``compiled_bfp``: bfp runs the compiled search (search_fast.py);
+    False = the Python reference (search_bfp.py), same results.
     """
 
     def __init__(self, model: object, config: PlannerConfig, *, goal_s_m: float,
                  span_s_m: tuple[float, float], goal_window_m: float | None = None,
-                 lazy_exact: bool = False, bfp_extra_starts_m: tuple[float, ...] = BFP_EXTRA_STARTS_M) -> None:
+                 lazy_exact: bool = False, bfp_extra_starts_m: tuple[float, ...] = BFP_EXTRA_STARTS_M,
+                 compiled_bfp: bool = True) -> None:
         levels = config.step_levels_m()
         self.model = model
         self.config = config
@@ -112,6 +115,13 @@ class StepTable:
             self.candidates_um = np.unique(to_um(cand))
             self._runs_um = _supported_runs_um(model, lo, hi)
             self._candidate_run = self._run_of(self.candidates_um)
+        # the same steps in arrays, for the compiled bfp (search_store, search_fast); every
+        # model evaluation of this table goes into it
+        self.store = StepStore(levels_um=self.levels_um, candidates_um=self.candidates_um,
+                               candidate_run=self._candidate_run, runs_um=self._runs_um, goal_um=self.goal_um,
+                               window_um=self.window_um, candidate_min_um=self.candidate_min_um, max_um=self.max_um)
+        self.compiled_bfp = compiled_bfp
+        self._store_only = 0       # steps evaluated for the compiled bfp (in the store, not in _triples)
         self._options: dict[int, np.ndarray] = {}
         self._option_lists: dict[int, list[int]] = {}
         self._entries: dict[tuple[int, int], Entry] = {}
@@ -173,7 +183,24 @@ class StepTable:
         reason = np.asarray(batch.reason, dtype=np.int64)
         # A legal step with a non-positive or non-finite energy would break the ratio objective.
         legal = legal & np.isfinite(energy) & (energy > 0.0)
+        self.store.insert(a_um, b_um, c_um, legal, energy, reason)
         return legal, energy, reason
+
+    def evaluate_steps(self, steps_um: np.ndarray) -> None:
+        """Evaluate (k, 3) int64 um (lift-off, stance, landing) steps in one model call, into the
+        store only (the compiled bfp's requests; ``peek`` and ``lookup`` read the store too)."""
+        steps_um = np.ascontiguousarray(steps_um, dtype=np.int64).reshape(-1, 3)
+        self._evaluate(steps_um[:, 0], steps_um[:, 1], steps_um[:, 2])
+        self._store_only += len(steps_um)
+
+    def _stored(self, triples: list[tuple[int, int, int]]) -> list[tuple[bool, float, int] | None]:
+        """(legal, energy, reason) of each triple from the store, None where it is not there."""
+        if not self._store_only or not triples:
+            return [None] * len(triples)
+        arr = np.array(triples, dtype=np.int64).reshape(-1, 3)
+        found, legal, energy, reason = self.store.query(arr[:, 0], arr[:, 1], arr[:, 2])
+        return [(lg, en, rs) if f else None
+                for f, lg, en, rs in zip(found.tolist(), legal.tolist(), energy.tolist(), reason.tolist())]
 
     def entry(self, a_um: int, b_um: int) -> Entry:
         e = self._entries.get((a_um, b_um))
@@ -191,7 +218,7 @@ class StepTable:
     def evaluate_options(self, work: list[tuple[Entry, np.ndarray]]) -> None:
         """Evaluate the given option indices of each entry (those not known yet) in one model call."""
         work = [(e, i[~e.known[i]]) for e, i in work]
-        if self._triples:
+        if self._triples or self._store_only:
             work = [(e, self._from_triples(e, i)) for e, i in work]
         work = [(e, i) for e, i in work if len(i)]
         if not work:
@@ -220,6 +247,15 @@ class StepTable:
             else:
                 e.legal[i], e.energy[i], e.reason[i] = hit
                 e.known[i] = True
+        if rest and self._store_only:
+            left = []
+            for i, hit in zip(rest, self._stored([(a, b, int(e.landing_um[i])) for i in rest])):
+                if hit is None:
+                    left.append(i)
+                else:
+                    e.legal[i], e.energy[i], e.reason[i] = hit
+                    e.known[i] = True
+            rest = left
         e.complete = bool(e.known.all())
         return np.array(rest, dtype=np.int64)
 
@@ -232,6 +268,10 @@ class StepTable:
                 j = bisect.bisect_left(self.option_list(t[1]), t[2])
                 if j < len(e.landing_um) and e.landing_um[j] == t[2] and e.known[j]:
                     hit = self._triples[t] = (bool(e.legal[j]), float(e.energy[j]), int(e.reason[j]))
+            if hit is None and self._store_only:
+                hit = self._stored([t])[0]
+                if hit is not None:
+                    self._triples[t] = hit
         return hit
 
     def lookup(self, triples: list[tuple[int, int, int]], *,
@@ -255,6 +295,12 @@ class StepTable:
                         cache[t] = (bool(e.legal[j]), float(e.energy[j]), int(e.reason[j]))
                         continue
                 fill.append(t)
+            if fill and self._store_only:
+                stored = self._stored(fill)
+                for t, hit in zip(fill, stored):
+                    if hit is not None:
+                        cache[t] = hit
+                fill = [t for t, hit in zip(fill, stored) if hit is None]
             if fill:
                 arr = np.array(fill, dtype=np.int64)
                 legal, energy, reason = self._evaluate(arr[:, 0], arr[:, 1], arr[:, 2])

@@ -13,11 +13,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from footfall.viz.static_panel import JOINT_RGB
+
 if TYPE_CHECKING:
     from footfall.viz.viewer import Viewer
 
 log = logging.getLogger(__name__)
 
+JOINTS = ("hip", "knee", "ankle")
 PLOT_WINDOW_S = 6.0        # joint-angle plot: the last seconds before the instant on screen
 PLOT_HZ = 4.0              # plots and the status text refresh slower than the 3-D view
 NO_AGENT = "(none)"
@@ -46,12 +49,13 @@ class Panel:
             self.status = gui.add_markdown("waiting for frames")
         with gui.add_folder("Plots"):
             self.angles = gui.add_uplot(
-                (np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)),
+                (np.zeros(2),) * 7,
                 ({"label": "t (s)"},
-                 {"label": "hip", "stroke": "#3478f6", "width": 2},
-                 {"label": "knee", "stroke": "#f0781e", "width": 2},
-                 {"label": "ankle", "stroke": "#21918c", "width": 2}),
-                title="Left leg angles (deg) over walk time (s)", aspect=1.6, scales={"x": {"time": False}})
+                 *({"label": f"{side} {joint}", "stroke": color, "width": 2,
+                    **({} if side == "L" else {"dash": [8, 5]})}
+                   for side in ("L", "R") for joint, color in zip(JOINTS, JOINT_RGB))),
+                title="Leg angles (deg) over walk time (s): left solid, right dashed", aspect=1.4,
+                scales={"x": {"time": False}})
             self.energy = gui.add_uplot(
                 (np.zeros(2), np.zeros(2), np.zeros(2)),
                 ({"label": "step"},
@@ -167,8 +171,8 @@ class Panel:
                                           (view_ns - origin_ns) / 1e9, pose, lag)
         if len(stamps) >= 2:
             t = (stamps - origin_ns) / 1e9
-            deg = np.degrees(angles[:, 1:4])
-            self.angles.data = (t, deg[:, 0], deg[:, 1], deg[:, 2])
+            deg = np.degrees(angles[:, 1:7])     # l_hip, l_knee, l_ankle, r_hip, r_knee, r_ankle
+            self.angles.data = (t, *(deg[:, j] for j in range(6)))
         if len(steps) >= 1:
             x = steps.index.astype(np.float64)
             ms = np.nan_to_num(steps.planning_ms, nan=0.0)

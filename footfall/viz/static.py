@@ -3,7 +3,9 @@
 viser 1.1.1 does the heavy part: ``ViserServer.get_scene_serializer()`` records scene messages
 with ``insert_sleep`` between frames, and ``StateSerializer.as_html()`` embeds the recording
 (zstd + base64, in ``window.__VISER_EMBED_DATA__``) into its single-file client, which plays it
-back with its own play/pause/scrub bar. We only build the scene and pace the frames.
+back with its own play/pause/scrub bar. We build the scene, pace the frames, and append the
+side panel (``static_panel.py``: readout, timeline, both legs' angle plots, energy and planning
+time per step) that follows viser's playback clock.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 from footfall.viz.server import start_server, stop_server
 
 from footfall.viz.scene import SceneLayer
+from footfall.viz.static_panel import add_panel, panel_data
 from footfall.viz.walk import WalkData
 
 log = logging.getLogger(__name__)
@@ -69,7 +72,7 @@ def walk_html(walk: WalkData, *, fps: float = DEFAULT_FPS, dark_mode: bool = Fal
             if pose.step_index != shown_step:
                 layer.set_swings(walk.agent, walk.steps, pose.step_index)
                 shown_step = pose.step_index
-        html = serializer.as_html(dark_mode=dark_mode)
+        html = add_panel(serializer.as_html(dark_mode=dark_mode), panel_data(walk, keep))
     finally:
         stop_server(server)
     log.info("static page of %s: %d frames, %d steps, %.1f MB", walk.name, len(keep),

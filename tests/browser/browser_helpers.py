@@ -85,11 +85,15 @@ def dismiss_notifications(page) -> None:
 
 
 def canvas_region(page, shot: np.ndarray) -> np.ndarray:
-    """The part of a screenshot left of viser's side panel (the 3-D view)."""
+    """The part of a screenshot left of viser's side panel and inside the 3-D canvas (the
+    static page's own panel sits right of the canvas and draws in the legs' colours)."""
     h, w = shot.shape[:2]
     right = page.eval("""(() => {
         const panel = document.querySelector('.mantine-Paper-root, [class*="Paper"]');
-        return panel ? panel.getBoundingClientRect().left : null; })()""")
+        const canvas = document.querySelector('canvas');
+        const edges = [panel && panel.getBoundingClientRect().left,
+                       canvas && canvas.getBoundingClientRect().right].filter(x => x > 100);
+        return edges.length ? Math.min(...edges) : null; })()""")
     x1 = int(right) if isinstance(right, (int, float)) and 100 < right < w else w
     return shot[int(0.2 * h):int(0.95 * h), : x1]
 

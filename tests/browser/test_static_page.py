@@ -51,6 +51,39 @@ def test_static_page_renders_the_walk_from_file_url(tmp_path, browser):
     region = canvas_region(page, shot)
     assert non_background_fraction(region) > 0.02, "the static page's canvas stayed blank"
     assert leg_mask(region).sum() >= 30, "no skeleton on the static page"
+    _check_panel(page, html)
+
+
+def _check_panel(page, html):
+    """The side panel: follows viser's playback clock, plots both legs, seeks by step."""
+    assert "<script src=" not in html and 'href="http' not in html   # nothing fetched
+    assert page.wait_for("window.__footfall && __footfall.source === 'viser' && __footfall.time > 0.3",
+                         timeout_s=30), "the panel does not follow viser's playback clock"
+    t1 = page.eval("__footfall.time")
+    assert page.wait_for(f"__footfall.time > {t1} + 0.3", timeout_s=30), "playback time stood still"
+    text = page.eval("document.getElementById('ff-readout').innerText")
+    assert "step" in text and "phase" in text and "support" in text, text
+    # six angle series drawn: left and right hip, knee, ankle, and the two legs' data differ
+    assert page.eval("__footfall.seriesDrawn") == 6
+    assert page.eval("""(() => { const a = __footfall.data.angles;
+        return [0, 1, 2].every(j => a[j].some((v, i) => Math.abs(v - a[j + 3][i]) > 1)); })()""")
+    # the plots are drawn: hip-blue pixels in the angle canvas, energy bars in the energy one
+    for canvas_id in ("ff-angles", "ff-energy", "ff-timeline"):
+        inked = page.eval(f"""(() => {{ const c = document.getElementById('{canvas_id}');
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            let k = 0; for (let i = 3; i < d.length; i += 4) k += d[i] > 0; return k / (d.length / 4); }})()""")
+        assert inked > 0.02, f"{canvas_id} is blank ({inked:.3f} inked)"
+    # "step >" seeks viser's player to the next step's first frame (and pauses it there)
+    step = page.eval("__footfall.data.step[__footfall.frame]")
+    last = page.eval("Math.max(...__footfall.data.step)")
+    if step < last:
+        page.eval("document.getElementById('ff-next').click()")
+        assert page.wait_for(f"__footfall.data.step[__footfall.frame] === {step + 1}", timeout_s=10)
+        t2 = page.eval("__footfall.time")
+        assert page.wait_for(f"document.getElementById('ff-readout').innerText.includes('step {step + 1}')",
+                             timeout_s=10)
+        assert abs(page.eval("__footfall.time") - t2) < 1e-6      # paused at the step
+    save(page.screenshot(), "static_panel.png")
 
 
 def test_static_bad_inputs_are_one_line_errors(tmp_path):

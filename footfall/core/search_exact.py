@@ -112,7 +112,7 @@ class _Flat:
     """A graph's layers concatenated for ``search_exact_jit.best_path_flat`` (built once per
     optimisation; only the weights change between Dinkelbach iterations)."""
 
-    __slots__ = ("src", "gain", "energy", "final", "dest", "row_off", "state_off", "value", "back")
+    __slots__ = ("src", "gain", "energy", "land", "final", "dest", "row_off", "state_off", "value", "back")
 
     def __init__(self, graph: Graph) -> None:
         layers = graph.layers
@@ -125,6 +125,7 @@ class _Flat:
         self.src = cat([l.src for l in layers]).astype(np.int64, copy=False)
         self.gain = cat([l.gain_m for l in layers])
         self.energy = cat([l.energy for l in layers])
+        self.land = cat([l.land_um for l in layers])
         self.final = cat([l.terminal if i < last else np.ones(len(l.src), dtype=bool) for i, l in enumerate(layers)])
         self.dest = cat([l.dest for l in layers]).astype(np.int64, copy=False)
         self.value = np.empty(int(self.state_off[-1]))
@@ -164,25 +165,35 @@ def path_totals(graph: Graph, rows: list[int]) -> tuple[float, float, list[int]]
 
 def dinkelbach(graph: Graph, *, max_iterations: int = 64) -> tuple[float, list[int], int] | None:
     """The most efficient final configuration: (efficiency, landings um, iterations) or None."""
-    lam = 0.0
-    best: tuple[float, list[int]] | None = None
     if not graph.layers:
         return None
     flat = _Flat(graph)
-    finite = np.isfinite(flat.energy)
+    return dinkelbach_flat(flat, flat.energy, max_iterations=max_iterations)
+
+
+def dinkelbach_flat(flat: _Flat, energy: np.ndarray, *, lam0: float = 0.0,
+                    max_iterations: int = 64) -> tuple[float, list[int], int] | None:
+    """``dinkelbach`` over a flattened graph with the energies ``energy`` (rows,), starting from
+    lambda = ``lam0`` (any start converges: a first lambda above the optimum gives a path
+    whose ratio lies below it; the lazy search starts near its answer)."""
+    lam = lam0
+    best: tuple[float, list[int]] | None = None
+    finite = np.isfinite(energy)
     for iteration in range(1, max_iterations + 1):
         with np.errstate(invalid="ignore"):     # 0 * inf for known-illegal steps, masked
-            weights = np.where(finite, flat.gain - lam * flat.energy, -np.inf)
+            weights = np.where(finite, flat.gain - lam * energy, -np.inf)
         found = flat.best(weights)
         if found is None:
             return None
         value, rows = found
-        gain, energy, landings = path_totals(graph, rows)
-        ratio = gain / energy
+        at = [int(flat.row_off[i]) + r for i, r in enumerate(rows)]
+        gain = sum(float(flat.gain[g]) for g in at)
+        total = sum(float(energy[g]) for g in at)
+        ratio = gain / total
         # F(lambda) = max sum(s - lambda E) is 0 exactly at the optimum; stop when no path beats lambda.
         if best is not None and (value <= 1e-12 * max(1.0, gain) or ratio <= best[0]):
             return best[0], best[1], iteration
-        best = (ratio, landings)
+        best = (ratio, [int(flat.land[g]) for g in at])
         lam = ratio
     return best[0], best[1], max_iterations  # pragma: no cover - finite set ends long before
 

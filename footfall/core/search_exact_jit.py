@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["best_path_flat"]
+__all__ = ["best_path_flat", "useful_flat"]
 
 
 @njit(cache=True)
@@ -52,11 +52,47 @@ def best_path_flat(src, w, final, dest, row_off, state_off, value, back):
     return best_v, best_r, best_layer
 
 
+@njit(cache=True)
+def useful_flat(src, w, final, dest, row_off, state_off, pre, suf, out):
+    """Rows on some final path of value >= 0 (-1e-12): the lazy search's useful steps.
+
+    The layout of ``best_path_flat``; ``pre``, ``suf`` (states,): scratch for the best value into
+    and out of each state.  ``out`` (rows,) bool, filled in place."""
+    n_layers = row_off.shape[0] - 1
+    pre[0] = 0.0
+    for i in range(n_layers - 1):
+        s_in, s_out = state_off[i], state_off[i + 1]
+        for k in range(s_out, state_off[i + 2]):
+            pre[k] = -np.inf
+        for r in range(row_off[i], row_off[i + 1]):
+            if dest[r] >= 0:
+                ev = pre[s_in + src[r]] + w[r]
+                if ev > pre[s_out + dest[r]]:
+                    pre[s_out + dest[r]] = ev
+    for i in range(n_layers - 1, -1, -1):
+        s_in = state_off[i]
+        for k in range(s_in, state_off[i + 1]):
+            suf[k] = -np.inf
+        for r in range(row_off[i], row_off[i + 1]):
+            if final[r]:
+                tail = w[r]
+            elif dest[r] >= 0 and i + 1 < n_layers:
+                tail = w[r] + suf[state_off[i + 1] + dest[r]]
+            else:
+                tail = -np.inf
+            if tail > suf[s_in + src[r]]:
+                suf[s_in + src[r]] = tail
+            out[r] = pre[s_in + src[r]] + tail >= -1e-12
+
+
 def _load() -> None:
     """Compile, or load from numba's cache, at import: a planning call never pays for it."""
     one = np.zeros(1, dtype=np.int64)
     best_path_flat(one, np.zeros(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
                    np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1), one.copy())
+    useful_flat(one, np.zeros(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
+                np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1), np.zeros(1),
+                np.zeros(1, dtype=np.bool_))
 
 
 _load()

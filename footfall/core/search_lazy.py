@@ -34,7 +34,8 @@ import logging
 import numpy as np
 
 from footfall.core.energy import step_energy_j_per_kg
-from footfall.core.search_exact import Graph, Layer, dinkelbach
+from footfall.core.search_exact import Graph, Layer, _Flat, dinkelbach_flat
+from footfall.core.search_exact_jit import useful_flat
 from footfall.core.search_exact_store import StateStore, store_of
 from footfall.core.search_space import StepTable, pair_keys, to_m
 
@@ -93,17 +94,17 @@ def _bounds(table: StepTable, store: StateStore, rows: np.ndarray) -> None:
 
 
 class _Optimistic:
-    """The horizon's layered graph over every step not known to be illegal.
+    """The horizon's layered graph over every step not known to be illegal, flattened once.
 
-    A layer's ``energy`` is the true energy of evaluated legal steps and the bound elsewhere
-    (+inf for evaluated illegal steps: they drop out of every maximum, the states stay);
-    ``rows[i]`` are the store rows of layer i.
+    A row's optimistic energy is the true energy of an evaluated legal step, +inf for an
+    evaluated illegal one (it drops out of every maximum; the states stay) and the bound
+    elsewhere; ``rows`` (all rows,) are the store rows behind the graph's rows.
     """
 
     def __init__(self, table: StepTable, store: StateStore, lift_um: int, stance_um: int, horizon: int) -> None:
-        self.store, self.horizon = store, horizon
-        self.layers: list[Layer] = []
-        self.rows: list[np.ndarray] = []
+        self.store = store
+        layers: list[Layer] = []
+        parts: list[np.ndarray] = []
         a = np.array([lift_um], dtype=np.int64)
         b = np.array([stance_um], dtype=np.int64)
         for _ in range(horizon):
@@ -111,72 +112,52 @@ class _Optimistic:
             if len(rows) == 0:
                 break
             _bounds(table, store, rows)
-            energy = self._energy(rows)
-            keep = np.flatnonzero(np.isfinite(energy))
+            keep = np.flatnonzero(np.isfinite(self._energy(rows)))
             if len(keep) == 0:
                 break
-            src, rows, energy = src[keep], rows[keep], energy[keep]
+            src, rows = src[keep], rows[keep]
             land = store.land[rows]
             stance = b[src]
             terminal = land >= table.goal_um
             dest = np.full(len(src), -1, dtype=np.int64)
             live = ~terminal
-            uniq, inverse = np.unique(pair_keys(stance[live], land[live]), return_inverse=True)
+            # next states in key order, each from its first row (as search_exact.build_graph)
+            _, first, inverse = np.unique(pair_keys(stance[live], land[live]), return_index=True,
+                                          return_inverse=True)
             dest[live] = inverse
-            order = np.flatnonzero(live)[np.argsort(inverse, kind="stable")]
-            starts = np.searchsorted(dest[order], np.arange(len(uniq)))
-            first = order[starts] if len(uniq) else np.zeros(0, np.int64)
-            self.layers.append(Layer(src=src, land_um=land, gain_m=(land - stance) / 1e6, energy=energy,
-                                     terminal=terminal, dest=dest, order=order, starts=starts,
-                                     next_a_um=stance[first], next_b_um=land[first]))
-            self.rows.append(rows)
-            a, b = self.layers[-1].next_a_um, self.layers[-1].next_b_um
+            first = np.flatnonzero(live)[first]
+            layers.append(Layer(src=src, land_um=land, gain_m=(land - stance) / 1e6, energy=np.zeros(len(src)),
+                                terminal=terminal, dest=dest, order=np.zeros(0, np.int64),
+                                starts=np.zeros(0, np.int64), next_a_um=stance[first], next_b_um=land[first]))
+            parts.append(rows)
+            a, b = layers[-1].next_a_um, layers[-1].next_b_um
             if len(a) == 0:
                 break
+        self.layers = layers
+        self.rows = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+        if layers:
+            self.flat = _Flat(Graph(layers=tuple(layers), horizon=horizon, depth=len(layers),
+                                    has_final=True, first_reasons=()))
+            self.pre = np.empty(len(self.flat.value))
+            self.suf = np.empty(len(self.flat.value))
 
     def _energy(self, rows: np.ndarray) -> np.ndarray:
         s = self.store
         return np.where(s.known[rows], np.where(s.legal[rows], s.energy[rows], np.inf), s.bound[rows])
 
-    def refresh(self) -> None:
-        for layer, rows in zip(self.layers, self.rows):
-            layer.energy[:] = self._energy(rows)
+    def energies(self) -> tuple[np.ndarray, np.ndarray]:
+        """(optimistic, evaluated-only) energies of every row; +inf where not available."""
+        opt = self._energy(self.rows)
+        return opt, np.where(self.store.known[self.rows], opt, np.inf)
 
-    def graph(self, *, known_only: bool) -> Graph:
-        layers = []
-        for layer, rows in zip(self.layers, self.rows):
-            energy = np.where(self.store.known[rows], layer.energy, np.inf) if known_only else layer.energy
-            layers.append(Layer(**{**{f: getattr(layer, f) for f in Layer.__slots__}, "energy": energy}))
-        return Graph(layers=tuple(layers), horizon=self.horizon, depth=len(layers),
-                     has_final=len(layers) > 0, first_reasons=())
-
-    def useful_unknown(self, lam: float) -> np.ndarray:
+    def useful_unknown(self, lam: float, energy: np.ndarray) -> np.ndarray:
         """Store rows not yet evaluated on some configuration with optimistic sum(s - lam E) >= 0."""
-        n, last = len(self.layers), self.horizon - 1
+        f = self.flat
         with np.errstate(invalid="ignore"):
-            w = [np.where(np.isfinite(l.energy), l.gain_m - lam * l.energy, -np.inf) for l in self.layers]
-        pre = [np.zeros(1)]
-        for i, layer in enumerate(self.layers[:-1]):
-            ev = pre[i][layer.src] + w[i]
-            nxt = np.full(len(layer.next_a_um), -np.inf)
-            live = layer.dest >= 0
-            np.maximum.at(nxt, layer.dest[live], ev[live])
-            pre.append(nxt)
-        suf_next = None
-        picks = []
-        for i in range(n - 1, -1, -1):
-            layer = self.layers[i]
-            tail = w[i].copy()
-            if i < last:
-                inner = ~layer.terminal
-                tail[inner] = (w[i][inner] + suf_next[layer.dest[inner]]) if suf_next is not None else -np.inf
-            rows = self.rows[i]
-            pick = (pre[i][layer.src] + tail >= -1e-12) & ~self.store.known[rows]
-            picks.append(rows[pick])
-            suf = np.full(len(pre[i]), -np.inf)
-            np.maximum.at(suf, layer.src, tail)
-            suf_next = suf
-        return np.concatenate(picks) if picks else np.zeros(0, dtype=np.int64)
+            w = np.where(np.isfinite(energy), f.gain - lam * energy, -np.inf)
+        out = np.empty(len(w), dtype=bool)
+        useful_flat(f.src, w, f.final, f.dest, f.row_off, f.state_off, self.pre, self.suf, out)
+        return self.rows[out & ~self.store.known[self.rows]]
 
 
 # Thresholds as fractions of the optimistic optimum: the first round's, and the next ones' while
@@ -195,7 +176,8 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
     opt = _Optimistic(table, store, lift_um, stance_um, horizon)
     if not opt.layers:
         return None
-    upper = dinkelbach(opt.graph(known_only=False))
+    optimistic, evaluated = opt.energies()
+    upper = dinkelbach_flat(opt.flat, optimistic, lam0=store.last_lambda or 0.0)
     if upper is None:
         return None
     # the first threshold: just below the optimistic optimum (the bound is a few % low), or the
@@ -203,12 +185,12 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
     lam = min(max(_FIRST_FRACTION * upper[0], store.last_lambda or 0.0), upper[0])
     level, rounds = 0, 0
     while rounds < max_rounds:
-        work = opt.useful_unknown(lam)
+        work = opt.useful_unknown(lam, optimistic)
         if len(work):
             rounds += 1
             _check_bound(store, store.evaluate(table, work))
-            opt.refresh()
-        found = dinkelbach(opt.graph(known_only=True))
+            optimistic, evaluated = opt.energies()
+        found = dinkelbach_flat(opt.flat, evaluated, lam0=lam)
         if found is not None and found[0] >= lam:
             store.last_lambda = found[0]
             return found[0], found[1], rounds
@@ -220,7 +202,7 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
             return None
         lam = min(lam, _NO_INCUMBENT_FRACTIONS[level] * upper[0])
         level += 1
-    found = dinkelbach(opt.graph(known_only=True))   # pragma: no cover - rounds are bounded
+    found = dinkelbach_flat(opt.flat, evaluated)   # pragma: no cover - rounds are bounded
     return None if found is None else (found[0], found[1], rounds)
 
 

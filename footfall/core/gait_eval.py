@@ -80,13 +80,13 @@ def _profile_arrays(profiles: Sequence[GroundProfile]):
     verts = [p.vertices_sz for p in profiles]
     counts = np.array([len(v) for v in verts], dtype=np.int64)
     hi = np.cumsum(counts)
-    allv = verts[0] if len(verts) == 1 else np.concatenate(verts)
-    return (np.ascontiguousarray(allv[:, 0]), np.ascontiguousarray(allv[:, 1])), hi - counts, hi
+    allv = np.ascontiguousarray(verts[0]) if len(verts) == 1 else np.concatenate(verts)
+    return allv, hi - counts, hi
 
 
 def _path_arrays(paths: Sequence[Path2D]):
-    # Per path: cum (n_legs + 1), heading cos/sin (padded to n_legs + 1), waypoints; cos and sin
-    # by numpy, as Path2D.point_at computes them.
+    # Per path, n_legs + 1 rows [cum s, cos, sin of the leg's heading (0 on the last row), waypoint
+    # x, y]; cos and sin by numpy, as Path2D.point_at computes them.
     cums, heads, ways = [], [], []
     for p in paths:
         cum = p.cumulative_s_m
@@ -98,8 +98,7 @@ def _path_arrays(paths: Sequence[Path2D]):
     way = np.concatenate(ways) if len(ways) > 1 else ways[0]
     counts = np.array([len(c) for c in cums], dtype=np.int64)
     lo = np.cumsum(counts) - counts
-    arrays = (cum, np.cos(head), np.sin(head), np.ascontiguousarray(way[:, 0]), np.ascontiguousarray(way[:, 1]))
-    return arrays, lo, counts - 1
+    return np.column_stack([cum, np.cos(head), np.sin(head), way]), lo, counts - 1
 
 
 def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Body, params,

@@ -6,8 +6,7 @@ agents whose phase tables are concatenated row-wise (agent ``a`` owns rows ``row
 ``row_hi[a]``, its ground profile vertices ``prof_lo[a]`` to ``prof_hi[a]`` and path legs from
 ``path_lo[a]``, ``path_n[a]`` of them).  numpy's cost was its fixed cost per call (the reach
 bisection alone made ~40 calls per pass, 16 passes); here a frame costs its arithmetic only.
-The per-sample pieces are in footfall/core/gait_jit_parts.py; the column tuples ``pv``, ``fx``,
-``sw`` and the constants ``kc`` are described there.
+The per-sample pieces and the packed row layout ``R`` are in footfall/core/gait_jit_parts.py.
 """
 
 from __future__ import annotations
@@ -18,66 +17,64 @@ import numpy as np
 from numba import njit
 
 from footfall.core.gait_jit_parts import (
-    FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_FADE, K_HALF_HIP, K_HEEL, K_LEN2, K_LIFT_JUMP, K_THIGH,
-    K_TOE, N_SWING, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_ik0, pack_swing, path_xy, provisional_pitch, reach_limited,
-    search_right, sole_lift, sole_offsets, swing_pitch, swing_point)
+    F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_FADE, K_HALF_HIP, K_HEEL, K_LEN2,
+    K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1,
+    P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik0, pack_row, path_xy,
+    provisional_pitch, reach_limited, search_right, sole_lift, sole_offsets, swing_pitch, swing_point)
 
 __all__ = ["prepare_agents", "evaluate_agents"]
 
+# W[j, leg, :]: a sample's leg: hip xyz, ankle xyz, foot yaw, its cos, sin, pitch, planted (1/0),
+# swing Bezier parameter, swing sagittal ankle s, z
+W_HIP, W_ANKLE, W_YAW, W_COS, W_SIN, W_PITCH, W_PLANTED, W_B, W_SAG = 0, 3, 6, 7, 8, 9, 10, 11, 12
+N_W = 14
 
-@njit(cache=True)
-def _pelvis(pv, pth, a_lo, a_n, r, ue, lowered, kc):
-    """gait_ref._pelvis for one sample: pelvis x, y, z and yaw."""
-    pivot, rr, th, yaw, lower = pv[5], pv[6], pv[7], pv[8], pv[9]
-    cum, cos_h, sin_h, wx, wy = pth
-    t = th[r, 0] + ue * (th[r, 1] - th[r, 0])
-    knee = rr[r, 0] + ue * (rr[r, 1] - rr[r, 0])
+
+@njit(cache=True, error_model="numpy")
+def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
+    """gait_ref._pelvis, _hips and _feet at row ``r``, local time ``u``: the legs into W[j];
+    returns the pelvis x, y, z and yaw."""
+    ue = ease(u, R[r, P_EASE])
+    t = R[r, P_TH0] + ue * (R[r, P_TH1] - R[r, P_TH0])
+    knee = R[r, P_R0] + ue * (R[r, P_R1] - R[r, P_R0])          # the pivot leg's knee
     radius = math.sqrt(kc[K_LEN2] + kc[K_2AB] * math.cos(knee))
-    s = pivot[r, 0] + radius * math.sin(t)
-    z = pivot[r, 1] + radius * math.cos(t)
+    s = R[r, P_PIV_S] + radius * math.sin(t)
+    pz = R[r, P_PIV_Z] + radius * math.cos(t)
     if lowered:
-        z = z - (lower[r, 0] * (1.0 - ue) + lower[r, 1] * ue + lower[r, 2] * math.sin(np.pi * ue))
-    y = yaw[r, 0] + ue * (yaw[r, 1] - yaw[r, 0])
-    x, yy = path_xy(cum, cos_h, sin_h, wx, wy, a_lo, a_n, s)
-    return x, yy, z, y
-
-
-@njit(cache=True)
-def _sample(pv, fx, swp, pth, a_lo, a_n, r, u, lowered, kc, hips, ankle, foot, sag):
-    """Pelvis, hips and both feet at row ``r``, local time ``u``: fills hips (2, 3), ankle (2, 3),
-    foot (2, 6) = yaw, pitch, planted (1/0), swing b, cos and sin of the yaw, and sag (2, 2) (the
-    swing's sagittal ankle); returns the pelvis (x, y, z, yaw)."""
-    ue = ease(u, pv[2][r])
-    px, py, pz, yaw = _pelvis(pv, pth, a_lo, a_n, r, ue, lowered, kc)
+        pz = pz - (R[r, P_LOW0] * (1.0 - ue) + R[r, P_LOW1] * ue + R[r, P_LOW2] * math.sin(np.pi * ue))
+    yaw = R[r, P_YAW0] + ue * (R[r, P_YAW1] - R[r, P_YAW0])
+    px, py = path_xy(pth, a_lo, a_n, s)
     half = kc[K_HALF_HIP]
     lx, ly = -math.sin(yaw), math.cos(yaw)
-    hips[0, 0], hips[0, 1], hips[0, 2] = px + half * lx, py + half * ly, pz + half * 0.0
-    hips[1, 0], hips[1, 1], hips[1, 2] = px - half * lx, py - half * ly, pz - half * 0.0
-    mode, phase = fx[0], pv[3]
+    W[j, 0, W_HIP], W[j, 0, W_HIP + 1], W[j, 0, W_HIP + 2] = px + half * lx, py + half * ly, pz + half * 0.0
+    W[j, 1, W_HIP], W[j, 1, W_HIP + 1], W[j, 1, W_HIP + 2] = px - half * lx, py - half * ly, pz - half * 0.0
     for leg in range(2):
-        if mode[r, leg] == FIXED:
-            ax, ay, az, fy, cf, sf, p = fixed_foot(fx, r, leg, u, kc)
-            foot[leg, 2], foot[leg, 3] = 1.0, -1.0
+        o = leg_base(leg)
+        if R[r, o + F_MODE] == FIXED:
+            ax, ay, az, fy, cf, sf, p = fixed_foot(R, r, o, u, kc)
+            W[j, leg, W_PLANTED], W[j, leg, W_B] = 1.0, -1.0
         else:
-            q = swp[r, leg]
+            q = o + F_SWING
             # Swing time tau over T3 + T1, the Bezier parameter eased in and out (smoothstep).
-            tau = q[Q_B0] + ue * (q[Q_B1] - q[Q_B0])
+            tau = R[r, q + Q_B0] + ue * (R[r, q + Q_B1] - R[r, q + Q_B0])
             b = tau * tau * (3.0 - 2.0 * tau)
-            b = reach_limited(q, phase[r], b, tau, hips[leg, 0], hips[leg, 1], hips[leg, 2], kc)
-            ax, ay, az, fy, cf, sf, a_s, a_z = swing_point(q, b, kc[K_FADE])
-            p = provisional_pitch(q, b)
-            foot[leg, 2], foot[leg, 3] = 0.0, b
-            sag[leg, 0], sag[leg, 1] = a_s, a_z
-        ankle[leg, 0], ankle[leg, 1], ankle[leg, 2] = ax, ay, az
-        foot[leg, 0], foot[leg, 1], foot[leg, 4], foot[leg, 5] = fy, p, cf, sf
+            b = reach_limited(R, r, q, b, tau, W[j, leg, W_HIP], W[j, leg, W_HIP + 1], W[j, leg, W_HIP + 2], kc)
+            ax, ay, az, fy, cf, sf, a_s, a_z = swing_point(R, r, q, b, kc[K_FADE])
+            p = provisional_pitch(R, r, q, b)
+            W[j, leg, W_PLANTED], W[j, leg, W_B] = 0.0, b
+            W[j, leg, W_SAG], W[j, leg, W_SAG + 1] = a_s, a_z
+        W[j, leg, W_ANKLE], W[j, leg, W_ANKLE + 1], W[j, leg, W_ANKLE + 2] = ax, ay, az
+        W[j, leg, W_YAW], W[j, leg, W_COS], W[j, leg, W_SIN], W[j, leg, W_PITCH] = fy, cf, sf, p
     return px, py, pz, yaw
 
 
-@njit(cache=True)
-def _leg_plane(hips, ankle, leg, c, s, kc):
-    """The leg in the plane of hip, ankle and the foot's forward axis (cos, sin of its yaw):
-    d_u, d_l, alpha, hip, knee."""
-    dx, dy, dz = ankle[leg, 0] - hips[leg, 0], ankle[leg, 1] - hips[leg, 1], ankle[leg, 2] - hips[leg, 2]
+@njit(cache=True, error_model="numpy")
+def _leg_plane(W, j, leg, kc):
+    """The leg in the plane of hip, ankle and the foot's forward axis: d_u, d_l, alpha, hip, knee."""
+    dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
+    dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
+    dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
+    c, s = W[j, leg, W_COS], W[j, leg, W_SIN]
     d_u = dx * c + dy * s
     d_l = -dx * s + dy * c
     alpha = math.atan2(d_l, -dz)
@@ -85,102 +82,93 @@ def _leg_plane(hips, ankle, leg, c, s, kc):
     return d_u, d_l, alpha, hip, knee
 
 
-@njit(cache=True)
-def _pack_rows(sw, swp, lo, hi):
-    for r in range(lo, hi):
-        pack_swing(sw, swp, r)
-
-
-@njit(cache=True)
-def _prepare_agent(pv, fx, sw, swp, prof, pth, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower_out,
-                   end_deficit):
+@njit(cache=True, error_model="numpy")
+def _prepare_agent(R, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit):
+    """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1)."""
     k = lin_u.shape[0]
     n_rows = hi - m0
     n = n_rows * k
-    mode, phase, ctrl, swing_lift = fx[0], pv[3], sw[0], sw[5]
-    sv, zv = prof
     ue_all = np.empty(n)
     deficit = np.empty(n)
-    hips_all = np.empty((n, 2, 3))
-    ankle_all = np.empty((n, 2, 3))
-    foot_all = np.empty((n, 2, 6))
-    sag_all = np.zeros((n, 2, 2))
+    W = np.zeros((n, 2, N_W))
     reach = kc[K_DEFICIT_REACH]
     for j in range(n):
         r = m0 + j // k
         u = lin_u[j % k]
-        ue_all[j] = ease(u, pv[2][r])
-        _sample(pv, fx, swp, pth, a_lo, a_n, r, u, False, kc, hips_all[j], ankle_all[j], foot_all[j], sag_all[j])
+        ue_all[j] = ease(u, R[r, P_EASE])
+        _sample(R, pth, kc, r, u, False, a_lo, a_n, W, j)
         worst = -np.inf
         for leg in range(2):
-            dx = ankle_all[j, leg, 0] - hips_all[j, leg, 0]
-            dy = ankle_all[j, leg, 1] - hips_all[j, leg, 1]
-            dz = ankle_all[j, leg, 2] - hips_all[j, leg, 2]
-            d = -dz - math.sqrt(max(reach * reach - (dx * dx + dy * dy), 0.0))
-            worst = max(worst, d)
+            dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
+            dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
+            dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
+            worst = max(worst, -dz - math.sqrt(max(reach * reach - (dx * dx + dy * dy), 0.0)))
         deficit[j] = worst + 1e-4 if worst > 0.0 else 0.0
-    # Per phase: the ends matched to the neighbouring phases, a sine bump inside (gait_ref.prepare).
+    # Per phase: the ends matched to the neighbouring phases, a sine bump inside.
     for i in range(n_rows):
         row, base = m0 + i, i * k
         end = deficit[base + k - 1]
-        start = deficit[base] if i == 0 and m0 == lo else (end_deficit[row - 1] if i == 0 else deficit[base - 1])
+        if i > 0:
+            start = deficit[base - 1]
+        else:
+            start = end_deficit[row - 1] if m0 > lo else deficit[base]
         bump_k = 0.0
         for j in range(1, k - 1):
             ue = ue_all[base + j]
             lin = start * (1.0 - ue) + end * ue
             bump_k = max(bump_k, (deficit[base + j] - lin) / max(math.sin(np.pi * ue), 1e-3))
-        lower_out[row, 0], lower_out[row, 1], lower_out[row, 2] = start, end, max(bump_k, 0.0)
-    _swing_lifts(pv, fx, sw, swp, prof, kc, lo, m0, hi, p_lo, p_hi, k, hips_all, ankle_all, foot_all, sag_all)
+        lower[row, 0], lower[row, 1], lower[row, 2] = start, end, max(bump_k, 0.0)
+    _swing_lifts(R, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift)
     for i in range(n_rows):
         end_deficit[m0 + i] = deficit[i * k + k - 1]
 
 
-@njit(cache=True)
-def _swing_lifts(pv, fx, sw, swp, prof, kc, lo, m0, hi, p_lo, p_hi, k, hips_all, ankle_all, foot_all, sag_all):
+@njit(cache=True, error_model="numpy")
+def _swing_lifts(R, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
     """gait_ref._swing_lifts: per swing, the height of a sin(pi t) rise keeping the sole off the
     ground at every sample (the swing samples of a leg in row order)."""
-    mode, phase, ctrl, swing_lift = fx[0], pv[3], sw[0], sw[5]
-    sv, zv = prof
     n = (hi - m0) * k
     h = kc[K_ANKLE_H]
     need = np.empty(n)
     level = np.empty(n)
     for leg in range(2):
+        o = leg_base(leg)
+        q = o + F_SWING
         jump = np.zeros(hi - lo)
         per_row = np.zeros(hi - lo)
         prev_key, prev_need = -1, 0.0
         for j in range(n):
             r = m0 + j // k
-            if mode[r, leg] != SWING:
+            if R[r, o + F_MODE] != SWING:
                 continue
-            b = foot_all[j, leg, 3]
-            _, _, _, hip, knee = _leg_plane(hips_all[j], ankle_all[j], leg, foot_all[j, leg, 4], foot_all[j, leg, 5], kc)
-            p = swing_pitch(swp[r, leg], b, hip - knee, kc)
+            b = W[j, leg, W_B]
+            _, _, _, hip, knee = _leg_plane(W, j, leg, kc)
+            p = swing_pitch(R, r, q, b, hip - knee, kc)
             hx, hz, tx, tz = sole_offsets(p, kc)
-            a_s, a_z = sag_all[j, leg, 0], sag_all[j, leg, 1]
-            need[j] = sole_lift(sv, zv, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
+            a_s, a_z = W[j, leg, W_SAG], W[j, leg, W_SAG + 1]
+            need[j] = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
             # What the terrain adds over level ground at the higher end of the swing.
-            top = max(ctrl[r, leg, 0, 1] - h, ctrl[r, leg, 3, 1] - h)
+            top = max(R[r, q + 1] - h, R[r, q + 7] - h)
             level[j] = max(top - min(a_z + hz, a_z + tz), 0.0)
-            key = r - 1 if phase[r] == 1 else r
+            key = r - 1 if R[r, P_PHASE] == 1.0 else r
             if key == prev_key:
                 jump[key - lo] = max(jump[key - lo], abs(need[j] - prev_need))
             prev_key, prev_need = key, need[j]
         for j in range(n):
             r = m0 + j // k
-            if mode[r, leg] != SWING:
+            if R[r, o + F_MODE] != SWING:
                 continue
-            key = r - 1 if phase[r] == 1 else r
+            key = r - 1 if R[r, P_PHASE] == 1.0 else r
             nd = need[j] if jump[key - lo] > kc[K_LIFT_JUMP] else need[j] - level[j]
-            bump = math.sin(np.pi * foot_all[j, leg, 3])
+            bump = math.sin(np.pi * W[j, leg, W_B])
             ratio = (nd + 0.002) / max(bump, 0.3) if (nd > 0.01 and bump > 0.3) else 0.0
             per_row[r - lo] = max(per_row[r - lo], ratio)
         # One value per swing: its T3 row and the T1 row after it share it.
         for row in range(m0, hi):
-            if mode[row, leg] != SWING:
+            if R[row, o + F_MODE] != SWING:
                 continue
-            partner = row + 1 if phase[row] == 3 else row - 1
-            if lo <= partner < hi and mode[partner, leg] == SWING:
+            partner = row + 1 if R[row, P_PHASE] == 3.0 else row - 1
+            if lo <= partner < hi and R[partner, o + F_MODE] == SWING:
                 value = max(per_row[row - lo], per_row[partner - lo], swing_lift[partner, leg])
                 swing_lift[row, leg] = value
                 swing_lift[partner, leg] = value
@@ -188,33 +176,29 @@ def _swing_lifts(pv, fx, sw, swp, prof, kc, lo, m0, hi, p_lo, p_hi, k, hips_all,
                 swing_lift[row, leg] = max(per_row[row - lo], swing_lift[row, leg])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, prof_lo, prof_hi, path_lo, path_n,
                    end_deficit):
     """Fill ``lower`` (pv[9]), ``swing_lift`` (sw[5]) and ``end_deficit`` for rows row_m0[a]..row_hi[a]
     of every agent (rows before row_m0[a] were prepared before)."""
-    swp = np.empty((pv[0].shape[0], 2, N_SWING))
+    R = np.empty((pv[0].shape[0], N_ROW))
     for a in range(row_lo.shape[0]):
         if row_m0[a] < row_hi[a]:
-            _pack_rows(sw, swp, row_m0[a], row_hi[a])
-            _prepare_agent(pv, fx, sw, swp, prof, pth, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a],
-                           prof_hi[a], path_lo[a], path_n[a], pv[9], end_deficit)
+            for r in range(row_m0[a], row_hi[a]):
+                pack_row(pv, fx, sw, R, r)
+            _prepare_agent(R, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
+                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, row_hi, prof_lo, prof_hi, path_lo,
                     path_n, positions, angles, pose, rotation, adduction, support, step_index, phase_out):
     """Frames of every agent at times ``t[frame_lo[a]:frame_hi[a]]`` (gait_ref.evaluate), into the
     output arrays (n, ...) in place."""
     t0, dur, step, phase = pv[0], pv[1], pv[4], pv[3]
-    sv, zv = prof
-    hips = np.empty((2, 3))
-    ankle = np.empty((2, 3))
-    foot = np.empty((2, 6))
-    swp = np.empty((t0.shape[0], 2, N_SWING))
-    sag = np.zeros((2, 2))
-    l1 = kc[K_THIGH]
-    h = kc[K_ANKLE_H]
+    R = np.empty((t0.shape[0], N_ROW))
+    W = np.zeros((1, 2, N_W))
+    l1, h = kc[K_THIGH], kc[K_ANKLE_H]
     heel, toe = kc[K_HEEL], kc[K_TOE]
     clearance = kc[K_CLEARANCE]
     for a in range(frame_lo.shape[0]):
@@ -226,55 +210,60 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
             t_min, t_max = min(t_min, t[i]), max(t_max, t[i])
         r_min = min(max(search_right(t0, lo, hi, t_min) - 1, lo), hi - 1)
         r_max = min(max(search_right(t0, lo, hi, t_max) - 1, lo), hi - 1)
-        _pack_rows(sw, swp, r_min, r_max + 1)       # the rows these frames fall in
+        for r in range(r_min, r_max + 1):           # the rows these frames fall in
+            pack_row(pv, fx, sw, R, r)
         for i in range(frame_lo[a], frame_hi[a]):
             r = min(max(search_right(t0, lo, hi, t[i]) - 1, lo), hi - 1)
             u = min(max((t[i] - t0[r]) / dur[r], 0.0), 1.0)
-            px, py, pz, yaw = _sample(pv, fx, swp, pth, path_lo[a], path_n[a], r, u, True, kc, hips, ankle, foot, sag)
+            px, py, pz, yaw = _sample(R, pth, kc, r, u, True, path_lo[a], path_n[a], W, 0)
             positions[i, 0, 0], positions[i, 0, 1], positions[i, 0, 2] = px, py, pz
             for leg in range(2):
-                fy, cf, sf = foot[leg, 0], foot[leg, 4], foot[leg, 5]
-                d_u, d_l, alpha, hip, knee = _leg_plane(hips, ankle, leg, cf, sf, kc)
-                pitch = foot[leg, 1]
-                if foot[leg, 2] == 0.0:
+                d_u, d_l, alpha, hip, knee = _leg_plane(W, 0, leg, kc)
+                pitch = W[0, leg, W_PITCH]
+                if W[0, leg, W_PLANTED] == 0.0:
                     # The swing foot's pitch, and the ankle lifted where the sole would touch.
-                    b = foot[leg, 3]
+                    b = W[0, leg, W_B]
+                    q = leg_base(leg) + F_SWING
                     for _ in range(2):
-                        pitch = swing_pitch(swp[r, leg], b, hip - knee, kc)
+                        pitch = swing_pitch(R, r, q, b, hip - knee, kc)
                         hx, hz, tx, tz = sole_offsets(pitch, kc)
-                        a_s, a_z = sag[leg, 0], sag[leg, 1]
-                        lift = sole_lift(sv, zv, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,
+                        a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
+                        lift = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,
                                          a_z + tz - clearance)
                         if not lift > 0.0:
                             break
-                        ankle[leg, 2] += lift
-                        sag[leg, 1] += lift
-                        dz = ankle[leg, 2] - hips[leg, 2]
+                        W[0, leg, W_ANKLE + 2] += lift
+                        W[0, leg, W_SAG + 1] += lift
+                        dz = W[0, leg, W_ANKLE + 2] - W[0, leg, W_HIP + 2]
                         alpha = math.atan2(d_l, -dz)
                         hip, knee = leg_ik0(d_u, math.hypot(d_l, dz), kc)
+                fy, cf, sf = W[0, leg, W_YAW], W[0, leg, W_COS], W[0, leg, W_SIN]
                 ca, sa = math.cos(alpha), math.sin(alpha)
                 sh, ch = math.sin(hip), math.cos(hip)
                 base = 1 + 5 * leg
                 for c in range(3):
-                    positions[i, base, c] = hips[leg, c]
-                    positions[i, base + 2, c] = ankle[leg, c]
-                positions[i, base + 1, 0] = hips[leg, 0] + l1 * (sh * cf - ch * (sa * sf))
-                positions[i, base + 1, 1] = hips[leg, 1] + l1 * (sh * sf - ch * (-sa * cf))
-                positions[i, base + 1, 2] = hips[leg, 2] + l1 * (sh * 0.0 - ch * ca)
+                    positions[i, base, c] = W[0, leg, W_HIP + c]
+                    positions[i, base + 2, c] = W[0, leg, W_ANKLE + c]
+                hx_, hy_, hz_ = W[0, leg, W_HIP], W[0, leg, W_HIP + 1], W[0, leg, W_HIP + 2]
+                positions[i, base + 1, 0] = hx_ + l1 * (sh * cf - ch * (sa * sf))
+                positions[i, base + 1, 1] = hy_ + l1 * (sh * sf - ch * (-sa * cf))
+                positions[i, base + 1, 2] = hz_ + l1 * (sh * 0.0 - ch * ca)
                 cp, sp = math.cos(pitch), math.sin(pitch)
-                for q, x in ((3, -heel), (4, toe)):
+                ax, ay, az = W[0, leg, W_ANKLE], W[0, leg, W_ANKLE + 1], W[0, leg, W_ANKLE + 2]
+                for pt in range(2):
+                    x = -heel if pt == 0 else toe
                     along = x * cp + h * sp
                     up = x * sp - h * cp
-                    positions[i, base + q, 0] = ankle[leg, 0] + along * cf + up * 0.0
-                    positions[i, base + q, 1] = ankle[leg, 1] + along * sf + up * 0.0
-                    positions[i, base + q, 2] = ankle[leg, 2] + along * 0.0 + up * 1.0
+                    positions[i, base + 3 + pt, 0] = ax + along * cf + up * 0.0
+                    positions[i, base + 3 + pt, 1] = ay + along * sf + up * 0.0
+                    positions[i, base + 3 + pt, 2] = az + along * 0.0 + up * 1.0
                 angles[i, 1 + 3 * leg] = hip
                 angles[i, 2 + 3 * leg] = knee
                 angles[i, 3 + 3 * leg] = pitch - (hip - knee)
                 rotation[i, leg] = fy - yaw
                 adduction[i, leg] = alpha
             angles[i, 0] = 0.0
-            left, right = foot[0, 2] == 1.0, foot[1, 2] == 1.0
+            left, right = W[0, 0, W_PLANTED] == 1.0, W[0, 1, W_PLANTED] == 1.0
             support[i] = 0 if (left and right) else (1 if left else (2 if right else 3))
             half = 0.5 * yaw
             pose[i, 0], pose[i, 1], pose[i, 2] = px, py, pz

@@ -7,11 +7,15 @@ the ground profile look-ups (footfall/core/profile.py), the path (footfall/core/
 two-link IK (footfall/core/ik.py), the swing ankle on its Bezier and its reach limit
 (paper §5.1, §5.2), a planted or rolling foot, and the swing foot's pitch.
 
-The phase-table columns travel as three tuples of arrays (see ``gait_eval.columns``):
-``pv`` (pelvis: t0, dur, ease, phase, step, pivot, r, th, yaw, lower), ``fx`` (planted feet:
-mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp) and ``sw``
-(swing: ctrl, unroll_b, land_b, off0, off1, swing_lift, pitch_ll, lift_s, land_s, yaw_ll,
-lift_xy, land_xy, b01, reach_start, reach_shift); constants in one float array ``kc``.
+The phase table travels as one float array ``R`` (m, N_ROW) per call, a row per phase with the
+pelvis fields (P_*) and per leg (at offset ``leg_base(leg)``) the planted-foot fields (F_*) and
+the swing fields (at + F_SWING, Q_*), gathered by ``pack_row`` from the PhaseTable columns; the
+profile as ``prof`` (n, 2) [s, z], the path as ``pth`` (n, 5) [cum s, cos, sin of the leg's
+heading, waypoint x, y]; constants in ``kc`` (K_*).  Few arrays per call keep numba's
+reference counting (an atomic operation per array argument and view) out of the hot loops.
+
+numba caches each function with the machine code of what it calls, keyed on its own file only:
+after editing this file, touch gait_jit.py (or clear __pycache__) so its kernels recompile.
 """
 
 from __future__ import annotations
@@ -29,16 +33,16 @@ from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING
  K_NEAR_T1, K_NEAR_T3, K_LOG2, K_W10, K_HALF_W10, K_MARGIN1, K_THIGH2, K_SHANK2, K_2A) = range(29)
 N_CONSTANTS = 29
 
-__all__ = ["N_CONSTANTS", "N_SWING", "FIXED", "SWING"]
+__all__ = ["N_CONSTANTS", "N_ROW", "FIXED", "SWING"]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def smooth(x):
     x = min(max(x, 0.0), 1.0)
     return x * x * (3.0 - 2.0 * x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ease(u, kind):
     if kind == EASE_SMOOTH:
         return u * u * (3.0 - 2.0 * u)
@@ -47,7 +51,7 @@ def ease(u, kind):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def logaddexp0(x):
     """np.logaddexp(0.0, x), by numpy's formula."""
     if x == 0.0:
@@ -60,7 +64,71 @@ def logaddexp0(x):
     return tmp
 
 
-@njit(cache=True)
+# R: pelvis fields of a row, then per leg the planted-foot fields and the swing fields
+(P_T0, P_DUR, P_EASE, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_TH0, P_TH1, P_YAW0, P_YAW1, P_LOW0, P_LOW1,
+ P_LOW2) = range(15)
+N_PELVIS = 15
+(F_MODE, F_PLACE_S, F_PLACE_X, F_PLACE_Y, F_YAW, F_COS, F_SIN, F_TOE_S, F_TOE_Z, F_PITCH0, F_PITCH1, F_ROLL_U0,
+ F_ROLL_EXP) = range(13)
+F_SWING = 13
+# swing fields (after F_SWING): the control points (s, z) x 4 at 0..7, then
+Q_UNROLL, Q_LAND_B, Q_LAND_DEN, Q_OFF0, Q_OFF1, Q_LIFT, Q_PL0, Q_PL1, Q_LIFT_S, Q_SPAN, Q_SPAN_OK, Q_Y0, Q_Y1, \
+    Q_LIFT_X, Q_LIFT_Y, Q_DX, Q_DY, Q_B0, Q_B1, Q_REACH_START, Q_REACH_SHIFT, Q_STRAIGHT, Q_COS0, Q_SIN0 = (
+        8, 9, 10, 11, 13, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33)
+N_LEG = F_SWING + 34
+N_ROW = N_PELVIS + 2 * N_LEG
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def leg_base(leg):
+    return N_PELVIS + leg * N_LEG
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def pack_row(pv, fx, sw, R, r):
+    """Gather row ``r`` of the PhaseTable columns (tuples pv, fx, sw: see gait_eval) into R[r],
+    with the derived values computed as gait_ref computes them (_SwingRows)."""
+    t0, dur, ease_, phase, _, pivot, rr, th, yaw, lower = pv
+    mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp = fx
+    ctrl, unroll_b, land_b, off0, off1, swing_lift, pitch_ll, lift_s, land_s, yaw_ll, lift_xy, land_xy, b01, \
+        reach_start, reach_shift = sw
+    R[r, P_T0], R[r, P_DUR], R[r, P_EASE], R[r, P_PHASE] = t0[r], dur[r], ease_[r], phase[r]
+    R[r, P_PIV_S], R[r, P_PIV_Z], R[r, P_R0], R[r, P_R1] = pivot[r, 0], pivot[r, 1], rr[r, 0], rr[r, 1]
+    R[r, P_TH0], R[r, P_TH1], R[r, P_YAW0], R[r, P_YAW1] = th[r, 0], th[r, 1], yaw[r, 0], yaw[r, 1]
+    R[r, P_LOW0], R[r, P_LOW1], R[r, P_LOW2] = lower[r, 0], lower[r, 1], lower[r, 2]
+    for leg in range(2):
+        o = leg_base(leg)
+        fy = foot_yaw[r, leg]
+        R[r, o + F_MODE], R[r, o + F_PLACE_S] = mode[r, leg], place_s[r, leg]
+        R[r, o + F_PLACE_X], R[r, o + F_PLACE_Y] = place_xy[r, leg, 0], place_xy[r, leg, 1]
+        R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN] = fy, math.cos(fy), math.sin(fy)
+        R[r, o + F_TOE_S], R[r, o + F_TOE_Z] = toe_sz[r, leg, 0], toe_sz[r, leg, 1]
+        R[r, o + F_PITCH0], R[r, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
+        R[r, o + F_ROLL_U0], R[r, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
+        q = o + F_SWING
+        for i in range(4):
+            R[r, q + 2 * i], R[r, q + 2 * i + 1] = ctrl[r, leg, i, 0], ctrl[r, leg, i, 1]
+        R[r, q + Q_UNROLL], R[r, q + Q_LAND_B] = unroll_b[r, leg], land_b[r, leg]
+        R[r, q + Q_LAND_DEN] = max(1.0 - land_b[r, leg], 1e-9)
+        R[r, q + Q_OFF0], R[r, q + Q_OFF0 + 1] = off0[r, leg, 0], off0[r, leg, 1]
+        R[r, q + Q_OFF1], R[r, q + Q_OFF1 + 1] = off1[r, leg, 0], off1[r, leg, 1]
+        R[r, q + Q_LIFT], R[r, q + Q_PL0], R[r, q + Q_PL1] = swing_lift[r, leg], pitch_ll[r, leg, 0], pitch_ll[r, leg, 1]
+        R[r, q + Q_LIFT_S] = lift_s[r, leg]
+        span = land_s[r, leg] - lift_s[r, leg]
+        R[r, q + Q_SPAN], R[r, q + Q_SPAN_OK] = span, 1.0 if abs(span) > 1e-9 else 0.0
+        y0, y1 = yaw_ll[r, leg, 0], yaw_ll[r, leg, 1]
+        R[r, q + Q_Y0], R[r, q + Q_Y1] = y0, y1
+        R[r, q + Q_LIFT_X], R[r, q + Q_LIFT_Y] = lift_xy[r, leg, 0], lift_xy[r, leg, 1]
+        R[r, q + Q_DX] = land_xy[r, leg, 0] - lift_xy[r, leg, 0]
+        R[r, q + Q_DY] = land_xy[r, leg, 1] - lift_xy[r, leg, 1]
+        R[r, q + Q_B0], R[r, q + Q_B1] = b01[r, leg, 0], b01[r, leg, 1]
+        R[r, q + Q_REACH_START], R[r, q + Q_REACH_SHIFT] = reach_start[r, leg], reach_shift[r, leg]
+        # A foot whose heading does not change: fy = y0 + smooth(lam) * 0 = y0 exactly.
+        R[r, q + Q_STRAIGHT] = 1.0 if y1 == y0 else 0.0
+        R[r, q + Q_COS0], R[r, q + Q_SIN0] = math.cos(y0), math.sin(y0)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def search_right(a, lo, hi, x):
     """np.searchsorted(a[lo:hi], x, side="right") + lo."""
     while lo < hi:
@@ -72,80 +140,86 @@ def search_right(a, lo, hi, x):
     return lo
 
 
-@njit(cache=True)
-def search_left(a, lo, hi, x):
-    """np.searchsorted(a[lo:hi], x, side="left") + lo."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _search_s(prof, lo, hi, x):
+    """search_right over the profile's s column."""
     while lo < hi:
         mid = (lo + hi) >> 1
-        if a[mid] < x:
+        if prof[mid, 0] <= x:
             lo = mid + 1
         else:
             hi = mid
     return lo
 
 
-@njit(cache=True)
-def _segment_height(sv, zv, lo, hi, i_raw, s):
-    """GroundProfile.height_at at ``s`` given i_raw = searchsorted(sv[lo:hi], s, "right") - 1 + lo."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _segment_height(prof, lo, hi, i_raw, s):
+    """GroundProfile.height_at at ``s`` given i_raw = searchsorted(s column, s, "right") - 1."""
     i = min(max(i_raw, lo), hi - 2)
-    s0, s1, z0, z1 = sv[i], sv[i + 1], zv[i], zv[i + 1]
+    s0, s1, z0, z1 = prof[i, 0], prof[i + 1, 0], prof[i, 1], prof[i + 1, 1]
     width = s1 - s0
     t = (s - s0) / width if width > 0.0 else 1.0
     z = z0 + min(max(t, 0.0), 1.0) * (z1 - z0)
-    if s < sv[lo]:
-        z = zv[lo]
-    if s >= sv[hi - 1]:
-        z = zv[hi - 1]
+    if s < prof[lo, 0]:
+        z = prof[lo, 1]
+    if s >= prof[hi - 1, 0]:
+        z = prof[hi - 1, 1]
     return z
 
 
-@njit(cache=True)
-def height_at(sv, zv, lo, hi, s):
-    """GroundProfile.height_at of the profile at vertices lo..hi-1."""
-    return _segment_height(sv, zv, lo, hi, search_right(sv, lo, hi, s) - 1, s)
+@njit(cache=True, error_model="numpy", _nrt=False)
+def height_at(prof, lo, hi, s):
+    """GroundProfile.height_at of the profile at vertices lo..hi-1 of ``prof``."""
+    return _segment_height(prof, lo, hi, _search_s(prof, lo, hi, s) - 1, s)
 
 
-@njit(cache=True)
-def height_max_at(sv, zv, lo, hi, s):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def height_max_at(prof, lo, hi, s):
     """GroundProfile.height_max_at (the higher of the left and right limits) and the search
     index of ``s`` (searchsorted right - 1, unclipped)."""
-    i_raw = search_right(sv, lo, hi, s) - 1
+    i_raw = _search_s(prof, lo, hi, s) - 1
     left = np.nextafter(s, -np.inf)
     # The left limit lies on the same segment unless s is exactly a vertex (one search saved).
-    j_raw = i_raw if (i_raw < lo or sv[i_raw] < s) else search_right(sv, lo, hi, left) - 1
-    return max(_segment_height(sv, zv, lo, hi, i_raw, s), _segment_height(sv, zv, lo, hi, j_raw, left)), i_raw
+    j_raw = i_raw if (i_raw < lo or prof[i_raw, 0] < s) else _search_s(prof, lo, hi, left) - 1
+    return max(_segment_height(prof, lo, hi, i_raw, s), _segment_height(prof, lo, hi, j_raw, left)), i_raw
 
 
-@njit(cache=True)
-def sole_lift(sv, zv, lo, hi, hs, hz, ts, tz):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def sole_lift(prof, lo, hi, hs, hz, ts, tz):
     """gait_ref._sole_lift_m for one sole (heel (hs, hz), toe (ts, tz))."""
     ds = ts - hs
     slope = (tz - hz) / (ds if abs(ds) > 1e-12 else 1.0)
-    h_heel, i_heel = height_max_at(sv, zv, lo, hi, hs)
-    h_toe, i_toe = height_max_at(sv, zv, lo, hi, ts)
+    h_heel, i_heel = height_max_at(prof, lo, hi, hs)
+    h_toe, i_toe = height_max_at(prof, lo, hi, ts)
     lift = max(h_heel - hz, h_toe - tz)
     # The vertices with s_lo <= s <= s_hi (searchsorted left of s_lo, right of s_hi).
     if hs <= ts:
         s_lo, i0, i1 = hs, i_heel + 1, i_toe + 1
     else:
         s_lo, i0, i1 = ts, i_toe + 1, i_heel + 1
-    while i0 > lo and sv[i0 - 1] == s_lo:
+    while i0 > lo and prof[i0 - 1, 0] == s_lo:
         i0 -= 1
     for j in range(i0, i1):
-        lift = max(lift, zv[j] - (hz + (sv[j] - hs) * slope))
+        lift = max(lift, prof[j, 1] - (hz + (prof[j, 0] - hs) * slope))
     return max(lift, 0.0)
 
 
-@njit(cache=True)
-def path_xy(cum, cos_h, sin_h, wx, wy, lo, n_legs, s):
-    """Path2D.point_at: the path's legs at lo..lo+n_legs-1 (cum has n_legs + 1 entries from lo)."""
-    i = search_right(cum, lo, lo + n_legs + 1, s) - 1
-    i = min(max(i, lo), lo + n_legs - 1)
-    d = s - cum[i]
-    return wx[i] + cos_h[i] * d, wy[i] + sin_h[i] * d
+@njit(cache=True, error_model="numpy", _nrt=False)
+def path_xy(pth, lo, n_legs, s):
+    """Path2D.point_at: the path's legs at rows lo..lo+n_legs-1 of ``pth`` (n_legs + 1 rows)."""
+    a, b = lo, lo + n_legs + 1
+    while a < b:
+        mid = (a + b) >> 1
+        if pth[mid, 0] <= s:
+            a = mid + 1
+        else:
+            b = mid
+    i = min(max(a - 1, lo), lo + n_legs - 1)
+    d = s - pth[i, 0]
+    return pth[i, 3] + pth[i, 1] * d, pth[i, 4] + pth[i, 2] * d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def leg_ik0(d_u, d_n, kc):
     """ik.leg_ik from a hip at (0, 0) to an ankle at (d_u, -d_n): (hip_rad, knee_rad)."""
     l1, l2 = kc[K_THIGH], kc[K_SHANK]
@@ -160,87 +234,53 @@ def leg_ik0(d_u, d_n, kc):
     return hip, knee
 
 
-# swp[r, leg, :]: one swing's parameters gathered from the ``sw`` columns (pack_swing)
-Q_UNROLL, Q_LAND_B, Q_LAND_DEN, Q_OFF0, Q_OFF1, Q_LIFT, Q_PL0, Q_PL1, Q_LIFT_S, Q_SPAN, Q_SPAN_OK, Q_Y0, Q_Y1, \
-    Q_LIFT_X, Q_LIFT_Y, Q_DX, Q_DY, Q_B0, Q_B1, Q_REACH_START, Q_REACH_SHIFT, Q_STRAIGHT, Q_COS0, Q_SIN0 = (
-        8, 9, 10, 11, 13, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33)
-N_SWING = 34
-
-
-@njit(cache=True)
-def pack_swing(sw, swp, r):
-    """Gather row ``r``'s swing parameters (both legs) into ``swp[r]`` (N_SWING,): the per-sample
-    code then reads one small array (the columns are many arrays of several shapes), with the
-    derived values computed as gait_ref._SwingRows computes them."""
-    ctrl, unroll_b, land_b, off0, off1, swing_lift, pitch_ll, lift_s, land_s, yaw_ll, lift_xy, land_xy, b01, \
-        reach_start, reach_shift = sw
-    for leg in range(2):
-        q = swp[r, leg]
-        for i in range(4):
-            q[2 * i], q[2 * i + 1] = ctrl[r, leg, i, 0], ctrl[r, leg, i, 1]
-        q[Q_UNROLL], q[Q_LAND_B] = unroll_b[r, leg], land_b[r, leg]
-        q[Q_LAND_DEN] = max(1.0 - land_b[r, leg], 1e-9)
-        q[Q_OFF0], q[Q_OFF0 + 1], q[Q_OFF1], q[Q_OFF1 + 1] = off0[r, leg, 0], off0[r, leg, 1], off1[r, leg, 0], off1[r, leg, 1]
-        q[Q_LIFT], q[Q_PL0], q[Q_PL1] = swing_lift[r, leg], pitch_ll[r, leg, 0], pitch_ll[r, leg, 1]
-        q[Q_LIFT_S] = lift_s[r, leg]
-        span = land_s[r, leg] - lift_s[r, leg]
-        q[Q_SPAN], q[Q_SPAN_OK] = span, 1.0 if abs(span) > 1e-9 else 0.0
-        y0, y1 = yaw_ll[r, leg, 0], yaw_ll[r, leg, 1]
-        q[Q_Y0], q[Q_Y1] = y0, y1
-        q[Q_LIFT_X], q[Q_LIFT_Y] = lift_xy[r, leg, 0], lift_xy[r, leg, 1]
-        q[Q_DX], q[Q_DY] = land_xy[r, leg, 0] - lift_xy[r, leg, 0], land_xy[r, leg, 1] - lift_xy[r, leg, 1]
-        q[Q_B0], q[Q_B1] = b01[r, leg, 0], b01[r, leg, 1]
-        q[Q_REACH_START], q[Q_REACH_SHIFT] = reach_start[r, leg], reach_shift[r, leg]
-        # A foot turning on a straight stretch keeps its heading: fy = y0 + smooth(lam) * 0 = y0.
-        q[Q_STRAIGHT] = 1.0 if y1 == y0 else 0.0
-        q[Q_COS0], q[Q_SIN0] = math.cos(y0), math.sin(y0)
-
-
-@njit(cache=True)
-def swing_point(q, b, fade):
-    """gait_ref._swing_pose_rows at one Bezier parameter ``b`` of the swing ``q`` (swp[r, leg]):
-    world ankle x, y, z, foot yaw and its cos, sin, provisional pitch, sagittal ankle s, z."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def swing_point(R, r, q, b, fade):
+    """gait_ref._swing_pose_rows at one Bezier parameter ``b`` of the swing at R[r, q:]:
+    world ankle x, y, z, foot yaw and its cos, sin, sagittal ankle s, z."""
     v = 1.0 - b
     # v**3 by multiplication: numpy's power and libm's pow differ from it (and from each other)
-    # in the last bit now and then; pow costs a quarter of the bisection.
+    # in the last bit now and then; pow cost a quarter of the bisection.
     w0, w1, w2, w3 = v * v * v, 3 * v * v * b, 3 * v * b * b, b * b * b
-    bez_s = w0 * q[0] + w1 * q[2] + w2 * q[4] + w3 * q[6]
-    bez_z = w0 * q[1] + w1 * q[3] + w2 * q[5] + w3 * q[7]
-    g1 = smooth((b - q[Q_LAND_B]) / q[Q_LAND_DEN])
+    bez_s = w0 * R[r, q] + w1 * R[r, q + 2] + w2 * R[r, q + 4] + w3 * R[r, q + 6]
+    bez_z = w0 * R[r, q + 1] + w1 * R[r, q + 3] + w2 * R[r, q + 5] + w3 * R[r, q + 7]
+    g1 = smooth((b - R[r, q + Q_LAND_B]) / R[r, q + Q_LAND_DEN])
     keep = 1.0 - smooth(b / fade)
-    a_s = bez_s + q[Q_OFF0] * keep + q[Q_OFF1] * g1
-    a_z = bez_z + q[Q_OFF0 + 1] * keep + q[Q_OFF1 + 1] * g1
-    if q[Q_LIFT] != 0.0:            # (0 * sin = 0: the sine skipped where there is no lift)
-        a_z += q[Q_LIFT] * math.sin(np.pi * b)
-    l_s, span = q[Q_LIFT_S], q[Q_SPAN]
-    lam = min(max((bez_s - l_s) / span, 0.0), 1.0) if q[Q_SPAN_OK] != 0.0 else b
-    y0 = q[Q_Y0]
-    if q[Q_STRAIGHT] != 0.0:
-        fy, cf, sf = y0, q[Q_COS0], q[Q_SIN0]
+    a_s = bez_s + R[r, q + Q_OFF0] * keep + R[r, q + Q_OFF1] * g1
+    a_z = bez_z + R[r, q + Q_OFF0 + 1] * keep + R[r, q + Q_OFF1 + 1] * g1
+    lift = R[r, q + Q_LIFT]
+    if lift != 0.0:                 # (0 * sin = 0: the sine skipped where there is no lift)
+        a_z += lift * math.sin(np.pi * b)
+    l_s, span = R[r, q + Q_LIFT_S], R[r, q + Q_SPAN]
+    lam = min(max((bez_s - l_s) / span, 0.0), 1.0) if R[r, q + Q_SPAN_OK] != 0.0 else b
+    y0 = R[r, q + Q_Y0]
+    if R[r, q + Q_STRAIGHT] != 0.0:
+        fy, cf, sf = y0, R[r, q + Q_COS0], R[r, q + Q_SIN0]
     else:
-        fy = y0 + smooth(lam) * (q[Q_Y1] - y0)
+        fy = y0 + smooth(lam) * (R[r, q + Q_Y1] - y0)
         cf, sf = math.cos(fy), math.sin(fy)
     shift = a_s - (l_s + lam * span)
-    ax = q[Q_LIFT_X] + lam * q[Q_DX] + shift * cf
-    ay = q[Q_LIFT_Y] + lam * q[Q_DY] + shift * sf
+    ax = R[r, q + Q_LIFT_X] + lam * R[r, q + Q_DX] + shift * cf
+    ay = R[r, q + Q_LIFT_Y] + lam * R[r, q + Q_DY] + shift * sf
     return ax, ay, a_z, fy, cf, sf, a_s, a_z
 
 
-@njit(cache=True)
-def provisional_pitch(q, b):
-    pl0, pl1 = q[Q_PL0], q[Q_PL1]
-    return pl1 + (pl0 - pl1) * (1.0 - smooth(b / q[Q_UNROLL]))
+@njit(cache=True, error_model="numpy", _nrt=False)
+def provisional_pitch(R, r, q, b):
+    pl0, pl1 = R[r, q + Q_PL0], R[r, q + Q_PL1]
+    return pl1 + (pl0 - pl1) * (1.0 - smooth(b / R[r, q + Q_UNROLL]))
 
 
-@njit(cache=True)
-def reach_limited(q, phase, b, tau, hx, hy, hz, kc):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
     """gait_ref._reach_limited for one swing sample: the Bezier parameter kept within reach
     (T1: the foot waits for the hip; T3: it hurries ahead of it), by the same bisection."""
-    if phase != 1 and phase != 3:
+    phase = R[r, P_PHASE]
+    if phase != 1.0 and phase != 3.0:
         return b
-    late = phase == 1
+    late = phase == 1.0
     fade = kc[K_FADE]
-    ax, ay, az, fy, cf, sf, _, _ = swing_point(q, b, fade)
+    ax, ay, az, fy, cf, sf, _, _ = swing_point(R, r, q, b, fade)
     dx, dy, dz = ax - hx, ay - hy, az - hz
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     ahead = dx * cf + dy * sf
@@ -250,17 +290,17 @@ def reach_limited(q, phase, b, tau, hx, hy, hz, kc):
         reach, near, side = kc[K_REACH_T3], dist > kc[K_NEAR_T3], ahead < 0.0
     if not (near and tau < 1.0 and side):
         return b
-    b0, b1 = q[Q_B0], q[Q_B1]
+    b0, b1 = R[r, q + Q_B0], R[r, q + Q_B1]
     soft = kc[K_SOFT]
     u = (tau - b0) / max(b1 - b0, 1e-9)
     if late:
         limit = reach + (kc[K_REACH_LAND] - reach) * smooth((u - 0.5) / 0.5)
     else:
-        start = max(q[Q_REACH_START], reach)
+        start = max(R[r, q + Q_REACH_START], reach)
         limit = reach + (start - reach) * (1.0 - smooth(u / 0.6))
     target = limit - soft * logaddexp0((limit - dist) / soft)
     if not late:
-        shift = q[Q_REACH_SHIFT] * soft * kc[K_LOG2]
+        shift = R[r, q + Q_REACH_SHIFT] * soft * kc[K_LOG2]
         if shift > 0.0:
             target = min(limit, target + shift)
     edge = b0 if late else b1
@@ -268,7 +308,7 @@ def reach_limited(q, phase, b, tau, hx, hy, hz, kc):
     lo, hi = edge * edge * (3.0 - 2.0 * edge), b
     for _ in range(7):
         mid = 0.5 * (lo + hi)
-        ax, ay, az, fy, cf, sf, _, _ = swing_point(q, mid, fade)
+        ax, ay, az, fy, cf, sf, _, _ = swing_point(R, r, q, mid, fade)
         fwd = (ax - hx) * cf + (ay - hy) * sf
         beyond = fwd > 0.0 if late else fwd < 0.0
         if beyond:
@@ -278,7 +318,7 @@ def reach_limited(q, phase, b, tau, hx, hy, hz, kc):
     ok_side, bad_side = lo, b
     for _ in range(9):
         mid = 0.5 * (ok_side + bad_side)
-        ax, ay, az, _, _, _, _, _ = swing_point(q, mid, fade)
+        ax, ay, az, _, _, _, _, _ = swing_point(R, r, q, mid, fade)
         dx, dy, dz = ax - hx, ay - hy, az - hz
         if math.sqrt(dx * dx + dy * dy + dz * dz) <= target:
             ok_side = mid
@@ -287,32 +327,31 @@ def reach_limited(q, phase, b, tau, hx, hy, hz, kc):
     return ok_side
 
 
-@njit(cache=True)
-def fixed_foot(fx, r, leg, u, kc):
-    """A planted foot (flat or rolling about its toe tip): ankle x, y, z, yaw, its cos, sin, pitch."""
-    place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp = fx[1:]
-    u0 = roll_u0[r, leg]
+@njit(cache=True, error_model="numpy", _nrt=False)
+def fixed_foot(R, r, o, u, kc):
+    """A planted foot (flat or rolling about its toe tip) of the leg at R[r, o:]:
+    ankle x, y, z, yaw, its cos, sin, pitch."""
+    u0 = R[r, o + F_ROLL_U0]
     local = min(max((u - u0) / max(1.0 - u0, 1e-9), 0.0), 1.0)
-    e = roll_exp[r, leg]
+    e = R[r, o + F_ROLL_EXP]
     progress = local if e == 1.0 else local ** e         # pow(x, 1) is x exactly
-    p0 = pitch0[r, leg]
-    p = p0 + progress * (pitch1[r, leg] - p0)
+    p0 = R[r, o + F_PITCH0]
+    p = p0 + progress * (R[r, o + F_PITCH1] - p0)
     c, s = math.cos(p), math.sin(p)
     toe, h = kc[K_TOE], -kc[K_ANKLE_H]
     dx, dz = toe * c - h * s, toe * s + h * c
-    a_s = toe_sz[r, leg, 0] - dx
-    fy = foot_yaw[r, leg]
-    k = a_s - place_s[r, leg]
-    cf, sf = math.cos(fy), math.sin(fy)
-    return place_xy[r, leg, 0] + k * cf, place_xy[r, leg, 1] + k * sf, toe_sz[r, leg, 1] - dz, fy, cf, sf, p
+    k = (R[r, o + F_TOE_S] - dx) - R[r, o + F_PLACE_S]
+    cf, sf = R[r, o + F_COS], R[r, o + F_SIN]
+    return (R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_TOE_Z] - dz, R[r, o + F_YAW], cf,
+            sf, p)
 
 
-@njit(cache=True)
-def swing_pitch(q, b, shank, kc):
-    """gait_ref._swing_pitch for one sample of the swing ``q``."""
-    g0 = smooth(b / q[Q_UNROLL])
-    g1 = smooth((b - q[Q_LAND_B]) / q[Q_LAND_DEN])
-    pl0, pl1 = q[Q_PL0], q[Q_PL1]
+@njit(cache=True, error_model="numpy", _nrt=False)
+def swing_pitch(R, r, q, b, shank, kc):
+    """gait_ref._swing_pitch for one sample of the swing at R[r, q:]."""
+    g0 = smooth(b / R[r, q + Q_UNROLL])
+    g1 = smooth((b - R[r, q + Q_LAND_B]) / R[r, q + Q_LAND_DEN])
+    pl0, pl1 = R[r, q + Q_PL0], R[r, q + Q_PL1]
     excess = pl1 - kc[K_TOE_DOWN] - shank
     neutral = shank + kc[K_HALF_W10] * logaddexp0(excess / kc[K_W10])
     want = (1.0 - g0) * pl0 + g0 * neutral
@@ -320,7 +359,7 @@ def swing_pitch(q, b, shank, kc):
     return min(max(p, shank + kc[K_ANK_MIN] + kc[K_MARGIN1]), shank + kc[K_ANK_MAX] - kc[K_MARGIN1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def sole_offsets(p, kc):
     """Heel and toe relative to the ankle (x, z) at pitch ``p`` (gait_keys.rotate_sz)."""
     c, s = math.cos(p), math.sin(p)

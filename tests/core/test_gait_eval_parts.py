@@ -18,27 +18,27 @@ from test_gait_support import BODY
 
 
 @njit(cache=True)
-def _heights(sv, zv, lo, hi, s):
+def _heights(prof, lo, hi, s):
     out = np.empty((len(s), 2))
     for i in range(len(s)):
-        out[i, 0] = height_at(sv, zv, lo, hi, s[i])
-        out[i, 1] = height_max_at(sv, zv, lo, hi, s[i])[0]
+        out[i, 0] = height_at(prof, lo, hi, s[i])
+        out[i, 1] = height_max_at(prof, lo, hi, s[i])[0]
     return out
 
 
 @njit(cache=True)
-def _lifts(sv, zv, lo, hi, heel, toe):
+def _lifts(prof, lo, hi, heel, toe):
     out = np.empty(len(heel))
     for i in range(len(heel)):
-        out[i] = sole_lift(sv, zv, lo, hi, heel[i, 0], heel[i, 1], toe[i, 0], toe[i, 1])
+        out[i] = sole_lift(prof, lo, hi, heel[i, 0], heel[i, 1], toe[i, 0], toe[i, 1])
     return out
 
 
 @njit(cache=True)
-def _points(cum, c, s, wx, wy, lo, n, arc):
+def _points(pth, lo, n, arc):
     out = np.empty((len(arc), 2))
     for i in range(len(arc)):
-        out[i, 0], out[i, 1] = path_xy(cum, c, s, wx, wy, lo, n, arc[i])
+        out[i, 0], out[i, 1] = path_xy(pth, lo, n, arc[i])
     return out
 
 
@@ -73,17 +73,16 @@ def test_profile_look_ups_equal_ground_profile_with_points_on_vertices_and_riser
         other = _profile(rng)                                  # a second agent's profile before it
         v = np.concatenate([other.vertices_sz, profile.vertices_sz])
         lo, hi = len(other.vertices_sz), len(v)
-        sv, zv = np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1])
         s = np.concatenate([rng.uniform(profile.s_min_m - 1, profile.s_max_m + 1, 300), profile.vertices_sz[:, 0],
                             np.nextafter(profile.vertices_sz[:, 0], np.inf)])
-        got = _heights(sv, zv, lo, hi, s)
+        got = _heights(v, lo, hi, s)
         assert np.array_equal(got[:, 0], profile.height_at(s))
         assert np.array_equal(got[:, 1], profile.height_max_at(s))
         # soles: random ones and ones with a heel or toe exactly on a vertex, either way round
         heel = np.column_stack([rng.choice(s, 300), rng.uniform(-0.4, 0.6, 300)])
         toe = heel + np.column_stack([rng.uniform(-0.3, 0.3, 300), rng.uniform(-0.1, 0.1, 300)])
         toe[:40, 0] = heel[:40, 0]                               # vertical soles
-        assert np.abs(_lifts(sv, zv, lo, hi, heel, toe) - _sole_lift_m(profile, heel, toe)).max() <= 1e-12
+        assert np.abs(_lifts(v, lo, hi, heel, toe) - _sole_lift_m(profile, heel, toe)).max() <= 1e-12
 
 
 def test_path_points_equal_path2d():
@@ -92,7 +91,7 @@ def test_path_points_equal_path2d():
     path = Path2D(np.cumsum(rng.uniform(-1.0, 1.0, (6, 2)) + [1.5, 0.0], axis=0))
     arrays, lo, n = gait_eval._path_arrays([first, path])
     arc = np.concatenate([rng.uniform(-1.0, path.length_m + 1.0, 400), path.cumulative_s_m])
-    got = _points(*arrays, int(lo[1]), int(n[1]), arc)
+    got = _points(arrays, int(lo[1]), int(n[1]), arc)
     assert np.abs(got - path.point_at(arc)).max() <= 1e-12
 
 

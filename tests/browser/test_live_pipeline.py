@@ -8,6 +8,7 @@ skeleton moves between two screenshots, then clicks the terrain and expects a na
 from __future__ import annotations
 
 import os
+import pathlib
 import select
 import signal
 import subprocess
@@ -99,8 +100,22 @@ def _walk_request(bus: Bus, agent: str = "a0") -> None:
                 header=Header(agent=agent))
 
 
+def _policies(pid: int) -> dict[str, int]:
+    """Scheduling policy (/proc stat field 41) of every thread of ``pid``, by thread id."""
+    out = {}
+    for task in pathlib.Path(f"/proc/{pid}/task").iterdir():
+        try:
+            out[task.name] = int((task / "stat").read_text().rsplit(")", 1)[1].split()[38])
+        except (OSError, IndexError):
+            continue        # a thread that just ended
+    return out
+
+
 def test_live_page_shows_the_walk_and_a_click_sends_nav_path(pipeline, browser):
     bus = pipeline["bus"]
+    # The node yields to the pipeline: all its threads (viser's and ZeroMQ's too) under SCHED_IDLE.
+    policies = _policies(pipeline["vis"].pid)
+    assert len(policies) >= 3 and set(policies.values()) == {os.SCHED_IDLE}, policies
     page = browser.open(pipeline["url"])
     assert page.wait_for("document.querySelector('canvas')", timeout_s=30)
     # The terrain comes from the broker's latched cache; wait until it has faded in fully.

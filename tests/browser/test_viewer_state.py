@@ -48,6 +48,45 @@ def test_at_most_one_skeleton_update_per_agent_per_tick(viewer):
     assert not viewer.wait_for_frames(1502, timeout_s=0.05)
 
 
+def test_a_crowd_tick_is_one_skeleton_node_and_plan_bursts_are_coalesced_and_capped(viewer):
+    from footfall.viz import viewer as vmod
+    rng = np.random.default_rng(13)
+    _, plan, _, walk = real_walk("flat")
+    agents = [f"c{k}" for k in range(2 * vmod.MAX_REBUILDS_PER_TICK + 1)]
+    for agent in agents:
+        for _ in range(4):                     # a planner's pieces arriving one after another
+            viewer.set_steps(agent, walk.steps)
+        viewer.add_pose(agent, _pose(0, rng))
+    viewer.tick(1 / 30)
+    # every skeleton in one bones node: 11 segments per agent
+    assert viewer.layer._skel_order == tuple(agents)
+    assert len(viewer.layer._legs.points) == 11 * len(agents)
+    drawn = [a for a in agents if a in viewer.layer._steps]
+    assert len(drawn) == vmod.MAX_REBUILDS_PER_TICK and viewer.deferred > 0
+    ticks = 1
+    while len(viewer.layer._steps) < len(agents):
+        viewer.tick(1 / 30)
+        ticks += 1
+        assert ticks <= len(agents)
+    # a plan update right after a rebuild waits STEPS_MIN_INTERVAL_S (coalesced, not dropped)
+    first = agents[0]
+    handle = viewer.layer._steps[first]
+    viewer.set_steps(first, walk.steps)
+    viewer.tick(1 / 30)
+    assert viewer.layer._steps[first] is handle and viewer.agents[first].steps_dirty
+    viewer.agents[first].steps_drawn_s -= vmod.STEPS_MIN_INTERVAL_S   # as if that time passed
+    viewer.tick(1 / 30)
+    assert viewer.layer._steps[first] is not handle and not viewer.agents[first].steps_dirty
+
+
+def test_ticks_are_spaced_out_past_the_cpu_budget(viewer):
+    assert viewer.period_s() == pytest.approx(1 / viewer.display_hz)
+    viewer.tick_cpu_s = 4 * viewer.cpu_budget / viewer.display_hz     # ticks cost 4x the budget
+    assert viewer.period_s() == pytest.approx(4 / viewer.display_hz)
+    with pytest.raises(ValueError, match="cpu_budget"):
+        Viewer(port=0, gui=False, cpu_budget=0.0)
+
+
 def test_scrubbing_shows_the_buffered_past(viewer):
     rng = np.random.default_rng(11)
     for k in range(100):

@@ -23,7 +23,10 @@ def _frame(pose, view_to_wire):
 
 def test_node_feeds_the_viewer_and_publishes_requests(tmp_path):
     spec, plan, _, walk = real_walk("upstairs")
-    h = NodeHarness(VisualiserNode, params={"port": 0, "stats_out": str(tmp_path / "s.json")},
+    # sched_idle off: in-process, SCHED_IDLE would lower every thread of pytest itself (the
+    # node process's policy is checked in test_live_pipeline.py)
+    h = NodeHarness(VisualiserNode, params={"port": 0, "stats_out": str(tmp_path / "s.json"),
+                                            "sched_idle": False},
                     strict=False).start()
     node = h.node
     try:

@@ -119,18 +119,11 @@ class FootstepPlannerNode(Node):
         self._warm_up()
 
     def _warm_up(self) -> None:
-        """Plan a short flat walk before ready: the first call in a process loads the compiled
-        kernels (numba) and warms numpy's paths, ~0.3 s that would otherwise land on the first
-        request (and on the planner-capacity benchmark)."""
-        from footfall.core.energy import EnergyParams
-        from footfall.core.legality import StepModel, StepParams
-        from footfall.core.walk import plan_walk_with
+        from footfall.nodes.warm_up import warm_planner
 
         t0 = time.perf_counter()
-        flat = GroundProfile(np.array([[-2.0, 0.0], [4.0, 0.0]]))
-        model = StepModel(flat, self.body, energy=EnergyParams(), step=StepParams())
-        plan_walk_with(model, self.config, start_s_m=0.0, goal_s_m=1.5)
-        self.log.debug("planner warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
+        if warm_planner(self.body, self.config):
+            self.log.debug("planner warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
 
     def on_progress(self, msg: JointFrameMsg, topic: str) -> None:
         agent = msg.header.agent

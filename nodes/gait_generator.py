@@ -22,6 +22,7 @@ the kept steps and fast-forwarded, so the frames already sent are reproduced exa
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,6 +80,8 @@ class Walk:
         self.buffer = None      # frames computed, not yet sent (footfall.core.gait.Frames)
         self.buf_i = 0
         self.reported: set[str] = set()
+        self.first_ms = float("nan")        # its first plan message handled -> frame 0 sent (ms)
+        self.received_ns = time.perf_counter_ns()
 
 
 class GaitGeneratorNode(Node):
@@ -96,30 +99,15 @@ class GaitGeneratorNode(Node):
         self.walks: dict[str, Walk] = {}
         # Profile and plan come from two publishers, so a plan may arrive first: it waits here.
         self.waiting: dict[tuple[str, int], list[FootstepPlanMsg]] = {}
+        self._handler_ns = time.perf_counter_ns()
         self._warm_up()
 
     def _warm_up(self) -> None:
-        """Stream a short flat walk before ready: the first gait call in a process loads its
-        compiled kernels and warms numpy's paths, which would otherwise land on the first
-        request's first frame."""
-        import time
-
-        from footfall.core.motion_check import check_motion
-        from footfall.core.plan import PlannerConfig
-        from footfall.core.walk import plan_walk
+        from footfall.nodes.warm_up import warm_gait
 
         t0 = time.perf_counter()
-        flat = GroundProfile(np.array([[-2.0, 0.0], [4.0, 0.0]]))
-        path = Path2D(np.array([[-2.0, 0.0], [4.0, 0.0]]))
-        plan = plan_walk(flat, self.body, PlannerConfig(), start_s_m=2.0, goal_s_m=3.0)
-        stream = GaitStream(flat, path, self.body, params=self.gait, initial_left_s_m=plan.initial_left_s_m,
-                            initial_right_s_m=plan.initial_right_s_m, initial_z_m=plan.initial_z_m)
-        stream.add_steps(plan.steps[:1])
-        first_frame(stream, flat, path, self.body, self.gait)
-        stream.add_steps(plan.steps[1:], complete=True)
-        frames = stream.next_frames(MAX_FRAMES_PER_TICK)
-        check_motion(frames, flat, path, self.body)
-        self.log.debug("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
+        if warm_gait(self.body, self.gait, first_frame):
+            self.log.debug("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
 
     # ------------------------------------------------------------------ inputs
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:
@@ -133,6 +121,7 @@ class GaitGeneratorNode(Node):
             self.on_footsteps(plan, "planner/footsteps")
 
     def on_footsteps(self, msg: FootstepPlanMsg, topic: str) -> None:
+        self._handler_ns = time.perf_counter_ns()
         agent = msg.header.agent
         walk = self.walks.get(agent)
         if (agent, msg.plan_id) not in self.profiles and (walk is None or walk.plan_id != msg.plan_id):
@@ -177,6 +166,7 @@ class GaitGeneratorNode(Node):
         stream = GaitStream(profile, path, self.body, params=self.gait, initial_left_s_m=initial[0],
                             initial_right_s_m=initial[1], initial_z_m=initial[2])
         walk = Walk(plan_id=msg.plan_id, stream=stream, profile=profile, path=path, initial=initial)
+        walk.received_ns = self._handler_ns
         self.walks[agent] = walk
         walk.body_pending = True        # skeleton and model go out right after frame 0 (latency)
         self._apply(agent, walk, 0, steps, final)
@@ -302,6 +292,7 @@ class GaitGeneratorNode(Node):
             return False
         walk.t0_ns = self.now_ns()
         self._send_block(agent, walk, frame0)
+        walk.first_ms = (time.perf_counter_ns() - walk.received_ns) / 1e6
         if walk.body_pending:
             walk.body_pending = False
             self._publish_body(agent)
@@ -373,7 +364,8 @@ class GaitGeneratorNode(Node):
             self._diagnose(agent, "error", INVARIANTS_FIELD, f"{walk.violations} motion invariant violations "
                            f"in this walk", count=walk.violations)
         self._diagnose(agent, "info", DONE_FIELD, f"walk streamed: plan {walk.plan_id}, {walk.sent} frames, "
-                       f"{len(walk.stream.steps)} steps, {walk.late} late frames, {walk.violations} violations")
+                       f"{len(walk.stream.steps)} steps, {walk.late} late frames, {walk.violations} violations, "
+                       f"first frame {walk.first_ms:.2f} ms after its plan")
 
     def _diagnose(self, agent: str, level: str, field: str, reason: str, *, count: int = 1) -> None:
         """A Diagnostic about one agent's stream (the header names the agent; the launcher's

@@ -37,11 +37,30 @@ _SW = ("ctrl", "unroll_b", "land_b", "off0", "off1", "swing_lift", "pitch_ll", "
        "lift_xy", "land_xy", "b01", "reach_start", "reach_shift")
 _INT = {"ease": np.int64, "mode": np.int64, "phase": np.int8, "step": np.int64}
 _WRITTEN = ("lower", "swing_lift", "end_deficit")       # what prepare fills
+_COLUMNS = _PV + _FX + _SW + ("end_deficit",)
 
 
-@functools.lru_cache(maxsize=64)
+_BY_ID: dict = {}       # id -> (object, arrays derived from it): per-call inputs reused (a stream
+                        # evaluates the same profile, path, body and params at every step)
+
+
+def _by_id(key: tuple, objects: tuple, make):
+    hit = _BY_ID.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], objects)):
+        return hit[1]
+    if len(_BY_ID) > 512:
+        _BY_ID.clear()
+    value = make()
+    _BY_ID[key] = (objects, value)
+    return value
+
+
 def constants(body: Body, params) -> np.ndarray:
     """The kernels' constants (gait_jit_parts.K_*), computed by the reference's expressions."""
+    return _by_id(("kc", id(body), id(params)), (body, params), lambda: _constants(body, params))
+
+
+def _constants(body: Body, params) -> np.ndarray:
     l1, l2 = body.thigh_m, body.shank_m
 
     def reach_for(knee_rad: float) -> float:        # gait_ref._reach_limited.reach_for
@@ -64,7 +83,7 @@ def constants(body: Body, params) -> np.ndarray:
 def _normalised(table: PhaseTable) -> PhaseTable:
     """The table's columns as the kernels take them (C-contiguous, float64 or the integer
     types); converted in place on the table, so that prepare's writes land in its own arrays."""
-    for name in _PV + _FX + _SW + ("end_deficit",):
+    for name in _COLUMNS:
         arr = getattr(table, name)
         dtype = _INT.get(name, np.float64)
         if arr.dtype != dtype or not arr.flags.c_contiguous:
@@ -76,29 +95,45 @@ def _groups(src) -> tuple[tuple, tuple, tuple]:
     return (tuple(src[n] for n in _PV), tuple(src[n] for n in _FX), tuple(src[n] for n in _SW))
 
 
-def _profile_arrays(profiles: Sequence[GroundProfile]):
-    verts = [p.vertices_sz for p in profiles]
-    counts = np.array([len(v) for v in verts], dtype=np.int64)
+def _world(profiles: Sequence[GroundProfile], paths: Sequence[Path2D]):
+    """The profiles' vertices (n, 2) and the paths' rows (n, 5) concatenated (each distinct object
+    once), with per agent: profile vertices lo, hi; path rows lo and leg count."""
+    prof, prof_lo, prof_hi = _stacked(profiles, _profile_rows)
+    pth, path_lo, path_hi = _stacked(paths, _path_rows)
+    return prof, prof_lo, prof_hi, pth, path_lo, path_hi - path_lo - 1
+
+
+def _stacked(objects, rows_of):
+    distinct: dict[int, int] = {}
+    blocks = []
+    for obj in objects:
+        if id(obj) not in distinct:
+            distinct[id(obj)] = len(blocks)
+            blocks.append(_by_id(("rows", id(obj)), (obj,), lambda o=obj: rows_of(o)))
+    counts = np.array([len(b) for b in blocks], dtype=np.int64)
     hi = np.cumsum(counts)
-    allv = np.ascontiguousarray(verts[0]) if len(verts) == 1 else np.concatenate(verts)
-    return allv, hi - counts, hi
+    which = np.array([distinct[id(o)] for o in objects], dtype=np.int64)
+    allrows = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+    return allrows, (hi - counts)[which], hi[which]
 
 
-def _path_arrays(paths: Sequence[Path2D]):
-    # Per path, n_legs + 1 rows [cum s, cos, sin of the leg's heading (0 on the last row), waypoint
-    # x, y]; cos and sin by numpy, as Path2D.point_at computes them.
-    cums, heads, ways = [], [], []
-    for p in paths:
-        cum = p.cumulative_s_m
-        cums.append(cum)
-        heads.append(np.append(p.heading_at(cum[:-1]), 0.0))
-        ways.append(p.waypoints_xy)
-    cum = np.concatenate(cums) if len(cums) > 1 else np.ascontiguousarray(cums[0])
-    head = np.concatenate(heads) if len(heads) > 1 else heads[0]
-    way = np.concatenate(ways) if len(ways) > 1 else ways[0]
-    counts = np.array([len(c) for c in cums], dtype=np.int64)
-    lo = np.cumsum(counts) - counts
-    return np.column_stack([cum, np.cos(head), np.sin(head), way]), lo, counts - 1
+def _profile_rows(profile: GroundProfile) -> np.ndarray:
+    return np.ascontiguousarray(profile.vertices_sz)
+
+
+def _path_rows(path: Path2D) -> np.ndarray:
+    # n_legs + 1 rows [cum s, cos, sin of the leg's heading (0 on the last row), waypoint x, y];
+    # cos and sin by numpy, as Path2D.point_at computes them.
+    cum = path.cumulative_s_m
+    head = np.append(path.heading_at(cum[:-1]), 0.0)
+    return np.column_stack([cum, np.cos(head), np.sin(head), path.waypoints_xy])
+
+
+@functools.lru_cache(maxsize=8)
+def _samples_u(k: int) -> np.ndarray:
+    u = np.linspace(0.0, 1.0, k)
+    u.setflags(write=False)
+    return u
 
 
 def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Body, params,
@@ -123,25 +158,24 @@ def prepare_many(tables: Sequence[PhaseTable], profiles: Sequence[GroundProfile]
 def _concatenated(tables: Sequence[PhaseTable]) -> dict:
     for t in tables:
         _normalised(t)
-    return {n: np.concatenate([getattr(t, n) for t in tables]) for n in _PV + _FX + _SW + ("end_deficit",)}
+    return {n: np.concatenate([getattr(t, n) for t in tables]) for n in _COLUMNS}
 
 
-def _prepare_many(tables: Sequence[PhaseTable], profiles, paths, body: Body, params, cat: dict | None = None) -> None:
-    todo = [i for i, t in enumerate(tables) if t.prepared_rows < len(t)]
-    if not todo:
+def _prepare_many(tables: Sequence[PhaseTable], profiles, paths, body: Body, params, cat: dict | None = None,
+                  world: tuple | None = None) -> None:
+    if all(t.prepared_rows >= len(t) for t in tables):
         return
     lengths = np.array([len(t) for t in tables], dtype=np.int64)
     row_hi = np.cumsum(lengths)
     row_lo = row_hi - lengths
     row_m0 = row_lo + np.array([t.prepared_rows for t in tables], dtype=np.int64)
-    prof, prof_lo, prof_hi = _profile_arrays(profiles)
-    pth, path_lo, path_n = _path_arrays(paths)
+    prof, prof_lo, prof_hi, pth, path_lo, path_n = _world(profiles, paths) if world is None else world
     if cat is None:
-        cat = {n: getattr(_normalised(tables[0]), n) for n in _PV + _FX + _SW + ("end_deficit",)}
-    lin_u = np.linspace(0.0, 1.0, params.lowering_samples)
+        one = _normalised(tables[0])
+        cat = {n: getattr(one, n) for n in _COLUMNS}
     pv, fx, sw = _groups(cat)
-    prepare_agents(pv, fx, sw, prof, pth, constants(body, params), lin_u, row_lo, row_m0, row_hi, prof_lo,
-                   prof_hi, path_lo, path_n, cat["end_deficit"])
+    prepare_agents(pv, fx, sw, prof, pth, constants(body, params), _samples_u(params.lowering_samples), row_lo,
+                   row_m0, row_hi, prof_lo, prof_hi, path_lo, path_n, cat["end_deficit"])
     for i, t in enumerate(tables):
         if len(tables) > 1:
             for name in _WRITTEN:
@@ -165,10 +199,12 @@ def evaluate_many(tables: Sequence[PhaseTable], frame_indices: Sequence[np.ndarr
     if not len(tables):
         return []
     if len(tables) == 1:
-        cat = {n: getattr(_normalised(tables[0]), n) for n in _PV + _FX + _SW + ("end_deficit",)}
+        one = _normalised(tables[0])
+        cat = {n: getattr(one, n) for n in _COLUMNS}
     else:
         cat = _concatenated(tables)
-    _prepare_many(tables, profiles, paths, body, params, cat)
+    world = _world(profiles, paths)
+    _prepare_many(tables, profiles, paths, body, params, cat, world)
     ts = [np.asarray(f, dtype=np.float64) / params.fps for f in frame_indices]
     counts = np.array([len(t) for t in ts], dtype=np.int64)
     frame_hi = np.cumsum(counts)
@@ -177,8 +213,7 @@ def evaluate_many(tables: Sequence[PhaseTable], frame_indices: Sequence[np.ndarr
     n = len(t)
     lengths = np.array([len(x) for x in tables], dtype=np.int64)
     row_hi = np.cumsum(lengths)
-    prof, prof_lo, prof_hi = _profile_arrays(profiles)
-    pth, path_lo, path_n = _path_arrays(paths)
+    prof, prof_lo, prof_hi, pth, path_lo, path_n = world
     out = (np.empty((n, 11, 3)), np.empty((n, 7)), np.empty((n, 7)), np.empty((n, 2)), np.empty((n, 2)),
            np.empty(n, np.int8), np.empty(n, np.int64), np.empty(n, np.int8))
     pv, fx, sw = _groups(cat)

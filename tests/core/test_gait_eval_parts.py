@@ -89,7 +89,7 @@ def test_path_points_equal_path2d():
     rng = np.random.default_rng(9)
     first = Path2D(np.array([[0.0, 0.0], [1.0, 0.5]]))
     path = Path2D(np.cumsum(rng.uniform(-1.0, 1.0, (6, 2)) + [1.5, 0.0], axis=0))
-    arrays, lo, n = gait_eval._path_arrays([first, path])
+    _, _, _, arrays, lo, n = gait_eval._world([GroundProfile([[0, 0], [1, 0]])] * 2, [first, path])
     arc = np.concatenate([rng.uniform(-1.0, path.length_m + 1.0, 400), path.cumulative_s_m])
     got = _points(arrays, int(lo[1]), int(n[1]), arc)
     assert np.abs(got - path.point_at(arc)).max() <= 1e-12

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footfall.core.search_bfp import BfpResult, _depth_first, _Space
+from footfall.core.search_bfp import BfpResult, _Space
 from footfall.core.search_exact import build_graph, nearest_feasible
 from footfall.core.search_jit import DONE, FULL, NEED_FALLBACK, NO_START
 from footfall.core.search_jit_bfp import bfp_run
@@ -59,7 +59,7 @@ def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *
         stores = (store.otab, store.opool, store.ostate, store.keys, store.val, store.skeys, store.sval)
         (status, best_row, best_len, best_eff, visited_init, expanded, new_land, new_len, requests,
          popped0) = bfp_run(lift_um, stance_um, n, starts_arr, hint_len, hint_stance, hint_land, start0, start0_len,
-                            start0_eff, start0_visited, init_budget, max_expansions, pool_cap, request_cap, stores)
+                            start0_eff, start0_visited, init_budget, max_expansions, dfs_budget, pool_cap, request_cap, stores)
         if len(requests):
             table.evaluate_steps(requests)
             continue
@@ -73,17 +73,16 @@ def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *
             return BfpResult(landings_um=None, efficiency_m_kg_per_j=0.0, init_visited=0, bfp_expanded=0,
                              fallback=False, graph=None)
         if status == NEED_FALLBACK:
-            space = _Space(table, lift_um, stance_um, n)
-            q = _depth_first(space, budget=dfs_budget)
-            if q is None:
-                graph = build_graph(table, lift_um, stance_um, n)
-                if not graph.has_final:
-                    return BfpResult(landings_um=None, efficiency_m_kg_per_j=0.0, init_visited=int(popped0),
-                                     bfp_expanded=0, fallback=True, graph=graph)
-                q = tuple(nearest_feasible(graph, table.initial_um / 1e6))
+            # FIND_INIT's rings and its depth-first search found nothing: the DP decides
+            graph = build_graph(table, lift_um, stance_um, n)
+            if not graph.has_final:
+                return BfpResult(landings_um=None, efficiency_m_kg_per_j=0.0, init_visited=int(popped0),
+                                 bfp_expanded=0, fallback=True, graph=graph)
+            q = tuple(nearest_feasible(graph, table.initial_um / 1e6))
             start0 = np.zeros((1, n), dtype=np.int64)
             start0[0, :len(q)] = q
-            start0_len, start0_eff, start0_visited = len(q), space.score([q])[0], int(popped0)
+            start0_len, start0_eff = len(q), _Space(table, lift_um, stance_um, n).score([q])[0]
+            start0_visited = int(popped0)
             continue
         assert status == DONE
         for k in range(1, len(starts)):

@@ -121,12 +121,12 @@ def neighbours(src, sr, qlen, stance, n, init, otab, opool, ost, out, out_len):
 
 
 @njit(cache=True)
-def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff):
+def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, spacing):
     """search_bfp._Space.score of configurations ``rows[r, :lens[r]]``, r = idx[j] for j < m,
     into ``ok[j]`` / ``eff[j]``.
 
     Unknown steps are appended to the requests (``rkeys`` set, ``rlist`` rows, ``rmeta`` =
-    (count, full flag)) and guessed from the surrogate (module doc)."""
+    (count, full flag)) and guessed (module doc); ``spacing``: the lattice spacing, um."""
     for j in range(m):
         r = idx[j]
         energy = 0.0
@@ -147,11 +147,21 @@ def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys
                         rkeys[q, 0], rkeys[q, 1], rkeys[q, 2] = a, b, c
                         rlist[rmeta[0], 0], rlist[rmeta[0], 1], rlist[rmeta[0], 2] = a, b, c
                         rmeta[0] += 1
-                g = slot2(skeys, b - a, c - b)
+                # the guess: the same step shifted by a lattice spacing or two (nearby ground),
+                # else the last step with the same two lengths anywhere
+                g = -1
+                for shift in (spacing, -spacing, 2 * spacing, -2 * spacing):
+                    g = slot3(tkeys, a + shift, b + shift, c + shift)
+                    if g >= 0:
+                        break
                 if g >= 0:
-                    legal, e = sval[g, 0] > 0.5, sval[g, 1]
+                    legal, e = tval[g, 0] > 0.5, tval[g, 1]
                 else:
-                    legal, e = True, (c - b) / 1e6 / _GUESS_EFFICIENCY
+                    g = slot2(skeys, b - a, c - b)
+                    if g >= 0:
+                        legal, e = sval[g, 0] > 0.5, sval[g, 1]
+                    else:
+                        legal, e = True, (c - b) / 1e6 / _GUESS_EFFICIENCY
             if not legal:
                 break
             energy += e

@@ -11,9 +11,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from footfall.core.search_jit import (DONE, FULL, NEED_FALLBACK, NO_START, extend_rows, heap_pop, heap_push,
-                                      insert_rows, neighbours, score_rows)
-from footfall.core.search_store import EMPTY, S_FULL
+from footfall.core.search_jit import (DONE, FULL, NEED_FALLBACK, NO_START, _new_options, extend_rows, heap_pop,
+                                      heap_push, insert_rows, neighbours, score_rows)
+from footfall.core.search_store import EMPTY, S_DATA, S_FULL, S_GOAL, S_K, S_M, slot1
+
+
+@njit(cache=True)
+def _spacing(ost):
+    """The lattice spacing (um) from the options constants (search_store's layout)."""
+    return ost[S_DATA + 1] - ost[S_DATA] if ost[S_K] > 1 else 50_000
 
 
 @njit(cache=True)
@@ -38,7 +44,7 @@ def _find_init(lift, stance, n, init, budget, W, T, R):
     while ring_len > 0 and popped < budget:
         ring_len = min(ring_len, budget - popped)
         popped += ring_len
-        score_rows(pool, ring, ring_len, plen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff)
+        score_rows(pool, ring, ring_len, plen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, _spacing(ost))
         for r in range(ring_len):
             if ok[r]:
                 return ring[r], eff[r], popped, False
@@ -58,6 +64,80 @@ def _find_init(lift, stance, n, init, budget, W, T, R):
         ring, nxt = nxt, ring
         ring_len = nxt_len
     return -1, 0.0, popped, False
+
+
+@njit(cache=True)
+def _depth_first(lift, stance, n, s_init, budget, cand, ccount, cpos, W, T, R):
+    """search_bfp._depth_first without recursion: a legal configuration by depth-first search,
+    each expanded state's legal options tried nearest s_init first (ties: the shorter).
+    Expanding a state needs all its options (the reference evaluates them in one call), so
+    unknown ones are all requested.  Returns the pool id of the configuration or -1."""
+    pool, plen, meta, vis, ring, nxt, scratch, slen, heap, hid, ok, eff, ids, sel, iota, one = W
+    otab, opool, ost, tkeys, tval, skeys, sval = T
+    rkeys, rlist, rmeta = R
+    goal = ost[S_GOAL]
+    row = scratch.shape[0] - 2                           # the path; rows 0.. hold a state's options
+    spacing = _spacing(ost)
+    depth = 0
+    expansions = 0
+    while True:
+        # enter the node row[:depth]
+        if depth == n or (depth > 0 and scratch[row, depth - 1] >= goal):
+            slen[row] = depth
+            sel[row] = True
+            q = meta[0]
+            if q >= pool.shape[0]:
+                meta[1] = 1
+                return -1
+            for k in range(depth):
+                pool[q, k] = scratch[row, k]
+            plen[q] = depth
+            meta[0] += 1
+            return q
+        if expansions < budget:
+            expansions += 1
+            a = lift if depth == 0 else (stance if depth == 1 else scratch[row, depth - 2])
+            b = stance if depth == 0 else scratch[row, depth - 1]
+            s = slot1(otab, b)
+            if s >= 0:
+                off, cnt = otab[s, 1], otab[s, 2]
+            else:
+                off, cnt = _new_options(b, -1 - s, otab, opool, ost)
+            if cnt < 0:
+                return -1
+            for j in range(cnt):
+                sel[j] = True
+                scratch[j, 0] = opool[off + j]
+                slen[j] = 1
+            # one-step configurations from (a, b): score_rows scores from (lift, stance)
+            score_rows(scratch, iota, cnt, slen, a, b, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff,
+                       spacing)
+            k = 0
+            for j in range(cnt):
+                if ok[j]:
+                    c = opool[off + j]
+                    key = abs(c - b - s_init)
+                    i = k
+                    while i > 0 and (abs(cand[depth, i - 1] - b - s_init) > key
+                                     or (abs(cand[depth, i - 1] - b - s_init) == key and cand[depth, i - 1] > c)):
+                        cand[depth, i] = cand[depth, i - 1]
+                        i -= 1
+                    cand[depth, i] = c
+                    k += 1
+            ccount[depth] = k
+            cpos[depth] = 0
+        else:
+            depth -= 1                   # this node returns None without expanding
+        # the node at ``depth`` tries its next candidate; exhausted nodes return None upwards
+        while True:
+            if depth < 0:
+                return -1
+            if cpos[depth] < ccount[depth]:
+                scratch[row, depth] = cand[depth, cpos[depth]]
+                cpos[depth] += 1
+                depth += 1
+                break
+            depth -= 1
 
 
 @njit(cache=True)
@@ -83,7 +163,7 @@ def _best_first(q0, eff0, lift, stance, n, init, max_expansions, W, T, R):
         e_q = -neg
         expanded += 1
         m = neighbours(pool, q, plen[q], stance, n, init, otab, opool, ost, scratch, slen)
-        score_rows(scratch, iota, m, slen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff)
+        score_rows(scratch, iota, m, slen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, _spacing(ost))
         improved = False
         for j in range(m):
             sel[j] = ok[j] and eff[j] > e_q
@@ -109,7 +189,7 @@ def _best_first(q0, eff0, lift, stance, n, init, max_expansions, W, T, R):
 
 @njit(cache=True)
 def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_row, start0_len, start0_eff,
-            start0_visited, init_budget, max_expansions, pool_cap, req_cap, T):
+            start0_visited, init_budget, max_expansions, dfs_budget, pool_cap, req_cap, T):
     """One run of search_bfp.bfp over the stores ``T`` = (otab, opool, ostate, step keys,
     step values, surrogate keys, surrogate values); search_jit.py's module doc.
 
@@ -118,6 +198,8 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     driver ran the fallback (length 0: run FIND_INIT).  Returns (status, best row, its length,
     efficiency, configurations FIND_INIT visited, expanded, (S, n) and (S,) new hints (length
     -1: unchanged), (k, 3) requested steps, popped by the paper start's FIND_INIT).
+    NEED_FALLBACK: FIND_INIT's rings and its depth-first search (``dfs_budget`` expansions)
+    found nothing; the driver asks the DP (search_exact) as the reference does.
     """
     ost = T[2]
     n_starts = starts.shape[0]
@@ -127,7 +209,11 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     vcap = 4
     while vcap < 2 * pool_cap:
         vcap *= 2
-    width = 2 * n + 2
+    n_opts = ost[S_K] + ost[S_M] + 1
+    width = max(2 * n, n_opts) + 2
+    cand = np.zeros((n, n_opts), dtype=np.int64)
+    ccount = np.zeros(n, dtype=np.int64)
+    cpos = np.zeros(n, dtype=np.int64)
     W = (pool, plen, meta, np.full(vcap, -1, dtype=np.int64), np.zeros(pool_cap, dtype=np.int64),
          np.zeros(pool_cap, dtype=np.int64), np.zeros((width, n), dtype=np.int64), np.zeros(width, dtype=np.int64),
          np.zeros((pool_cap, 2)), np.zeros(pool_cap, dtype=np.int64), np.zeros(pool_cap, dtype=np.bool_),
@@ -145,7 +231,7 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     best, best_eff = -1, 0.0
     visited_init, expanded, popped0 = 0, 0, 0
     status = DONE
-    hint_row = 2 * n + 1
+    hint_row = width - 1                     # scratch rows: neighbours / options, the DFS path, the hint
     for s in range(n_starts):
         if s > 0 and best < 0:
             break
@@ -170,7 +256,7 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
                     slen[hint_row] = filled
                     one[0] = hint_row
                     score_rows(scratch, one, 1, slen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1], rmeta,
-                               ok, eff)
+                               ok, eff, _spacing(ost))
                     if ok[0] and meta[0] < pool_cap:
                         q0 = meta[0]
                         for k in range(filled):
@@ -184,6 +270,13 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
                 q0, eff0, visited, no_start = _find_init(lift, stance, n, init, init_budget, W, T, R)
                 if s == 0:
                     popped0 = visited
+                    if q0 < 0 and not no_start and not (meta[1] or ost[S_FULL] or rmeta[1]) and dfs_budget > 0:
+                        q0 = _depth_first(lift, stance, n, init, dfs_budget, cand, ccount, cpos, W, T, R)
+                        if q0 >= 0:
+                            one[0] = q0
+                            score_rows(pool, one, 1, plen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1],
+                                       rmeta, ok, eff, _spacing(ost))
+                            eff0 = eff[0]
                     if q0 < 0 and not (meta[1] or ost[S_FULL] or rmeta[1]):
                         status = NO_START if no_start else NEED_FALLBACK
                         break

@@ -17,10 +17,10 @@ import numpy as np
 from numba import njit
 
 from footfall.core.gait_jit_parts import (
-    F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_FADE, K_HALF_HIP, K_HEEL, K_LEN2,
+    F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP, K_HEEL, K_LEN2,
     K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1,
     P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik0, pack_row, path_xy,
-    provisional_pitch, reach_limited, search_right, sole_lift, sole_offsets, swing_pitch, swing_point)
+    provisional_pitch, reach_limited, search_right, sole_lift, sole_offsets, swing_pitch)
 
 __all__ = ["prepare_agents", "evaluate_agents"]
 
@@ -58,8 +58,9 @@ def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
             # Swing time tau over T3 + T1, the Bezier parameter eased in and out (smoothstep).
             tau = R[r, q + Q_B0] + ue * (R[r, q + Q_B1] - R[r, q + Q_B0])
             b = tau * tau * (3.0 - 2.0 * tau)
-            b = reach_limited(R, r, q, b, tau, W[j, leg, W_HIP], W[j, leg, W_HIP + 1], W[j, leg, W_HIP + 2], kc)
-            ax, ay, az, fy, cf, sf, a_s, a_z = swing_point(R, r, q, b, kc[K_FADE])
+            b, point = reach_limited(R, r, q, b, tau, W[j, leg, W_HIP], W[j, leg, W_HIP + 1], W[j, leg, W_HIP + 2],
+                                     kc)
+            ax, ay, az, fy, cf, sf, a_s, a_z = point
             p = provisional_pitch(R, r, q, b)
             W[j, leg, W_PLANTED], W[j, leg, W_B] = 0.0, b
             W[j, leg, W_SAG], W[j, leg, W_SAG + 1] = a_s, a_z

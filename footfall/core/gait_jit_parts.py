@@ -274,13 +274,15 @@ def provisional_pitch(R, r, q, b):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
     """gait_ref._reach_limited for one swing sample: the Bezier parameter kept within reach
-    (T1: the foot waits for the hip; T3: it hurries ahead of it), by the same bisection."""
+    (T1: the foot waits for the hip; T3: it hurries ahead of it), by the same bisection.
+    Returns it and ``swing_point`` there (computed once when the swing is not re-timed)."""
+    fade = kc[K_FADE]
+    here = swing_point(R, r, q, b, fade)
     phase = R[r, P_PHASE]
     if phase != 1.0 and phase != 3.0:
-        return b
+        return b, here
     late = phase == 1.0
-    fade = kc[K_FADE]
-    ax, ay, az, fy, cf, sf, _, _ = swing_point(R, r, q, b, fade)
+    ax, ay, az, fy, cf, sf, _, _ = here
     dx, dy, dz = ax - hx, ay - hy, az - hz
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     ahead = dx * cf + dy * sf
@@ -289,7 +291,7 @@ def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
     else:
         reach, near, side = kc[K_REACH_T3], dist > kc[K_NEAR_T3], ahead < 0.0
     if not (near and tau < 1.0 and side):
-        return b
+        return b, here
     b0, b1 = R[r, q + Q_B0], R[r, q + Q_B1]
     soft = kc[K_SOFT]
     u = (tau - b0) / max(b1 - b0, 1e-9)
@@ -324,7 +326,7 @@ def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
             ok_side = mid
         else:
             bad_side = mid
-    return ok_side
+    return ok_side, swing_point(R, r, q, ok_side, fade)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

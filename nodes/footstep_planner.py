@@ -19,6 +19,7 @@ says so.  ``shard: k/N`` takes only the agents whose id hashes (CRC-32) to k mod
 
 from __future__ import annotations
 
+import gc
 import dataclasses
 import math
 import time
@@ -117,6 +118,7 @@ class FootstepPlannerNode(Node):
         self.progress: dict[str, tuple[int, bool]] = {}
         self.models = ModelCache()
         self._warm_up()
+        gc.freeze()     # what setup made lives as long as the node: later collections skip it
 
     def _warm_up(self) -> None:
         from footfall.nodes.warm_up import warm_planner

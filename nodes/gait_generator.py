@@ -22,6 +22,7 @@ the kept steps and fast-forwarded, so the frames already sent are reproduced exa
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass
 
@@ -101,6 +102,7 @@ class GaitGeneratorNode(Node):
         self.waiting: dict[tuple[str, int], list[FootstepPlanMsg]] = {}
         self._handler_ns = time.perf_counter_ns()
         self._warm_up()
+        gc.freeze()     # what setup made lives as long as the node: later collections skip it
 
     def _warm_up(self) -> None:
         from footfall.nodes.warm_up import warm_gait
@@ -247,7 +249,7 @@ class GaitGeneratorNode(Node):
 
     @timer("tick_hz")
     def tick(self) -> None:
-        for agent in list(self.walks):
+        for agent in [a for a, w in self.walks.items() if not w.done]:
             self._pump(agent)
 
     def _pump(self, agent: str) -> None:
@@ -366,6 +368,9 @@ class GaitGeneratorNode(Node):
         self._diagnose(agent, "info", DONE_FIELD, f"walk streamed: plan {walk.plan_id}, {walk.sent} frames, "
                        f"{len(walk.stream.steps)} steps, {walk.late} late frames, {walk.violations} violations, "
                        f"first frame {walk.first_ms:.2f} ms after its plan")
+        # A streamed walk is only a record (plan id, counts): its stream, table and frames go, so
+        # a long-running node's memory and garbage-collection passes do not grow with every walk.
+        walk.stream = walk.buffer = walk.prev_block = None
 
     def _diagnose(self, agent: str, level: str, field: str, reason: str, *, count: int = 1) -> None:
         """A Diagnostic about one agent's stream (the header names the agent; the launcher's

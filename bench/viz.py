@@ -157,7 +157,7 @@ def publish_crowd(pub: str, sub: str, points: np.ndarray, angles: np.ndarray, *,
 
 
 def phase(pub, sub, points, angles, args, *, viewer: bool, browse: bool = False,
-          tmp: pathlib.Path) -> dict:
+          tmp: pathlib.Path, params: tuple[str, ...] = ()) -> dict:
     py = sys.executable
     out: dict = {}
     if not viewer:
@@ -171,7 +171,8 @@ def phase(pub, sub, points, angles, args, *, viewer: bool, browse: bool = False,
     stats = tmp / "vis.json"
     vis = start([py, "-m", "footfall.cli.main", "run", "visualiser", "--log-level", "WARNING",
                  "--param", f"port={port}", "--param", f"stats_out={stats}",
-                 "--broker-pub", pub, "--broker-sub", sub], ready_fd=True)
+                 "--broker-pub", pub, "--broker-sub", sub,
+                 *[a for p in params for a in ("--param", p)]], ready_fd=True)
     browser = None
     try:
         if browse:
@@ -268,6 +269,8 @@ def main() -> int:
             t = pathlib.Path(tmp)
             bare = phase(pub, sub, points, angles, args, viewer=False, tmp=t)
             node = phase(pub, sub, points, angles, args, viewer=True, tmp=t)
+            plain = phase(pub, sub, points, angles, args, viewer=True, tmp=t,
+                          params=("sched_idle=false",))
             view = (node if args.no_browser else
                     phase(pub, sub, points, angles, args, viewer=True, browse=True, tmp=t))
             crowd = None
@@ -277,7 +280,8 @@ def main() -> int:
         stop(broker)
     load_after = os.getloadavg()[0]
     ok = node["lag_p99_ms"] <= 50.0
-    cols = [("bare subscriber", bare), ("visualiser", node)]
+    cols = [("bare subscriber", bare), ("visualiser", node),
+            ("visualiser, sched_idle=false", plain)]
     if not args.no_browser:
         cols.append(("visualiser + Chromium", view))
 
@@ -287,7 +291,9 @@ def main() -> int:
     md = "\n".join([
         f"{args.agents} agents x {FPS:.0f} fps of real gait frames (a flat walk planned and animated by",
         f"the core, looped) published through a real broker for {args.seconds:g} s per phase, the",
-        "phases one after the other in one run; the visualiser draws at 30 Hz. The last column adds a",
+        "phases one after the other in one run; the visualiser draws at 30 Hz, under SCHED_IDLE (its",
+        "default) or not (`sched_idle=false`: then it competes with the other jobs on this machine",
+        "at normal priority, which is what its lag needs when they load both cores). The last column adds a",
         "headless Chromium on the page: its software WebGL (swiftshader) rendering competes for the",
         "same 2 cores, which a browser on a GPU would not. Machine load average (1 min) at the",
         f"start / end: {load_before:.1f} / {load_after:.1f} (other jobs share these 2 cores).",
@@ -306,7 +312,8 @@ def main() -> int:
         row("skeleton updates per agent per s", "updates_per_agent_s", "{:.1f}"),
         "",
         f"Lag = receive wall time in the visualiser minus the header's wall time. Bar p99 <= 50 ms "
-        f"(visualiser alone): **{'met' if ok else 'NOT met'}** ({node['lag_p99_ms']:.1f} ms). "
+        f"(visualiser alone): **{'met' if ok else 'NOT met'}** ({node['lag_p99_ms']:.1f} ms; "
+        f"{plain['lag_p99_ms']:.1f} ms with sched_idle=false). "
         f"Publisher rate with the visualiser / with a bare subscriber: "
         f"**{node['fps_per_agent'] / bare['fps_per_agent']:.3f}**"
         + ("" if args.no_browser else

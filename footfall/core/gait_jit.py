@@ -84,8 +84,8 @@ def _leg_plane(W, j, leg, kc):
 
 
 @njit(cache=True, error_model="numpy")
-def _prepare_agent(R, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit):
-    """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1)."""
+def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit):
+    """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1); row r is R[r - rb]."""
     k = lin_u.shape[0]
     n_rows = hi - m0
     n = n_rows * k
@@ -96,8 +96,8 @@ def _prepare_agent(R, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, l
     for j in range(n):
         r = m0 + j // k
         u = lin_u[j % k]
-        ue_all[j] = ease(u, R[r, P_EASE])
-        _sample(R, pth, kc, r, u, False, a_lo, a_n, W, j)
+        ue_all[j] = ease(u, R[r - rb, P_EASE])
+        _sample(R, pth, kc, r - rb, u, False, a_lo, a_n, W, j)
         worst = -np.inf
         for leg in range(2):
             dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
@@ -119,13 +119,13 @@ def _prepare_agent(R, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, l
             lin = start * (1.0 - ue) + end * ue
             bump_k = max(bump_k, (deficit[base + j] - lin) / max(math.sin(np.pi * ue), 1e-3))
         lower[row, 0], lower[row, 1], lower[row, 2] = start, end, max(bump_k, 0.0)
-    _swing_lifts(R, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift)
+    _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift)
     for i in range(n_rows):
         end_deficit[m0 + i] = deficit[i * k + k - 1]
 
 
 @njit(cache=True, error_model="numpy")
-def _swing_lifts(R, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
+def _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
     """gait_ref._swing_lifts: per swing, the height of a sin(pi t) rise keeping the sole off the
     ground at every sample (the swing samples of a leg in row order)."""
     n = (hi - m0) * k
@@ -140,36 +140,36 @@ def _swing_lifts(R, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
         prev_key, prev_need = -1, 0.0
         for j in range(n):
             r = m0 + j // k
-            if R[r, o + F_MODE] != SWING:
+            if R[r - rb, o + F_MODE] != SWING:
                 continue
             b = W[j, leg, W_B]
             _, _, _, hip, knee = _leg_plane(W, j, leg, kc)
-            p = swing_pitch(R, r, q, b, hip - knee, kc)
+            p = swing_pitch(R, r - rb, q, b, hip - knee, kc)
             hx, hz, tx, tz = sole_offsets(p, kc)
             a_s, a_z = W[j, leg, W_SAG], W[j, leg, W_SAG + 1]
             need[j] = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
             # What the terrain adds over level ground at the higher end of the swing.
-            top = max(R[r, q + 1] - h, R[r, q + 7] - h)
+            top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
             level[j] = max(top - min(a_z + hz, a_z + tz), 0.0)
-            key = r - 1 if R[r, P_PHASE] == 1.0 else r
+            key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
             if key == prev_key:
                 jump[key - lo] = max(jump[key - lo], abs(need[j] - prev_need))
             prev_key, prev_need = key, need[j]
         for j in range(n):
             r = m0 + j // k
-            if R[r, o + F_MODE] != SWING:
+            if R[r - rb, o + F_MODE] != SWING:
                 continue
-            key = r - 1 if R[r, P_PHASE] == 1.0 else r
+            key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
             nd = need[j] if jump[key - lo] > kc[K_LIFT_JUMP] else need[j] - level[j]
             bump = math.sin(np.pi * W[j, leg, W_B])
             ratio = (nd + 0.002) / max(bump, 0.3) if (nd > 0.01 and bump > 0.3) else 0.0
             per_row[r - lo] = max(per_row[r - lo], ratio)
         # One value per swing: its T3 row and the T1 row after it share it.
         for row in range(m0, hi):
-            if R[row, o + F_MODE] != SWING:
+            if R[row - rb, o + F_MODE] != SWING:
                 continue
-            partner = row + 1 if R[row, P_PHASE] == 3.0 else row - 1
-            if lo <= partner < hi and R[partner, o + F_MODE] == SWING:
+            partner = row + 1 if R[row - rb, P_PHASE] == 3.0 else row - 1
+            if lo <= partner < hi and R[partner - rb, o + F_MODE] == SWING:
                 value = max(per_row[row - lo], per_row[partner - lo], swing_lift[partner, leg])
                 swing_lift[row, leg] = value
                 swing_lift[partner, leg] = value
@@ -182,12 +182,18 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
                    end_deficit):
     """Fill ``lower`` (pv[9]), ``swing_lift`` (sw[5]) and ``end_deficit`` for rows row_m0[a]..row_hi[a]
     of every agent (rows before row_m0[a] were prepared before)."""
-    R = np.empty((pv[0].shape[0], N_ROW))
+    # One agent's rows at a time in R (kept in cache); from the row before the first one to
+    # prepare, whose swing a T1 row shares.
+    most = 1
+    for a in range(row_lo.shape[0]):
+        most = max(most, row_hi[a] - row_m0[a] + 1)
+    R = np.empty((most, N_ROW))
     for a in range(row_lo.shape[0]):
         if row_m0[a] < row_hi[a]:
-            for r in range(row_m0[a], row_hi[a]):
-                pack_row(pv, fx, sw, R, r)
-            _prepare_agent(R, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
+            rb = max(row_lo[a], row_m0[a] - 1)
+            for r in range(rb, row_hi[a]):
+                pack_row(pv, fx, sw, R, r - rb, r)
+            _prepare_agent(R, rb, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
                            path_lo[a], path_n[a], pv[9], sw[5], end_deficit)
 
 
@@ -197,7 +203,10 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
     """Frames of every agent at times ``t[frame_lo[a]:frame_hi[a]]`` (gait_ref.evaluate), into the
     output arrays (n, ...) in place."""
     t0, dur, step, phase = pv[0], pv[1], pv[4], pv[3]
-    R = np.empty((t0.shape[0], N_ROW))
+    most = 1
+    for a in range(row_lo.shape[0]):
+        most = max(most, row_hi[a] - row_lo[a])
+    R = np.empty((most, N_ROW))         # one agent's rows at a time (kept in cache)
     W = np.zeros((1, 2, N_W))
     l1, h = kc[K_THIGH], kc[K_ANKLE_H]
     heel, toe = kc[K_HEEL], kc[K_TOE]
@@ -212,11 +221,11 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
         r_min = min(max(search_right(t0, lo, hi, t_min) - 1, lo), hi - 1)
         r_max = min(max(search_right(t0, lo, hi, t_max) - 1, lo), hi - 1)
         for r in range(r_min, r_max + 1):           # the rows these frames fall in
-            pack_row(pv, fx, sw, R, r)
+            pack_row(pv, fx, sw, R, r - r_min, r)
         for i in range(frame_lo[a], frame_hi[a]):
             r = min(max(search_right(t0, lo, hi, t[i]) - 1, lo), hi - 1)
             u = min(max((t[i] - t0[r]) / dur[r], 0.0), 1.0)
-            px, py, pz, yaw = _sample(R, pth, kc, r, u, True, path_lo[a], path_n[a], W, 0)
+            px, py, pz, yaw = _sample(R, pth, kc, r - r_min, u, True, path_lo[a], path_n[a], W, 0)
             positions[i, 0, 0], positions[i, 0, 1], positions[i, 0, 2] = px, py, pz
             for leg in range(2):
                 d_u, d_l, alpha, hip, knee = _leg_plane(W, 0, leg, kc)
@@ -226,7 +235,7 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                     b = W[0, leg, W_B]
                     q = leg_base(leg) + F_SWING
                     for _ in range(2):
-                        pitch = swing_pitch(R, r, q, b, hip - knee, kc)
+                        pitch = swing_pitch(R, r - r_min, q, b, hip - knee, kc)
                         hx, hz, tx, tz = sole_offsets(pitch, kc)
                         a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
                         lift = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,

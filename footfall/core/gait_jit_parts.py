@@ -85,47 +85,47 @@ def leg_base(leg):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def pack_row(pv, fx, sw, R, r):
-    """Gather row ``r`` of the PhaseTable columns (tuples pv, fx, sw: see gait_eval) into R[r],
+def pack_row(pv, fx, sw, R, i, r):
+    """Gather row ``r`` of the PhaseTable columns (tuples pv, fx, sw: see gait_eval) into R[i],
     with the derived values computed as gait_ref computes them (_SwingRows)."""
     t0, dur, ease_, phase, _, pivot, rr, th, yaw, lower = pv
     mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp = fx
     ctrl, unroll_b, land_b, off0, off1, swing_lift, pitch_ll, lift_s, land_s, yaw_ll, lift_xy, land_xy, b01, \
         reach_start, reach_shift = sw
-    R[r, P_T0], R[r, P_DUR], R[r, P_EASE], R[r, P_PHASE] = t0[r], dur[r], ease_[r], phase[r]
-    R[r, P_PIV_S], R[r, P_PIV_Z], R[r, P_R0], R[r, P_R1] = pivot[r, 0], pivot[r, 1], rr[r, 0], rr[r, 1]
-    R[r, P_TH0], R[r, P_TH1], R[r, P_YAW0], R[r, P_YAW1] = th[r, 0], th[r, 1], yaw[r, 0], yaw[r, 1]
-    R[r, P_LOW0], R[r, P_LOW1], R[r, P_LOW2] = lower[r, 0], lower[r, 1], lower[r, 2]
+    R[i, P_T0], R[i, P_DUR], R[i, P_EASE], R[i, P_PHASE] = t0[r], dur[r], ease_[r], phase[r]
+    R[i, P_PIV_S], R[i, P_PIV_Z], R[i, P_R0], R[i, P_R1] = pivot[r, 0], pivot[r, 1], rr[r, 0], rr[r, 1]
+    R[i, P_TH0], R[i, P_TH1], R[i, P_YAW0], R[i, P_YAW1] = th[r, 0], th[r, 1], yaw[r, 0], yaw[r, 1]
+    R[i, P_LOW0], R[i, P_LOW1], R[i, P_LOW2] = lower[r, 0], lower[r, 1], lower[r, 2]
     for leg in range(2):
         o = leg_base(leg)
         fy = foot_yaw[r, leg]
-        R[r, o + F_MODE], R[r, o + F_PLACE_S] = mode[r, leg], place_s[r, leg]
-        R[r, o + F_PLACE_X], R[r, o + F_PLACE_Y] = place_xy[r, leg, 0], place_xy[r, leg, 1]
-        R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN] = fy, math.cos(fy), math.sin(fy)
-        R[r, o + F_TOE_S], R[r, o + F_TOE_Z] = toe_sz[r, leg, 0], toe_sz[r, leg, 1]
-        R[r, o + F_PITCH0], R[r, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
-        R[r, o + F_ROLL_U0], R[r, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
+        R[i, o + F_MODE], R[i, o + F_PLACE_S] = mode[r, leg], place_s[r, leg]
+        R[i, o + F_PLACE_X], R[i, o + F_PLACE_Y] = place_xy[r, leg, 0], place_xy[r, leg, 1]
+        R[i, o + F_YAW], R[i, o + F_COS], R[i, o + F_SIN] = fy, math.cos(fy), math.sin(fy)
+        R[i, o + F_TOE_S], R[i, o + F_TOE_Z] = toe_sz[r, leg, 0], toe_sz[r, leg, 1]
+        R[i, o + F_PITCH0], R[i, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
+        R[i, o + F_ROLL_U0], R[i, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
         q = o + F_SWING
         for i in range(4):
-            R[r, q + 2 * i], R[r, q + 2 * i + 1] = ctrl[r, leg, i, 0], ctrl[r, leg, i, 1]
-        R[r, q + Q_UNROLL], R[r, q + Q_LAND_B] = unroll_b[r, leg], land_b[r, leg]
-        R[r, q + Q_LAND_DEN] = max(1.0 - land_b[r, leg], 1e-9)
-        R[r, q + Q_OFF0], R[r, q + Q_OFF0 + 1] = off0[r, leg, 0], off0[r, leg, 1]
-        R[r, q + Q_OFF1], R[r, q + Q_OFF1 + 1] = off1[r, leg, 0], off1[r, leg, 1]
-        R[r, q + Q_LIFT], R[r, q + Q_PL0], R[r, q + Q_PL1] = swing_lift[r, leg], pitch_ll[r, leg, 0], pitch_ll[r, leg, 1]
-        R[r, q + Q_LIFT_S] = lift_s[r, leg]
+            R[i, q + 2 * i], R[i, q + 2 * i + 1] = ctrl[r, leg, i, 0], ctrl[r, leg, i, 1]
+        R[i, q + Q_UNROLL], R[i, q + Q_LAND_B] = unroll_b[r, leg], land_b[r, leg]
+        R[i, q + Q_LAND_DEN] = max(1.0 - land_b[r, leg], 1e-9)
+        R[i, q + Q_OFF0], R[i, q + Q_OFF0 + 1] = off0[r, leg, 0], off0[r, leg, 1]
+        R[i, q + Q_OFF1], R[i, q + Q_OFF1 + 1] = off1[r, leg, 0], off1[r, leg, 1]
+        R[i, q + Q_LIFT], R[i, q + Q_PL0], R[i, q + Q_PL1] = swing_lift[r, leg], pitch_ll[r, leg, 0], pitch_ll[r, leg, 1]
+        R[i, q + Q_LIFT_S] = lift_s[r, leg]
         span = land_s[r, leg] - lift_s[r, leg]
-        R[r, q + Q_SPAN], R[r, q + Q_SPAN_OK] = span, 1.0 if abs(span) > 1e-9 else 0.0
+        R[i, q + Q_SPAN], R[i, q + Q_SPAN_OK] = span, 1.0 if abs(span) > 1e-9 else 0.0
         y0, y1 = yaw_ll[r, leg, 0], yaw_ll[r, leg, 1]
-        R[r, q + Q_Y0], R[r, q + Q_Y1] = y0, y1
-        R[r, q + Q_LIFT_X], R[r, q + Q_LIFT_Y] = lift_xy[r, leg, 0], lift_xy[r, leg, 1]
-        R[r, q + Q_DX] = land_xy[r, leg, 0] - lift_xy[r, leg, 0]
-        R[r, q + Q_DY] = land_xy[r, leg, 1] - lift_xy[r, leg, 1]
-        R[r, q + Q_B0], R[r, q + Q_B1] = b01[r, leg, 0], b01[r, leg, 1]
-        R[r, q + Q_REACH_START], R[r, q + Q_REACH_SHIFT] = reach_start[r, leg], reach_shift[r, leg]
+        R[i, q + Q_Y0], R[i, q + Q_Y1] = y0, y1
+        R[i, q + Q_LIFT_X], R[i, q + Q_LIFT_Y] = lift_xy[r, leg, 0], lift_xy[r, leg, 1]
+        R[i, q + Q_DX] = land_xy[r, leg, 0] - lift_xy[r, leg, 0]
+        R[i, q + Q_DY] = land_xy[r, leg, 1] - lift_xy[r, leg, 1]
+        R[i, q + Q_B0], R[i, q + Q_B1] = b01[r, leg, 0], b01[r, leg, 1]
+        R[i, q + Q_REACH_START], R[i, q + Q_REACH_SHIFT] = reach_start[r, leg], reach_shift[r, leg]
         # A foot whose heading does not change: fy = y0 + smooth(lam) * 0 = y0 exactly.
-        R[r, q + Q_STRAIGHT] = 1.0 if y1 == y0 else 0.0
-        R[r, q + Q_COS0], R[r, q + Q_SIN0] = math.cos(y0), math.sin(y0)
+        R[i, q + Q_STRAIGHT] = 1.0 if y1 == y0 else 0.0
+        R[i, q + Q_COS0], R[i, q + Q_SIN0] = math.cos(y0), math.sin(y0)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

@@ -113,11 +113,18 @@ def _cycle(frames, plan):
         k2, k3 = idx[ph == 2][0], idx[ph == 2][-1] + 1
         nxt = np.nonzero(frames.step_index == i + 1)[0]
         joint = lambda leg, j: deg[:, 1 + 3 * leg + j]     # j: 0 hip, 1 knee, 2 ankle
+        # The back leg's stance: from its own heel strike (the previous step's K2) to its toe-off.
+        prev = np.nonzero(frames.step_index == i - 1)[0]
+        stance = np.arange(prev[frames.phase[prev] == 2][0], k3 + 1)
+        peak = stance[np.argmin(joint(back, 0)[stance])]
         events.append({
             "knee_heel_strike": joint(front, 1)[k2],
             "knee_loading": joint(front, 1)[np.concatenate([idx[ph == 2], nxt[frames.phase[nxt] == 3]])].max(),
             "knee_swing_peak": joint(front, 1)[idx[(ph == 3) | (ph == 1)]].max(),
             "hip_heel_strike": joint(front, 0)[k2],
+            "hip_extension": joint(back, 0)[peak],
+            "hip_extension_s": (peak - k2) / 60.0,            # when, from the other foot's heel strike
+            "hip_pre_swing_flexion": joint(back, 0)[k3] - joint(back, 0)[peak],
             "ankle_late_stance": joint(back, 2)[idx[ph == 1]].max(),
             "ankle_toe_off": joint(back, 2)[k3],
         })
@@ -127,7 +134,10 @@ def _cycle(frames, plan):
 def test_level_gait_cycle_falls_in_normal_adult_ranges():
     spec, plan, frames = scenario("flat")
     ranges = {"knee_heel_strike": (0.0, 5.0), "knee_loading": (15.0, 20.0), "knee_swing_peak": (60.0, 70.0),
-              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 25.0), "ankle_toe_off": (-25.0, -15.0)}
+              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 25.0), "ankle_toe_off": (-25.0, -15.0),
+              # peak hip extension in terminal stance, around the other heel strike (within 0.1 s,
+              # a tenth of the cycle), then the hip flexes through pre-swing
+              "hip_extension": (-20.0, -10.0), "hip_extension_s": (-0.1, 0.1), "hip_pre_swing_flexion": (10.0, 60.0)}
     events = _cycle(frames, plan)
     assert len(events) >= 5
     for event in events:

@@ -1,0 +1,87 @@
+"""Placements of the phase table laid on the ground: tipped over breaks, seated when yawed.
+
+A planned foot lies at its ankle s with its sole on the profile; where that is not quite so (a
+convex or concave break under the foot, a foot yawed against the path on a slope) it is tipped
+or raised here, once per placement, so that the push-off can pivot on its toe and no sole point
+sinks into the ground (SPEC §3; docs/gait.md "Placements").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footfall.core import turning
+from footfall.core.body import Body
+from footfall.core.gait_table import Placement, rotate_sz
+from footfall.core.path import Path2D
+from footfall.core.profile import GroundProfile
+
+
+def _settle(place: Placement, profile: GroundProfile, body: Body, toe_ground_z: float | None = None) -> Placement:
+    """A foot laid over a convex break of the ground rests on that vertex with its toe in the
+    air; tip it forward about the vertex until the toe touches too, so that the push-off can
+    pivot on the toe (the heel then clears the ground a little)."""
+    toe = place.toe_sz(body)
+    ground = float(profile.height_max_at(toe[0])) if toe_ground_z is None else toe_ground_z
+    if toe[1] - ground <= 5e-4:
+        return place
+    ankle = place.ankle_sz(body)
+    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, place.pitch)
+    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
+    inside = (sv > ankle[0] + hx) & (sv < toe[0])
+    if not inside.any():
+        return place
+    j = np.nonzero(inside)[0][-1]
+    vertex = np.array([sv[j], zv[j]])
+    if 0 < j < len(sv) - 1:
+        before = (zv[j] - zv[j - 1]) / max(sv[j] - sv[j - 1], 1e-12)
+        after = (zv[j + 1] - zv[j]) / max(sv[j + 1] - sv[j], 1e-12)
+        if after >= before - 1e-9:
+            # A concave break (a slope running onto flatter ground): the foot rests on its heel,
+            # not on the vertex; tip it about the heel until the toe touches.
+            vertex = ankle + np.array([hx, hz])
+    lo, hi = place.pitch - np.radians(30.0), place.pitch
+    for _ in range(30):                      # bisection: the toe height above ground vs tip angle
+        mid = 0.5 * (lo + hi)
+        c, s_ = np.cos(mid - place.pitch), np.sin(mid - place.pitch)
+        rel = ankle - vertex
+        a = vertex + np.array([rel[0] * c - rel[1] * s_, rel[0] * s_ + rel[1] * c])
+        tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, mid)
+        gap = a[1] + tz - float(profile.height_max_at(a[0] + tx))
+        lo, hi = (mid, hi) if gap < 0 else (lo, mid)
+    if hi <= place.pitch - np.radians(29.0):
+        return place
+    c, s_ = np.cos(hi - place.pitch), np.sin(hi - place.pitch)
+    rel = ankle - vertex
+    a = vertex + np.array([rel[0] * c - rel[1] * s_, rel[0] * s_ + rel[1] * c])
+    xy = place.xy + (a[0] - place.s) * np.array([np.cos(place.yaw), np.sin(place.yaw)])
+    return Placement(place.side, float(a[0]), place.ground_z, float(hi), xy, place.yaw, ankle=a)
+
+
+def _seat(place: Placement, profile: GroundProfile, path: Path2D, body: Body) -> Placement:
+    """Raise a placed foot whose heel or toe would sink into the ground where the foot is not
+    aligned with the path (a heading still turning, paper §5.4) on a slope: the ground under a
+    point is the profile at its nearest path point, so a yawed foot meets a different height."""
+    from footfall.core.motion_check import path_s_m
+
+    heading = float(path.heading_at(place.s))
+    if abs(float(turning.wrap_rad(place.yaw - heading))) < 1e-9:
+        return place                         # aligned with the path: its profile is the foot's ground
+    ankle = place.ankle_sz(body)
+    f = np.array([np.cos(place.yaw), np.sin(place.yaw)])
+    ankle_xy = place.xy + (ankle[0] - place.s) * f
+    pts = []
+    for x in (-body.heel_m, 0.0, body.toe_m):
+        dx, dz = rotate_sz(x, -body.ankle_height_m, place.pitch)
+        pts.append((ankle_xy + dx * f, ankle[1] + dz))
+    s = path_s_m(path, np.array([p[0] for p in pts]))
+    lift = max(float(profile.height_max_at(si)) - z for si, (_, z) in zip(s, pts))
+    if lift <= 2e-4:
+        return place
+    return Placement(place.side, place.s, place.ground_z, place.pitch, place.xy, place.yaw,
+                     ankle=ankle + np.array([0.0, lift]), seat_lift=lift)
+
+
+def _slope(profile: GroundProfile, s: float) -> float:
+    h = profile.height_at(np.array([s - 0.01, s + 0.01]))
+    return float(np.arctan2(h[1] - h[0], 0.02))

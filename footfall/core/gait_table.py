@@ -1,0 +1,192 @@
+"""The phase table's data: placements, rows of per-phase interpolation data, their columns.
+
+A ``PhaseTable`` row is one phase of the walk (paper §5.1): for its whole duration it knows how
+the pelvis moves (an arc about ``pivot`` whose radius is a two-link leg with its knee
+interpolated between ``r``, its angle between ``th``) and what each foot does, ``FIXED`` (flat,
+or rolling about its toe tip from ``pitch0`` to ``pitch1`` as ``((u - roll_u0) / (1 - roll_u0))
+** roll_exp``) or ``SWING`` (along its Bezier between a lift-off and a landing placement).  The
+rows are built as dicts (``_row``, ``_fixed_leg``, ``_swing_leg``) and gathered into columns,
+arrays (m, ...) with a leg axis [left, right] where the column is per leg.  The evaluators
+(footfall/core/gait_ref.py, gait_jit.py) read the columns only; their names and meaning are
+stable (add, don't rename).  footfall/core/gait_keys.py builds the rows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from footfall.core.body import Body
+
+EASE_LINEAR, EASE_SMOOTH, EASE_OUT = 0, 1, 2
+FIXED, SWING = 0, 1
+
+_ROLL_GRID = np.radians(np.linspace(0.0, -85.0, 171))
+
+
+def reach_m(knee_rad: float, body: Body) -> float:
+    """Hip-ankle distance with the knee flexed ``knee_rad``."""
+    return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
+
+
+def knee_for_reach_rad(r: float, body: Body) -> float:
+    """Knee flexion (rad) that puts the ankle ``r`` from the hip (law of cosines)."""
+    l1, l2 = body.thigh_m, body.shank_m
+    c = (r * r - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    return math.acos(min(1.0, max(-1.0, float(c))))
+
+
+def _height_for(anchor_sz: np.ndarray, s: float, radius: float) -> float:
+    ds = min(abs(float(s) - float(anchor_sz[0])), radius)
+    return float(anchor_sz[1]) + math.sqrt(radius * radius - ds * ds)
+
+
+def rotate_sz(x: object, z: object, pitch: object):
+    """Rotate local (x, z) by ``pitch`` (+ toe up)."""
+    c, s = np.cos(pitch), np.sin(pitch)
+    return x * c - z * s, x * s + z * c
+
+
+@dataclass(slots=True)
+class Placement:
+    side: int            # +1 left, -1 right
+    s: float             # ankle arc length
+    ground_z: float
+    pitch: float
+    xy: np.ndarray       # (2,) world ankle xy
+    yaw: float
+    ankle: np.ndarray | None = None      # set when the foot is tipped onto its toe (see _settle)
+    seat_lift: float = 0.0               # raised this much above its profile by _seat (a yawed foot)
+    # Caches filled by build_table (a placement never changes once made): its toe tip (s, z),
+    # the ground height under that toe, and the foot rolled about its toe over _ROLL_GRID.
+    toe: np.ndarray | None = None
+    toe_ground_z: float = math.nan
+    roll: tuple | None = None
+
+    def ankle_sz(self, body: Body) -> np.ndarray:
+        if self.ankle is not None:
+            return self.ankle
+        return np.array([self.s, self.ground_z + body.ankle_height_m / np.cos(self.pitch)])
+
+    def toe_sz(self, body: Body) -> np.ndarray:
+        if self.toe is not None:
+            return self.toe
+        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, self.pitch)
+        return self.ankle_sz(body) + np.array([dx, dz])
+
+    def rolled(self, body: Body) -> tuple[np.ndarray, np.ndarray]:
+        """The foot rolled about its fixed toe tip by each angle of ``_ROLL_GRID``: pitches (g,)
+        and ankles (g, 2); computed once per placement (_push_offs and _heel_strike_roll share it)."""
+        if self.roll is None:
+            toe = self.toe_sz(body)
+            pitch = self.pitch + _ROLL_GRID
+            dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+            self.roll = (pitch, np.stack([toe[0] - dx, toe[1] - dz], axis=-1))
+        return self.roll
+
+
+class PhaseTable:
+    """Rows = phases in time order; columns are arrays (m, ...).  See the module docstring."""
+
+    COLUMNS = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower",
+               "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp",
+               "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1",
+               "pitch_ll", "unroll_b", "land_b", "ankle_off", "swing_lift", "reach_start", "reach_shift")
+
+    def __init__(self, rows: list[dict], *, horizon_s: float, end_s: float,
+                 lift_off_s: list[float], final_start_s: list[float], k1_s: list[float],
+                 prefix: "PhaseTable | None" = None, prefix_rows: int = 0, snapshots: list | None = None) -> None:
+        # ``rows`` come after the first ``prefix_rows`` rows of ``prefix`` (a stream's growing walk).
+        keep = prefix_rows if prefix is not None else 0
+        lefts, rights = [row["legs"][0] for row in rows], [row["legs"][1] for row in rows]
+        for name in self.COLUMNS:
+            if name in _LEG_DEFAULTS:
+                # A leg column: (left, right) per row, the leg's own value or the default.
+                d = _LEG_DEFAULTS[name]
+                new = np.stack([np.array([leg.get(name, d) for leg in lefts], dtype=np.float64),
+                                np.array([leg.get(name, d) for leg in rights], dtype=np.float64)], axis=1)
+            else:
+                new = np.array([row[name] for row in rows], dtype=np.float64)
+            if keep:
+                old = np.asarray(getattr(prefix, name), dtype=np.float64)[:keep]
+                new = np.concatenate([old, new.reshape((-1,) + old.shape[1:])])
+            setattr(self, name, new)
+        self.snapshots = snapshots if snapshots is not None else []
+        # Rows whose pelvis lowering is known already (footfall.core.gait_eval.prepare).
+        self.prepared_rows = min(keep, getattr(prefix, "prepared_rows", 0)) if keep else 0
+        self.end_deficit = np.zeros(len(self.t0))
+        if self.prepared_rows:
+            self.end_deficit[:self.prepared_rows] = prefix.end_deficit[:self.prepared_rows]
+        self.ease = self.ease.astype(np.int64)
+        self.mode = self.mode.astype(np.int64)
+        self.phase = self.phase.astype(np.int8)
+        self.step = self.step.astype(np.int64)
+        self.horizon_s = horizon_s
+        self.end_s = end_s
+        self._lift_off_s = lift_off_s
+        self._final_start_s = final_start_s
+        self._k1_s = k1_s
+        self.t_end = self.t0 + self.dur
+
+    def __len__(self) -> int:
+        return len(self.t0)
+
+    def step_lift_off_s(self, index: int) -> float:
+        """When step ``index``'s foot starts to move (inf when not yet scheduled)."""
+        return self._lift_off_s[index] if index < len(self._lift_off_s) else float("inf")
+
+    def step_last_safe_s(self, index: int) -> float:
+        """Until when step ``index`` may still become the last one: its K1 (the stance foot's
+        push-off, which starts in T1, exists only when another step follows)."""
+        if index < 0:
+            return self._lift_off_s[0] if self._lift_off_s else float("inf")
+        return self._k1_s[index] if index < len(self._k1_s) else float("inf")
+
+
+def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pitch1: float | None = None,
+               roll_u0: float = 0.0, roll_exp: float = 1.0) -> dict:
+    """A foot on the ground: flat, or rolling about its toe tip from ``pitch0`` to ``pitch1``
+    (push-off) as ``((u - roll_u0) / (1 - roll_u0)) ** roll_exp``."""
+    toe = place.toe_sz(body)
+    return {"mode": FIXED, "place_s": place.s, "place_xy": place.xy, "foot_yaw": place.yaw, "toe_sz": toe,
+            "pitch0": place.pitch if pitch0 is None else pitch0, "pitch1": place.pitch if pitch1 is None else pitch1,
+            "roll_u0": roll_u0, "roll_exp": roll_exp}
+
+
+def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[float, float], *,
+               off0: np.ndarray, pitch_off: float, ankle_off: float, unroll_b: float, body: Body, params) -> dict:
+    # The curve's ends are the plan's ankle s; a settled placement (_settle) may sit a little
+    # off it, so the world points of those ends are taken along each foot's heading: the swing
+    # then starts exactly where the push-off left the ankle and lands where the foot is planted.
+    f_lift = np.array([math.cos(lift.yaw), math.sin(lift.yaw)])
+    f_land = np.array([math.cos(land.yaw), math.sin(land.yaw)])
+    return {"mode": SWING, "ctrl": ctrl, "b01": b01, "lift_s": ctrl[0, 0], "land_s": ctrl[3, 0],
+            "lift_xy": lift.xy + (ctrl[0, 0] - lift.s) * f_lift, "land_xy": land.xy + (ctrl[3, 0] - land.s) * f_land, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
+            "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch),
+            "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start, "ankle_off": ankle_off}
+
+
+_LEG_DEFAULTS = {"mode": FIXED, "place_s": 0.0, "place_xy": np.zeros(2), "foot_yaw": 0.0, "toe_sz": np.zeros(2),
+                 "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_exp": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
+                 "lift_s": 0.0, "land_s": 0.0, "lift_xy": np.zeros(2), "land_xy": np.zeros(2),
+                 "yaw_ll": (0.0, 0.0), "off0": np.zeros(2), "off1": np.zeros(2), "pitch_ll": (0.0, 0.0),
+                 "unroll_b": 1.0, "land_b": 0.5, "ankle_off": 0.0, "swing_lift": 0.0, "reach_start": 0.0, "reach_shift": 0.0}
+
+
+_LEG_KEYS = tuple(_LEG_DEFAULTS)
+
+
+def _row(t0: float, dur: float, ease: int, phase: int, step: int, pivot: np.ndarray, k0: np.ndarray,
+         k1: np.ndarray, yaw: tuple[float, float], legs: dict[int, dict], body: Body) -> dict:
+    # The pivot leg's length is interpolated through its knee angle, not linearly: near a
+    # straight knee a linear length change would snap the knee (flexion ~ sqrt of shortening).
+    r0 = knee_for_reach_rad(math.hypot(k0[0] - pivot[0], k0[1] - pivot[1]), body)
+    r1 = knee_for_reach_rad(math.hypot(k1[0] - pivot[0], k1[1] - pivot[1]), body)
+    th0 = math.atan2(k0[0] - pivot[0], k0[1] - pivot[1])
+    th1 = math.atan2(k1[0] - pivot[0], k1[1] - pivot[1])
+    row = {"t0": t0, "dur": dur, "ease": ease, "phase": phase, "step": step, "pivot": pivot,
+           "r": (r0, r1), "th": (th0, th1), "yaw": yaw, "lower": (0.0, 0.0, 0.0)}
+    row["legs"] = (legs[1], legs[-1])          # gathered into columns by PhaseTable
+    return row

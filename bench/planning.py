@@ -80,13 +80,15 @@ class CpuClock:
 
 walk_module.plan_horizon = CpuClock.timed_plan_horizon
 
-# the default bfp (with its second start, beyond the paper) and the paper's single-start bfp
-PLANNERS = {"bfp": ("bfp", None), "bfp-paper": ("bfp", ()), "exact": ("exact", None)}
+# the default bfp (with its second start, beyond the paper), the paper's single-start bfp, and
+# the default bfp's Python reference search (search_bfp.py: the same plans, side by side)
+PLANNERS = {"bfp": ("bfp", None), "bfp-paper": ("bfp", ()), "bfp-python": ("bfp", None), "exact": ("exact", None)}
+K13_ONLY = ("bfp-paper", "bfp-python")
 
 
-def _table(model, config, spec, *, lazy: bool = False, starts=None) -> StepTable:
+def _table(model, config, spec, *, lazy: bool = False, starts=None, compiled: bool = True) -> StepTable:
     extra = {} if starts is None else {"bfp_extra_starts_m": starts}
-    return StepTable(model, config, goal_s_m=spec.goal_s_m, lazy_exact=lazy,
+    return StepTable(model, config, goal_s_m=spec.goal_s_m, lazy_exact=lazy, compiled_bfp=compiled,
                      span_s_m=(spec.start_s_m - config.max_step_m, spec.goal_s_m + config.max_step_m), **extra)
 
 
@@ -101,13 +103,13 @@ def _states(plan):
     return out
 
 
-def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False, starts=None):
+def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False, starts=None, compiled: bool = True):
     """(plan, table, timed model, planning wall ms, total wall ms, planning CPU ms)."""
     cfg = PlannerConfig(kind=config.kind, horizon=config.horizon, levels=config.levels,
                         terrain_candidates=candidates)
     model = TimedModel(StepModel(spec.profile, body))
     t0, c0 = time.perf_counter(), time.process_time()
-    table = _table(model, cfg, spec, lazy=lazy, starts=starts)
+    table = _table(model, cfg, spec, lazy=lazy, starts=starts, compiled=compiled)
     build_ms = (time.perf_counter() - t0) * 1e3
     build_cpu_ms = (time.process_time() - c0) * 1e3
     CpuClock.seconds = 0.0
@@ -118,13 +120,13 @@ def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False, sta
 
 
 def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = False,
-               starts=None) -> tuple[list[float], list[float]]:
+               starts=None, compiled: bool = True) -> tuple[list[float], list[float]]:
     """Wall and CPU ms of cold single calls (fresh model and cache) at stances along the walk."""
     picks = states[:: max(1, len(states) // samples)][:samples] if states else []
     wall, cpu = [], []
     for lift, stance in picks:
         t0, c0 = time.perf_counter(), time.process_time()
-        table = _table(StepModel(spec.profile, body), config, spec, lazy=lazy, starts=starts)
+        table = _table(StepModel(spec.profile, body), config, spec, lazy=lazy, starts=starts, compiled=compiled)
         plan_horizon(table, lift_off_um=lift, stance_um=stance, horizon=config.horizon, kind=config.kind)
         wall.append((time.perf_counter() - t0) * 1e3)
         cpu.append((time.process_time() - c0) * 1e3)
@@ -153,7 +155,7 @@ def run(quick: bool) -> str:
     levels_list = [13] if quick else [13, 11, 7]
     samples = 2 if quick else 5
     timing_rows, bars_rows, energy_rows, gap_rows, cand_rows, time_rows = [], [], [], [], [], []
-    lazy_rows = []
+    lazy_rows, ref_rows = [], []
     bar_hits = {label: [0, 0, 0, 0] for label in PLANNERS}     # wall step, wall cold, cpu step, cpu cold
     for name in terrains:
         spec = load_terrain(name)
@@ -161,13 +163,16 @@ def run(quick: bool) -> str:
         for levels in levels_list:
             cells = {}
             for label, (kind, starts) in PLANNERS.items():
-                if label == "bfp-paper" and levels != 13:
+                if label in K13_ONLY and levels != 13:
                     continue
+                compiled = label != "bfp-python"
                 config = PlannerConfig(kind=kind, horizon=4, levels=levels)
-                plan, table, model, planning, total_ms, cpu_ms = walk(spec, body, config, starts=starts)
+                plan, table, model, planning, total_ms, cpu_ms = walk(spec, body, config, starts=starts,
+                                                                      compiled=compiled)
                 steps = max(1, len(plan.steps))
                 per_step, per_step_cpu = planning / steps, cpu_ms / steps
-                cold, cold_cpu = cold_calls(spec, body, config, _states(plan), samples, starts=starts)
+                cold, cold_cpu = cold_calls(spec, body, config, _states(plan), samples, starts=starts,
+                                            compiled=compiled)
                 cold_med = statistics.median(cold) if cold else float("nan")
                 cold_cpu_med = statistics.median(cold_cpu) if cold_cpu else float("nan")
                 cells[label] = (per_step, cold_med, plan, table.triples_evaluated, table.model_calls,
@@ -182,7 +187,15 @@ def run(quick: bool) -> str:
                                      f"({'ok' if oks[2] else 'over'} {walk_bar:g}) | {cold_cpu_med:.1f} / {cold_med:.1f} "
                                      f"({'ok' if oks[3] else 'over'} {cold_bar:g}) | {table.model_calls / steps:.1f} | "
                                      f"{table.triples_evaluated / steps:.0f} | {plan.status} |")
-                    if label == "bfp-paper":
+                    if label in K13_ONLY:
+                        if label == "bfp-python":
+                            same = [st.s_m for st in plan.steps] == [st.s_m for st in cells["bfp"][2].steps]
+                            ref_rows.append(f"| {name} | {cells['bfp'][5]:.2f} / {per_step_cpu:.2f} | "
+                                            f"{cells['bfp'][6]:.1f} / {cold_cpu_med:.1f} | "
+                                            f"{cells['bfp'][4] / max(1, len(cells['bfp'][2].steps)):.1f} / "
+                                            f"{table.model_calls / steps:.1f} | "
+                                            f"{per_step_cpu / max(cells['bfp'][5], 1e-9):.1f}x | "
+                                            f"{'same' if same else 'DIFFERENT'} |")
                         continue
                     lattice = set(table.levels_um.tolist())
                     used = sum(int(to_um(st.length_m)) not in lattice for st in plan.steps)
@@ -251,6 +264,13 @@ def run(quick: bool) -> str:
         "|---|---|---|---|---|---|---|",
         *bars_rows,
         "",
+        "The compiled bfp (default; search_fast.py) against its Python reference search (search_bfp.py, "
+        "`StepTable(compiled_bfp=False)`), K = 13, CPU ms; the committed steps must be the same:",
+        "",
+        "| terrain | ms per step compiled / Python | cold ms compiled / Python | model calls per step compiled / Python | speed-up per step | steps |",
+        "|---|---|---|---|---|---|",
+        *ref_rows,
+        "",
         "Whole-walk energy (J/kg, K = 13): the receding-horizon walks against the one-shot minimum "
         "(`--planner exact --horizon all`).",
         "",
@@ -307,9 +327,12 @@ def jit_cost() -> tuple[float, float]:
 
 
 def _warm() -> None:
-    """Compile or load the numba kernels before anything is timed."""
+    """Compile or load the numba kernels (step model and compiled bfp) before anything is timed."""
     from footfall.core.profile import GroundProfile
-    StepModel(GroundProfile([[-3.0, 0.0], [3.0, 0.0]]), load_body(None)).evaluate_many([-0.6], [0.0], [0.6])
+    model = StepModel(GroundProfile([[-3.0, 0.0], [3.0, 0.0]]), load_body(None))
+    model.evaluate_many([-0.6], [0.0], [0.6])
+    model = StepModel(GroundProfile([[-3.0, 0.0], [14.0, 0.0]]), load_body(None))
+    plan_walk_with(model, PlannerConfig(), start_s_m=0.0, goal_s_m=12.0)      # the stores grow too
 
 
 def main() -> int:

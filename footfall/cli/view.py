@@ -5,6 +5,7 @@
     footfall view --scenario upstairs                  # plan + animate here, pick others in the page
     footfall view --static out.html recording.mcap     # a page that opens with no server
     footfall view --static out.html plan.json frames.json
+    footfall view recording.mcap --static              # writes recording.html beside it
 """
 
 from __future__ import annotations
@@ -15,14 +16,18 @@ import threading
 
 from footfall.errors import ConfigError
 
+NAMED_AFTER_INPUT = False  # --static without OUT (not a str: argparse would type-convert it)
+
 
 def configure(parser) -> None:
     parser.add_argument("inputs", nargs="*", metavar="FILE",
                         help="recording.mcap, or plan.json frames.json")
     parser.add_argument("--scenario", metavar="NAME",
                         help="plan and animate a scenario of config/terrains/ in this process")
-    parser.add_argument("--static", metavar="OUT.html", type=pathlib.Path,
-                        help="write a self-contained page instead of serving")
+    parser.add_argument("--static", metavar="OUT.html", type=pathlib.Path, nargs="?",
+                        const=NAMED_AFTER_INPUT,
+                        help="write a self-contained page instead of serving (no OUT: the "
+                             "input's name with .html, or SCENARIO.html)")
     parser.add_argument("--agent", help="which agent (default: the first with frames)")
     parser.add_argument("--fps", type=float, default=30.0, help="frame rate of a static page")
     parser.add_argument("--host", default="127.0.0.1", help="bind address (default loopback)")
@@ -70,6 +75,12 @@ def run(args) -> int:
         raise ConfigError(f"--port must be in 0..65535, got {args.port}")
     if args.static is not None:
         from footfall.viz.static import write_walk_html
+        if args.static is NAMED_AFTER_INPUT:
+            args.static = (paths[-1].with_suffix(".html") if paths
+                           else pathlib.Path(f"{args.scenario}.html"))
+        if args.static.suffix.lower() not in (".html", ".htm"):
+            raise ConfigError(f"--static: the page's name must end in .html, got {args.static} "
+                              "(give OUT.html, or put --static after the inputs)")
         walk = _load(paths, args)
         out = write_walk_html(walk, args.static, fps=args.fps)
         print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {len(walk.poses)} frames, "

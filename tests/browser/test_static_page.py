@@ -96,14 +96,28 @@ def test_static_bad_inputs_are_one_line_errors(tmp_path):
         ([str(bad), str(frames)], "plan.json:1: not valid JSON"),
         ([str(frames)], "give one recording.mcap"),
     ]
-    for inputs, expected in cases:
-        proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static",
-                               str(tmp_path / "o.html"), *inputs], capture_output=True, text=True,
-                              timeout=60)
+    argvs = [["--static", str(tmp_path / "o.html"), *inputs] for inputs, _ in cases]
+    argvs.append([str(bad), str(frames), "--static", str(tmp_path / "o.txt")])
+    expects = [e for _, e in cases] + ["must end in .html"]
+    for argv, expected in zip(argvs, expects):
+        proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", *argv],
+                              capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and expected in lines[0], proc.stderr
         assert "Traceback" not in proc.stderr
+
+
+def test_static_without_a_name_writes_the_page_beside_the_recording(tmp_path):
+    _, _, _, walk = real_walk("flat")
+    rec = tmp_path / "run.mcap"
+    record_walk(rec, walk, agent="a1")
+    proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", str(rec), "--static"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    page = tmp_path / "run.html"
+    assert str(page) in proc.stdout and "__VISER_EMBED_DATA__" in page.read_text()
+    assert '"agent":"a1"' in page.read_text()          # the panel's data names the agent
 
 
 def test_view_serves_a_recording_to_the_browser(tmp_path, browser):

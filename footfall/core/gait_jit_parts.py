@@ -106,8 +106,8 @@ def pack_row(pv, fx, sw, R, i, r):
         R[i, o + F_PITCH0], R[i, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
         R[i, o + F_ROLL_U0], R[i, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
         q = o + F_SWING
-        for i in range(4):
-            R[i, q + 2 * i], R[i, q + 2 * i + 1] = ctrl[r, leg, i, 0], ctrl[r, leg, i, 1]
+        for c in range(4):
+            R[i, q + 2 * c], R[i, q + 2 * c + 1] = ctrl[r, leg, c, 0], ctrl[r, leg, c, 1]
         R[i, q + Q_UNROLL], R[i, q + Q_LAND_B] = unroll_b[r, leg], land_b[r, leg]
         R[i, q + Q_LAND_DEN] = max(1.0 - land_b[r, leg], 1e-9)
         R[i, q + Q_OFF0], R[i, q + Q_OFF0 + 1] = off0[r, leg, 0], off0[r, leg, 1]

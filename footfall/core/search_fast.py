@@ -55,11 +55,14 @@ def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *
     start0_len, start0_eff, start0_visited = 0, 0.0, 0
     graph = None
     pool_cap = 1024
+    cache = (np.zeros(len(starts), dtype=np.int64), np.zeros((len(starts), 3), dtype=np.int64),
+             np.zeros((len(starts), n), dtype=np.int64), np.zeros(len(starts)))
     for _ in range(_MAX_ROUNDS):
         stores = (store.otab, store.opool, store.ostate, store.keys, store.val, store.skeys, store.sval)
         (status, best_row, best_len, best_eff, visited_init, expanded, new_land, new_len, requests,
          popped0) = bfp_run(lift_um, stance_um, n, starts_arr, hint_len, hint_stance, hint_land, start0, start0_len,
-                            start0_eff, start0_visited, init_budget, max_expansions, dfs_budget, pool_cap, request_cap, stores)
+                            start0_eff, start0_visited, init_budget, max_expansions, dfs_budget, pool_cap, request_cap, stores,
+                            *cache)
         if len(requests):
             table.evaluate_steps(requests)
             continue
@@ -83,6 +86,7 @@ def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *
             start0[0, :len(q)] = q
             start0_len, start0_eff = len(q), _Space(table, lift_um, stance_um, n).score([q])[0]
             start0_visited = int(popped0)
+            cache[0][:] = 0               # the paper start now begins from the DP's configuration
             continue
         assert status == DONE
         for k in range(1, len(starts)):

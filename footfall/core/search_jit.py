@@ -126,7 +126,7 @@ def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys
     into ``ok[j]`` / ``eff[j]``.
 
     Unknown steps are appended to the requests (``rkeys`` set, ``rlist`` rows, ``rmeta`` =
-    (count, full flag)) and guessed (module doc); ``spacing``: the lattice spacing, um."""
+    (count, full flag, guesses)) and guessed (module doc); ``spacing``: the lattice spacing, um."""
     for j in range(m):
         r = idx[j]
         energy = 0.0
@@ -138,6 +138,7 @@ def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys
             if i >= 0:
                 legal, e = tval[i, 0] > 0.5, tval[i, 1]
             else:
+                rmeta[2] += 1
                 q = slot3(rkeys, a, b, c)
                 if q < 0:
                     if rmeta[0] >= rlist.shape[0]:

@@ -188,8 +188,58 @@ def _best_first(q0, eff0, lift, stance, n, init, max_expansions, W, T, R):
 
 
 @njit(cache=True)
+def no_start_flag(W):
+    """Whether the last _find_init found that q_init itself has no option (W's flag)."""
+    return W[2][2] == 1
+
+
+@njit(cache=True)
+def _start(s, lift, stance, n, init, hint_len, hint_stance, hint_land, start0_row, start0_len, start0_eff,
+           start0_visited, init_budget, W, T, R):
+    """Where start s's local search begins (search_bfp.bfp / _local_search): the driver's
+    fallback configuration (start 0), the previous plan one step on (starts > 0,
+    search_bfp._shifted_hint) when it is legal, else FIND_INIT's rings.  (pool id or -1,
+    efficiency, configurations visited)."""
+    pool, plen, meta, vis, ring, nxt, scratch, slen, heap, hid, ok, eff, ids, sel, iota, one = W
+    ost = T[2]
+    hint_row = scratch.shape[0] - 1
+    if s == 0 and start0_len > 0:
+        q0 = meta[0]
+        for k in range(start0_len):
+            pool[q0, k] = start0_row[0, k]
+        plen[q0] = start0_len
+        meta[0] += 1
+        return q0, start0_eff, start0_visited
+    if s > 0 and hint_len[s] >= 2 and hint_land[s, 0] == stance and hint_stance[s] == lift:
+        h = hint_len[s]
+        for k in range(h - 1):
+            scratch[hint_row, k] = hint_land[s, k + 1]
+        filled = extend_rows(scratch, hint_row, h - 1, scratch, hint_row, 0, 0,
+                             hint_land[s, h - 1] - hint_land[s, h - 2], stance, n, T[0], T[1], ost)
+        if filled > 0:
+            slen[hint_row] = filled
+            one[0] = hint_row
+            score_rows(scratch, one, 1, slen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1], R[2], ok, eff,
+                       _spacing(ost))
+            if ok[0]:
+                q0 = meta[0]
+                if q0 >= pool.shape[0]:
+                    meta[1] = 1
+                    return -1, 0.0, 0
+                for k in range(filled):
+                    pool[q0, k] = scratch[hint_row, k]
+                plen[q0] = filled
+                meta[0] += 1
+                return q0, eff[0], 1
+    q0, eff0, visited, no_start = _find_init(lift, stance, n, init, init_budget, W, T, R)
+    meta[2] = 1 if no_start else 0
+    return q0, eff0, visited
+
+
+@njit(cache=True)
 def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_row, start0_len, start0_eff,
-            start0_visited, init_budget, max_expansions, dfs_budget, pool_cap, req_cap, T):
+            start0_visited, init_budget, max_expansions, dfs_budget, pool_cap, req_cap, T, cache_state, cache_num,
+            cache_row, cache_eff):
     """One run of search_bfp.bfp over the stores ``T`` = (otab, opool, ostate, step keys,
     step values, surrogate keys, surrogate values); search_jit.py's module doc.
 
@@ -199,13 +249,15 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     efficiency, configurations FIND_INIT visited, expanded, (S, n) and (S,) new hints (length
     -1: unchanged), (k, 3) requested steps, popped by the paper start's FIND_INIT).
     NEED_FALLBACK: FIND_INIT's rings and its depth-first search (``dfs_budget`` expansions)
-    found nothing; the driver asks the DP (search_exact) as the reference does.
+    found nothing; the driver asks the DP (search_exact) as the reference does.  ``cache_*``
+    (S,), (S, 3), (S, n), (S,): each start's result from an earlier round of the same call
+    that needed no guess (state 1: a configuration, 2: none), reused and filled here.
     """
     ost = T[2]
     n_starts = starts.shape[0]
     pool = np.zeros((pool_cap, n), dtype=np.int64)
     plen = np.zeros(pool_cap, dtype=np.int64)
-    meta = np.zeros(2, dtype=np.int64)                   # pool used, full flag
+    meta = np.zeros(3, dtype=np.int64)                   # pool used, full flag, q_init had no option
     vcap = 4
     while vcap < 2 * pool_cap:
         vcap *= 2
@@ -223,7 +275,7 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     rcap = 4
     while rcap < 2 * req_cap:
         rcap *= 2
-    rmeta = np.zeros(2, dtype=np.int64)                  # requests, full flag
+    rmeta = np.zeros(3, dtype=np.int64)                  # requests, full flag, guesses made
     R = (np.full((rcap, 3), EMPTY, dtype=np.int64), np.zeros((req_cap, 3), dtype=np.int64), rmeta)
     new_len = np.full(n_starts, -1, dtype=np.int64)
     new_land = np.zeros((n_starts, n), dtype=np.int64)
@@ -231,64 +283,58 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     best, best_eff = -1, 0.0
     visited_init, expanded, popped0 = 0, 0, 0
     status = DONE
-    hint_row = width - 1                     # scratch rows: neighbours / options, the DFS path, the hint
     for s in range(n_starts):
         if s > 0 and best < 0:
             break
-        init = starts[s]
-        q0, eff0, visited = -1, 0.0, 0
-        if s == 0 and start0_len > 0:
-            for k in range(start0_len):
-                pool[meta[0], k] = start0_row[0, k]
-            plen[meta[0]] = start0_len
-            q0 = meta[0]
+        if cache_state[s] > 0:
+            # this start's search needed no guess in an earlier round of this call: its
+            # result cannot have changed (the steps it read were known; the store only grows)
+            visited_init += cache_num[s, 0]
+            if cache_state[s] == 2:
+                continue
+            expanded += cache_num[s, 1]
+            q = meta[0]
+            if q >= pool_cap:
+                meta[1] = 1
+                break
+            for k in range(cache_num[s, 2]):
+                pool[q, k] = cache_row[s, k]
+            plen[q] = cache_num[s, 2]
             meta[0] += 1
-            eff0, visited = start0_eff, start0_visited
+            e_q = cache_eff[s]
         else:
-            if s > 0 and hint_len[s] >= 2 and hint_land[s, 0] == stance and hint_stance[s] == lift:
-                # search_bfp._shifted_hint: the previous plan one step on, its last length repeated
-                h = hint_len[s]
-                for k in range(h - 1):
-                    scratch[hint_row, k] = hint_land[s, k + 1]
-                filled = extend_rows(scratch, hint_row, h - 1, scratch, hint_row, 0, 0,
-                                     hint_land[s, h - 1] - hint_land[s, h - 2], stance, n, T[0], T[1], ost)
-                if filled > 0:
-                    slen[hint_row] = filled
-                    one[0] = hint_row
-                    score_rows(scratch, one, 1, slen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1], rmeta,
-                               ok, eff, _spacing(ost))
-                    if ok[0] and meta[0] < pool_cap:
-                        q0 = meta[0]
-                        for k in range(filled):
-                            pool[q0, k] = scratch[hint_row, k]
-                        plen[q0] = filled
-                        meta[0] += 1
-                        eff0, visited = eff[0], 1
-                    elif ok[0]:
-                        meta[1] = 1
+            guesses = rmeta[2]
+            q0, eff0, visited = _start(s, lift, stance, n, starts[s], hint_len, hint_stance, hint_land, start0_row,
+                                       start0_len, start0_eff, start0_visited, init_budget, W, T, R)
+            if s == 0:
+                popped0 = visited
+                if q0 < 0 and not no_start_flag(W) and not (meta[1] or ost[S_FULL] or rmeta[1]) and dfs_budget > 0 \
+                        and start0_len == 0:
+                    q0 = _depth_first(lift, stance, n, starts[0], dfs_budget, cand, ccount, cpos, W, T, R)
+                    if q0 >= 0:
+                        one[0] = q0
+                        score_rows(pool, one, 1, plen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1],
+                                   rmeta, ok, eff, _spacing(ost))
+                        eff0 = eff[0]
+                if q0 < 0 and not (meta[1] or ost[S_FULL] or rmeta[1]):
+                    status = NO_START if no_start_flag(W) else NEED_FALLBACK
+                    break
+            if meta[1] or ost[S_FULL] or rmeta[1]:
+                break
+            visited_init += visited
             if q0 < 0:
-                q0, eff0, visited, no_start = _find_init(lift, stance, n, init, init_budget, W, T, R)
-                if s == 0:
-                    popped0 = visited
-                    if q0 < 0 and not no_start and not (meta[1] or ost[S_FULL] or rmeta[1]) and dfs_budget > 0:
-                        q0 = _depth_first(lift, stance, n, init, dfs_budget, cand, ccount, cpos, W, T, R)
-                        if q0 >= 0:
-                            one[0] = q0
-                            score_rows(pool, one, 1, plen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1],
-                                       rmeta, ok, eff, _spacing(ost))
-                            eff0 = eff[0]
-                    if q0 < 0 and not (meta[1] or ost[S_FULL] or rmeta[1]):
-                        status = NO_START if no_start else NEED_FALLBACK
-                        break
-        if meta[1] or ost[S_FULL] or rmeta[1]:
-            break
-        visited_init += visited
-        if q0 < 0:
-            continue
-        q, e_q, more = _best_first(q0, eff0, lift, stance, n, init, max_expansions, W, T, R)
-        if meta[1] or ost[S_FULL] or rmeta[1]:
-            break
-        expanded += more
+                if rmeta[2] == guesses:
+                    cache_state[s], cache_num[s, 0] = 2, visited
+                continue
+            q, e_q, more = _best_first(q0, eff0, lift, stance, n, starts[s], max_expansions, W, T, R)
+            if meta[1] or ost[S_FULL] or rmeta[1]:
+                break
+            expanded += more
+            if rmeta[2] == guesses:
+                cache_state[s] = 1
+                cache_num[s, 0], cache_num[s, 1], cache_num[s, 2] = visited, more, plen[q]
+                cache_row[s, :plen[q]] = pool[q, :plen[q]]
+                cache_eff[s] = e_q
         if s == 0:
             best, best_eff = q, e_q
         else:

@@ -108,3 +108,26 @@ def test_generate_frames_of_an_empty_plan_stands_still():
     frames = generate_frames(empty, spec.profile, spec.path, BODY)
     assert len(frames) > 10 and np.all(frames.support == 0)
     assert np.ptp(frames.positions_m, axis=0).max() < 1e-9
+
+
+def test_lift_off_s_says_until_when_steps_can_be_replaced():
+    """GaitStream.lift_off_s(j): steps j.. may be replaced while no pulled frame is later than it;
+    for a step not known yet it is the horizon (frames before it are final)."""
+    spec, plan, _ = scenario("flat")
+    stream = _stream(spec, plan)
+    stream.add_steps(plan.steps[:5])
+    fps = stream.params.fps
+    limit = stream.lift_off_s(4)
+    assert 0.0 < limit < stream.lift_off_s(5)
+    # pull every frame up to the limit: step 4 can still be replaced
+    stream.next_frames(int(limit * fps) + 1)
+    assert (stream.frames_emitted - 1) / fps <= limit + 1e-12
+    stream.replace_future_steps(4, plan.steps[4:5])
+    # one frame past it: step 4 is in motion
+    stream.next_frames(1)
+    assert (stream.frames_emitted - 1) / fps > limit
+    with pytest.raises(InfeasibleError, match="already in motion"):
+        stream.replace_future_steps(4, plan.steps[4:5])
+    # everything known: the frames stop just before the horizon, lift_off_s of the next step
+    stream.next_frames(10_000)
+    assert (stream.frames_emitted - 1) / fps < stream.lift_off_s(5) <= stream.frames_emitted / fps + 1e-9

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from footfall.bus.node import Node, timer
-from footfall.core import gait_eval
 from footfall.core.gait import Frames, GaitParams, GaitStream
 from footfall.core.path import Path2D
 from footfall.core.plan import Footstep
@@ -108,7 +107,7 @@ class GaitGeneratorNode(Node):
         from footfall.nodes.warm_up import warm_gait
 
         t0 = time.perf_counter()
-        if warm_gait(self.body, self.gait, first_frame):
+        if warm_gait(self.body, self.gait):
             self.log.debug("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
 
     # ------------------------------------------------------------------ inputs
@@ -207,11 +206,10 @@ class GaitGeneratorNode(Node):
     def _replaceable(walk: Walk, j: int) -> bool:
         stream = walk.stream
         try:
-            table = _phase_table(stream)
-            limit_s = table.step_lift_off_s(j) if j < len(stream.steps) else table.horizon_s
-        except (IndexError, ValueError, AttributeError):
+            limit_s = stream.lift_off_s(j)     # step j's lift-off, or the horizon past the known steps
+        except (IndexError, ValueError):
             return j >= len(stream.steps)
-        emitted_until_s = (stream.frames_emitted - 1) / stream._params.fps if stream.frames_emitted else -1.0
+        emitted_until_s = (stream.frames_emitted - 1) / stream.params.fps if stream.frames_emitted else -1.0
         return emitted_until_s <= limit_s + 1e-12
 
     def _continue_on_new_path(self, agent: str, walk: Walk, msg: FootstepPlanMsg, steps: list[Footstep],
@@ -286,11 +284,10 @@ class GaitGeneratorNode(Node):
 
     def _send_first_frame(self, agent: str, walk: Walk) -> bool:
         """Frame 0 of a walk, the moment its first steps are known: it is the request's latency
-        (bench/pipeline.py) and fixes t0.  It is evaluated alone (the stream evaluates a second of
-        frames ahead per call), sent, then checked and skipped in the stream.  False when the
-        stream has no frame yet."""
-        frame0 = first_frame(walk.stream, walk.profile, walk.path, self.body, self.gait)
-        if frame0 is None:
+        (bench/pipeline.py) and fixes t0.  Sent first, then checked (the check only reports).
+        False when the stream has no frame yet."""
+        frame0 = walk.stream.next_frames(1)
+        if not len(frame0):
             return False
         walk.t0_ns = self.now_ns()
         self._send_block(agent, walk, frame0)
@@ -300,7 +297,6 @@ class GaitGeneratorNode(Node):
             self._publish_body(agent)
         if self.params.check_motion:
             self._check(agent, walk, frame0)        # a diagnostic: after the send, off the latency
-        walk.stream.next_frames(1)                  # the stream's own frame 0 (not sent again)
         walk.buffer, walk.buf_i = None, 0
         return True
 
@@ -380,23 +376,6 @@ class GaitGeneratorNode(Node):
         diag = DiagnosticMsg(level=level, node=self.name, topic=self.resolve("gait/frames"), field=field,
                              reason=reason[:1024], count=count)
         self.publish("diagnostics", diag, agent=agent)
-
-
-def first_frame(stream: GaitStream, profile: GroundProfile, path: Path2D, body, params: GaitParams) -> Frames | None:
-    """Frame 0 of ``stream`` (built on ``profile``, ``path``, ``body``, ``params``) evaluated
-    alone, without advancing the stream; None if it is not known yet.
-
-    Uses the stream's phase table: footfall.core.gait has no public way yet to evaluate frames
-    without its one-second look-ahead (see docs/nodes.md)."""
-    if stream.frames_emitted or not stream.steps:
-        return None
-    return gait_eval.evaluate(_phase_table(stream), np.arange(1), profile=profile, path=path, body=body,
-                              params=params)
-
-
-def _phase_table(stream: GaitStream):
-    """The stream's current phase table (built if stale; not a copy)."""
-    return stream._current_table()
 
 
 def _yaw(q_wxyz: np.ndarray) -> float:

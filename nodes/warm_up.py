@@ -56,9 +56,9 @@ def flat_steps(body: Body, *, start_s_m: float, lengths_m: tuple[float, ...]) ->
     return out
 
 
-def warm_gait(body: Body, params, first_frame) -> bool:
-    """Stream that walk as the gait node does: frame 0 alone (``first_frame(stream, profile,
-    path, body, params)``), then the rest, checked; once per process.  True if it ran."""
+def warm_gait(body: Body, params) -> bool:
+    """Stream a short walk as the gait node does: frame 0 alone, then the rest, checked; once
+    per process.  True if it ran."""
     if "gait" in _DONE:
         return False
     _DONE.add("gait")
@@ -70,7 +70,7 @@ def warm_gait(body: Body, params, first_frame) -> bool:
     stream = GaitStream(profile, path, body, params=params, initial_left_s_m=1.0, initial_right_s_m=1.0,
                         initial_z_m=0.0)
     stream.add_steps(steps[:1])
-    first_frame(stream, profile, path, body, params)
+    stream.next_frames(1)
     stream.add_steps(steps[1:], complete=True)
     frames = stream.next_frames(100_000)
     check_motion(frames, profile, path, body)

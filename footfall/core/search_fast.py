@@ -55,8 +55,8 @@ def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *
     start0_len, start0_eff, start0_visited = 0, 0.0, 0
     graph = None
     pool_cap = 1024
-    cache = (np.zeros(len(starts), dtype=np.int64), np.zeros((len(starts), 3), dtype=np.int64),
-             np.zeros((len(starts), n), dtype=np.int64), np.zeros(len(starts)))
+    cache = (np.zeros(len(starts), dtype=np.int64), np.zeros((len(starts), 5), dtype=np.int64),
+             np.zeros((len(starts), 2, n), dtype=np.int64), np.zeros((len(starts), 2)))
     for _ in range(_MAX_ROUNDS):
         stores = (store.otab, store.opool, store.ostate, store.keys, store.val, store.skeys, store.sval)
         (status, best_row, best_len, best_eff, visited_init, expanded, new_land, new_len, requests,

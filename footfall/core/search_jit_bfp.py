@@ -188,6 +188,20 @@ def _best_first(q0, eff0, lift, stance, n, init, max_expansions, W, T, R):
 
 
 @njit(cache=True)
+def _put(pool, plen, meta, rows, s, which, length):
+    """Copy ``rows[s, which, :length]`` into the pool: its id, or -1 (and the full flag)."""
+    q = meta[0]
+    if q >= pool.shape[0]:
+        meta[1] = 1
+        return -1
+    for k in range(length):
+        pool[q, k] = rows[s, which, k]
+    plen[q] = length
+    meta[0] += 1
+    return q
+
+
+@njit(cache=True)
 def no_start_flag(W):
     """Whether the last _find_init found that q_init itself has no option (W's flag)."""
     return W[2][2] == 1
@@ -250,8 +264,9 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     -1: unchanged), (k, 3) requested steps, popped by the paper start's FIND_INIT).
     NEED_FALLBACK: FIND_INIT's rings and its depth-first search (``dfs_budget`` expansions)
     found nothing; the driver asks the DP (search_exact) as the reference does.  ``cache_*``
-    (S,), (S, 3), (S, n), (S,): each start's result from an earlier round of the same call
-    that needed no guess (state 1: a configuration, 2: none), reused and filled here.
+    (S,), (S, 5), (S, 2, n), (S, 2): what each start found without a guess in an earlier
+    round of the same call (state 1: its local optimum, 2: no start at all, 3: its start
+    only), reused and filled here.
     """
     ost = T[2]
     n_starts = starts.shape[0]
@@ -286,41 +301,49 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
     for s in range(n_starts):
         if s > 0 and best < 0:
             break
-        if cache_state[s] > 0:
+        if cache_state[s] == 1 or cache_state[s] == 2:
             # this start's search needed no guess in an earlier round of this call: its
             # result cannot have changed (the steps it read were known; the store only grows)
             visited_init += cache_num[s, 0]
             if cache_state[s] == 2:
                 continue
             expanded += cache_num[s, 1]
-            q = meta[0]
-            if q >= pool_cap:
-                meta[1] = 1
+            q = _put(pool, plen, meta, cache_row, s, 0, cache_num[s, 2])
+            if q < 0:
                 break
-            for k in range(cache_num[s, 2]):
-                pool[q, k] = cache_row[s, k]
-            plen[q] = cache_num[s, 2]
-            meta[0] += 1
-            e_q = cache_eff[s]
+            e_q = cache_eff[s, 0]
         else:
             guesses = rmeta[2]
-            q0, eff0, visited = _start(s, lift, stance, n, starts[s], hint_len, hint_stance, hint_land, start0_row,
-                                       start0_len, start0_eff, start0_visited, init_budget, W, T, R)
-            if s == 0:
-                popped0 = visited
-                if q0 < 0 and not no_start_flag(W) and not (meta[1] or ost[S_FULL] or rmeta[1]) and dfs_budget > 0 \
-                        and start0_len == 0:
-                    q0 = _depth_first(lift, stance, n, starts[0], dfs_budget, cand, ccount, cpos, W, T, R)
-                    if q0 >= 0:
-                        one[0] = q0
-                        score_rows(pool, one, 1, plen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1],
-                                   rmeta, ok, eff, _spacing(ost))
-                        eff0 = eff[0]
-                if q0 < 0 and not (meta[1] or ost[S_FULL] or rmeta[1]):
-                    status = NO_START if no_start_flag(W) else NEED_FALLBACK
+            if cache_state[s] == 3:
+                # its start (FIND_INIT, the depth-first search or the resumed plan) was found
+                # without a guess in an earlier round: only the local search runs again
+                q0 = _put(pool, plen, meta, cache_row, s, 1, cache_num[s, 3])
+                if q0 < 0:
                     break
-            if meta[1] or ost[S_FULL] or rmeta[1]:
-                break
+                eff0, visited = cache_eff[s, 1], cache_num[s, 4]
+            else:
+                q0, eff0, visited = _start(s, lift, stance, n, starts[s], hint_len, hint_stance, hint_land,
+                                           start0_row, start0_len, start0_eff, start0_visited, init_budget, W, T, R)
+                if s == 0:
+                    popped0 = visited
+                    if q0 < 0 and not no_start_flag(W) and not (meta[1] or ost[S_FULL] or rmeta[1]) \
+                            and dfs_budget > 0 and start0_len == 0:
+                        q0 = _depth_first(lift, stance, n, starts[0], dfs_budget, cand, ccount, cpos, W, T, R)
+                        if q0 >= 0:
+                            one[0] = q0
+                            score_rows(pool, one, 1, plen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1],
+                                       rmeta, ok, eff, _spacing(ost))
+                            eff0 = eff[0]
+                    if q0 < 0 and not (meta[1] or ost[S_FULL] or rmeta[1]):
+                        status = NO_START if no_start_flag(W) else NEED_FALLBACK
+                        break
+                if meta[1] or ost[S_FULL] or rmeta[1]:
+                    break
+                if q0 >= 0 and rmeta[2] == guesses:
+                    cache_state[s] = 3
+                    cache_num[s, 3], cache_num[s, 4] = plen[q0], visited
+                    cache_row[s, 1, :plen[q0]] = pool[q0, :plen[q0]]
+                    cache_eff[s, 1] = eff0
             visited_init += visited
             if q0 < 0:
                 if rmeta[2] == guesses:
@@ -333,8 +356,8 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
             if rmeta[2] == guesses:
                 cache_state[s] = 1
                 cache_num[s, 0], cache_num[s, 1], cache_num[s, 2] = visited, more, plen[q]
-                cache_row[s, :plen[q]] = pool[q, :plen[q]]
-                cache_eff[s] = e_q
+                cache_row[s, 0, :plen[q]] = pool[q, :plen[q]]
+                cache_eff[s, 0] = e_q
         if s == 0:
             best, best_eff = q, e_q
         else:

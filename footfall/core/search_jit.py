@@ -4,9 +4,11 @@
 neighbour order, the same snapping, the same heap order (-efficiency, push counter), the same
 sums in the same order, so the same floats), over the array caches of search_store.  It never
 calls the step model.  When a step it needs is not in the store, it records the step as a
-*request*, goes on with a guess for it (the surrogate: the last evaluated step with the same
-two lengths; on uniform ground that is the same step translated), and keeps collecting what
-the search would need next.  The driver (search_fast.py) evaluates all requests in one model
+*request*, goes on with a guess for it, and keeps collecting what the search would need next.
+The guess: illegal when the landing lies off every supported stretch (StepTable's scan for
+the candidates); else the same step shifted by one or two lattice spacings, if known; else
+the surrogate, the last evaluated step with the same two lengths (on uniform ground the same
+step translated); else legal at 0.3 m.kg/J.  The driver (search_fast.py) evaluates all requests in one model
 call and runs the kernel again; only a run that needed no guess is a result, so guesses
 change how many model calls a planning call makes, never what it returns.
 
@@ -22,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from footfall.core.search_store import (EMPTY, S_COUNT, S_FULL, S_GOAL, S_K, S_M, S_USED, bisect_left, options_into,
-                                        slot1, slot2, slot3)
+from footfall.core.search_store import (S_COUNT, S_DATA, S_FULL, S_GOAL, S_K, S_M, S_R, S_USED, _run_of,
+                                        bisect_left, options_into, slot1, slot2, slot3)
 
 DONE, NEED_FALLBACK, NO_START, FULL = 0, 1, 2, 3
 # a guess for a step no stored step resembles: legal, with every config's efficiency 0.3 m.kg/J
@@ -121,12 +123,16 @@ def neighbours(src, sr, qlen, stance, n, init, otab, opool, ost, out, out_len):
 
 
 @njit(cache=True)
-def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, spacing):
+def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, ost):
     """search_bfp._Space.score of configurations ``rows[r, :lens[r]]``, r = idx[j] for j < m,
     into ``ok[j]`` / ``eff[j]``.
 
     Unknown steps are appended to the requests (``rkeys`` set, ``rlist`` rows, ``rmeta`` =
-    (count, full flag, guesses)) and guessed (module doc); ``spacing``: the lattice spacing, um."""
+    (count, full flag, guesses)) and guessed (module doc); ``ost``: the options constants
+    (search_store's layout: the lattice spacing and the supported runs)."""
+    n_lev, n_cand, n_run = ost[S_K], ost[S_M], ost[S_R]
+    spacing = ost[S_DATA + 1] - ost[S_DATA] if n_lev > 1 else 50_000
+    runs0 = S_DATA + n_lev + 2 * n_cand
     for j in range(m):
         r = idx[j]
         energy = 0.0
@@ -148,9 +154,13 @@ def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys
                         rkeys[q, 0], rkeys[q, 1], rkeys[q, 2] = a, b, c
                         rlist[rmeta[0], 0], rlist[rmeta[0], 1], rlist[rmeta[0], 2] = a, b, c
                         rmeta[0] += 1
-                # the guess: the same step shifted by a lattice spacing or two (nearby ground),
-                # else the last step with the same two lengths anywhere
+                # the guess: illegal if the landing is off every supported stretch (the scan
+                # StepTable made for the candidates); else the same step shifted by a lattice
+                # spacing or two (nearby ground); else the last step with the same two lengths
                 g = -1
+                if n_run > 0 and _run_of(c, ost, runs0, n_run) < 0:
+                    legal, e = False, 0.0
+                    break
                 for shift in (spacing, -spacing, 2 * spacing, -2 * spacing):
                     g = slot3(tkeys, a + shift, b + shift, c + shift)
                     if g >= 0:

@@ -13,13 +13,7 @@ from numba import njit
 
 from footfall.core.search_jit import (DONE, FULL, NEED_FALLBACK, NO_START, _new_options, extend_rows, heap_pop,
                                       heap_push, insert_rows, neighbours, score_rows)
-from footfall.core.search_store import EMPTY, S_DATA, S_FULL, S_GOAL, S_K, S_M, slot1
-
-
-@njit(cache=True)
-def _spacing(ost):
-    """The lattice spacing (um) from the options constants (search_store's layout)."""
-    return ost[S_DATA + 1] - ost[S_DATA] if ost[S_K] > 1 else 50_000
+from footfall.core.search_store import EMPTY, S_FULL, S_GOAL, S_K, S_M, slot1
 
 
 @njit(cache=True)
@@ -44,7 +38,7 @@ def _find_init(lift, stance, n, init, budget, W, T, R):
     while ring_len > 0 and popped < budget:
         ring_len = min(ring_len, budget - popped)
         popped += ring_len
-        score_rows(pool, ring, ring_len, plen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, _spacing(ost))
+        score_rows(pool, ring, ring_len, plen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, ost)
         for r in range(ring_len):
             if ok[r]:
                 return ring[r], eff[r], popped, False
@@ -77,7 +71,6 @@ def _depth_first(lift, stance, n, s_init, budget, cand, ccount, cpos, W, T, R):
     rkeys, rlist, rmeta = R
     goal = ost[S_GOAL]
     row = scratch.shape[0] - 2                           # the path; rows 0.. hold a state's options
-    spacing = _spacing(ost)
     depth = 0
     expansions = 0
     while True:
@@ -110,8 +103,7 @@ def _depth_first(lift, stance, n, s_init, budget, cand, ccount, cpos, W, T, R):
                 scratch[j, 0] = opool[off + j]
                 slen[j] = 1
             # one-step configurations from (a, b): score_rows scores from (lift, stance)
-            score_rows(scratch, iota, cnt, slen, a, b, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff,
-                       spacing)
+            score_rows(scratch, iota, cnt, slen, a, b, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, ost)
             k = 0
             for j in range(cnt):
                 if ok[j]:
@@ -163,7 +155,7 @@ def _best_first(q0, eff0, lift, stance, n, init, max_expansions, W, T, R):
         e_q = -neg
         expanded += 1
         m = neighbours(pool, q, plen[q], stance, n, init, otab, opool, ost, scratch, slen)
-        score_rows(scratch, iota, m, slen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, _spacing(ost))
+        score_rows(scratch, iota, m, slen, lift, stance, tkeys, tval, skeys, sval, rkeys, rlist, rmeta, ok, eff, ost)
         improved = False
         for j in range(m):
             sel[j] = ok[j] and eff[j] > e_q
@@ -234,7 +226,7 @@ def _start(s, lift, stance, n, init, hint_len, hint_stance, hint_land, start0_ro
             slen[hint_row] = filled
             one[0] = hint_row
             score_rows(scratch, one, 1, slen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1], R[2], ok, eff,
-                       _spacing(ost))
+                       ost)
             if ok[0]:
                 q0 = meta[0]
                 if q0 >= pool.shape[0]:
@@ -286,7 +278,7 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
          np.zeros((pool_cap, 2)), np.zeros(pool_cap, dtype=np.int64), np.zeros(pool_cap, dtype=np.bool_),
          np.zeros(pool_cap), np.zeros(pool_cap, dtype=np.int64), np.zeros(pool_cap, dtype=np.bool_),
          np.arange(width), np.zeros(1, dtype=np.int64))
-    scratch, slen, ok, eff, one = W[6], W[7], W[10], W[11], W[15]
+    ok, eff, one = W[10], W[11], W[15]
     rcap = 4
     while rcap < 2 * req_cap:
         rcap *= 2
@@ -332,7 +324,7 @@ def bfp_run(lift, stance, n, starts, hint_len, hint_stance, hint_land, start0_ro
                         if q0 >= 0:
                             one[0] = q0
                             score_rows(pool, one, 1, plen, lift, stance, T[3], T[4], T[5], T[6], R[0], R[1],
-                                       rmeta, ok, eff, _spacing(ost))
+                                       rmeta, ok, eff, ost)
                             eff0 = eff[0]
                     if q0 < 0 and not (meta[1] or ost[S_FULL] or rmeta[1]):
                         status = NO_START if no_start_flag(W) else NEED_FALLBACK

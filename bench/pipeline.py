@@ -71,6 +71,14 @@ def cpu_s(pid: int) -> float:
 FIRST_MS = re.compile(r"first frame ([0-9.]+) ms after its plan")
 
 
+def wait_warm(run: LaunchRun, names: set[str], timeout_s: float = 120.0) -> None:
+    """Wait until each of ``names`` (planner, gait) has logged its warm-up walk: the nodes warm
+    up right after readiness (nodes/warm_up.py), and a figure timed from readiness would count it."""
+    deadline = time.monotonic() + timeout_s
+    while not all(any(f"{n} warmed up" in line for line in list(run.lines)) for n in names):
+        run.wait_for(r"warmed up", timeout_s=max(0.1, deadline - time.monotonic()))
+
+
 def latency(n: int, *, fresh_profiles: bool) -> tuple[list[float], dict[str, float], dict[str, float]]:
     """Request -> first frame latencies (ms), RSS per node (MB), median ms per hop.
 
@@ -81,6 +89,7 @@ def latency(n: int, *, fresh_profiles: bool) -> tuple[list[float], dict[str, flo
     with LaunchRun("launch/headless.yaml", "terrain:=flat", "agents:=0", "rate:=0",
                    "--broker-pub", pub, "--broker-sub", sub, cwd=str(ROOT)) as run:
         run.wait_for(r"\[launch\] \d+ processes ready", timeout_s=120)
+        wait_warm(run, {"planner", "gait"})
         with Bus(pub_addr=pub, sub_addr=sub) as bus:
             bus.subscribe("gait/frames")
             bus.subscribe("terrain/profile")
@@ -159,6 +168,7 @@ def planner_capacity(agents: int, *, shared_profile: bool) -> tuple[float, int, 
                      "nodes:\n  - {name: footstep_planner, node: footstep_planner, params: {update_period_s: 1.0}}\n")
         with LaunchRun(str(f), "--broker-pub", pub, "--broker-sub", sub, cwd=str(ROOT)) as run:
             run.wait_for(r"\[launch\] \d+ processes ready", timeout_s=120)
+            wait_warm(run, {"planner"})
             with Bus(pub_addr=pub, sub_addr=sub) as bus:
                 bus.subscribe("planner/footsteps", FootstepPlanMsg)
                 bus.subscribe("heartbeat", HeartbeatMsg)

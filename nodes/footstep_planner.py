@@ -117,15 +117,18 @@ class FootstepPlannerNode(Node):
         self.agents: dict[str, AgentPlan] = {}
         self.progress: dict[str, tuple[int, bool]] = {}
         self.models = ModelCache()
-        self._warm_up()
-        gc.freeze()     # what setup made lives as long as the node: later collections skip it
 
-    def _warm_up(self) -> None:
+    def on_start(self) -> None:
+        """Right after ready: the warm-up walk (nodes/warm_up.py), then ``gc.freeze``.  After
+        readiness, not in setup: on a fresh clone the warm-up compiles the numba kernels, which
+        can take longer than the launcher waits for readiness; a request that comes meanwhile
+        waits for it, as it would wait for the compile anyway."""
         from footfall.nodes.warm_up import warm_planner
 
         t0 = time.perf_counter()
         if warm_planner(self.body, self.config):
-            self.log.debug("planner warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
+            self.log.info("planner warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
+        gc.freeze()     # what setup and the warm-up made lives as long as the node: collections skip it
 
     def on_progress(self, msg: JointFrameMsg, topic: str) -> None:
         agent = msg.header.agent

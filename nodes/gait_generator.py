@@ -100,15 +100,18 @@ class GaitGeneratorNode(Node):
         # Profile and plan come from two publishers, so a plan may arrive first: it waits here.
         self.waiting: dict[tuple[str, int], list[FootstepPlanMsg]] = {}
         self._handler_ns = time.perf_counter_ns()
-        self._warm_up()
-        gc.freeze()     # what setup made lives as long as the node: later collections skip it
 
-    def _warm_up(self) -> None:
+    def on_start(self) -> None:
+        """Right after ready: the warm-up walk (nodes/warm_up.py), then ``gc.freeze``.  After
+        readiness, not in setup: on a fresh clone the warm-up compiles the numba kernels, which
+        can take longer than the launcher waits for readiness; a request that comes meanwhile
+        waits for it, as it would wait for the compile anyway."""
         from footfall.nodes.warm_up import warm_gait
 
         t0 = time.perf_counter()
         if warm_gait(self.body, self.gait):
-            self.log.debug("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
+            self.log.info("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
+        gc.freeze()     # what setup and the warm-up made lives as long as the node: collections skip it
 
     # ------------------------------------------------------------------ inputs
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:

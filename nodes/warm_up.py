@@ -1,10 +1,11 @@
-"""Warm-up walks the planner and gait nodes run in ``setup``, before they announce readiness.
+"""Warm-up walks the planner and gait nodes run in ``on_start``, right after readiness.
 
 The first planning or gait call in a fresh process loads the compiled kernels (numba, from its
 cache or compiling them) and takes numpy's cold paths: 0.3-0.5 s here, which would otherwise land
-on the first request's latency (and on bench/pipeline.py's planner capacity, timed from ready).
-A short walk on flat ground runs the same calls once per process (a second node in the same
-process, as in the tests' harnesses, finds them warm).
+on the first request's latency (and on bench/pipeline.py's planner capacity, which waits for the
+"warmed up" log line).  A short walk on flat ground runs the same calls once per process (a
+second node in the same process, as in the tests' harnesses, finds them warm).  Not in ``setup``:
+with a cold numba cache (a fresh clone) the compile can outlast the launcher's readiness wait.
 """
 
 from __future__ import annotations

@@ -8,6 +8,13 @@ cost is numpy's fixed cost per operation (~0.5 ms per call, docs/model.md); this
 the same arithmetic per step in one compiled loop.  Energies (Eq. 1-4) stay in
 footfall/core/energy.py, computed from the rotation amounts returned here.
 tests/core/test_legality.py compares both paths on random steps.
+
+Per step the cost is the transcendental functions of the IK: the swing's poses are computed
+without any (swing_jit._poses), and of the swing leg's angles along its final curve only those
+at its turning points are evaluated (``_swing_leg``; Eq. 3 sums |d theta|, which over a run in
+one direction is the run's end-to-end change).  tests/core/test_step_fast_paths.py compares
+that with every sample's angles summed.  This file compiles swing_jit.py's functions into its
+kernels: touch it when swing_jit.py changes (swing_jit.py, "Caching").
 """
 
 from __future__ import annotations

@@ -7,6 +7,16 @@ in a compiled loop (paper §5.2: Bezier samples, the range-maximum bound and the
 segment-vs-profile clearance, the moves of the control points), so an iteration costs what
 its arithmetic costs.  Results agree with the reference to rounding (sums in another order);
 tests/core/test_swing.py compares the two on random swings.
+
+The adjustment loop needs positions only: the knee is placed from the hip angle's sine and
+cosine by algebra (no trigonometric call), and the angles are computed once, on the final
+curve (``_angles``; step_jit.py takes only the few it needs).  ``support_rows`` is
+legality.StepModel.support's loop.
+
+Caching: numba's cache (``cache=True``) keeps a caller's compiled code keyed on the caller's
+own file, and step_jit.py's kernels compile these functions into themselves.  After editing
+this file, touch step_jit.py too (or delete footfall/core/__pycache__/*.nb*), or step_jit's
+cached kernels keep running the old code.
 """
 
 from __future__ import annotations
@@ -16,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["adjust_rows"]
+__all__ = ["adjust_rows", "support_rows"]
 
 
 @njit(cache=True)

@@ -8,7 +8,8 @@ exact search feeds the model.  Each batch is timed through ``StepModel.evaluate_
 
 - ``numpy``: the reference path (``StepModel(compiled=False)``);
 - ``before``: the compiled kernels (step_jit.py, swing_jit.py) of commit ``BEFORE``, loaded
-  from git into a scratch package and swapped in for ``step_jit.kinematics_rows``;
+  from git into a scratch package and swapped in for ``step_jit.kinematics_rows`` (the rest of
+  ``evaluate_many``, the compiled ``support`` included, is this tree's in both columns);
 - ``after``: the kernels of this tree;
 
 in alternation, best of several rounds, CPU time (``time.process_time``).  It also checks that
@@ -153,7 +154,8 @@ def run(quick: bool) -> str:
     return "\n".join([
         "The triples one cold exact call (K = 13, n = 4) evaluates from the middle of each terrain's "
         "exact walk, timed through `StepModel.evaluate_many`: the numpy reference, the compiled "
-        f"kernels of commit `{BEFORE}` (before) and of this tree (after), alternating, best of "
+        f"kernels of commit `{BEFORE}` (before: its `kinematics_rows` swapped in, the rest of "
+        "`evaluate_many` this tree's) and of this tree (after), alternating, best of "
         f"{rounds} rounds, CPU µs per triple{note}. Load average at the end: {load} on "
         f"{os.cpu_count()} cores." + (" **--quick**" if quick else ""),
         "",

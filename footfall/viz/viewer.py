@@ -265,6 +265,12 @@ class Viewer:
                 if idx is not None and state.track.stamp(idx) != state.shown_stamp_ns:
                     pose = poses[agent] = state.track.pose(idx)
                     state.shown_stamp_ns, state.pose_step = pose.stamp_ns, pose.step_index
+            # The capped work starts at a different agent each tick, so none waits for ever.
+            order = list(self.agents.items())
+            if order:
+                k = self.ticks % len(order)
+                order = order[k:] + order[:k]
+            for agent, state in order:
                 want_steps = state.steps_dirty and mono - state.steps_drawn_s >= STEPS_MIN_INTERVAL_S
                 if not (want_steps or state.path_dirty):
                     continue
@@ -278,7 +284,7 @@ class Viewer:
                 state.path_dirty = False
                 rebuilds.append((agent, state, steps, path))
             swings = []
-            for agent, state in self.agents.items():
+            for agent, state in order:
                 step = state.pose_step
                 if step is not None and step != state.shown_step:
                     if len(swings) >= MAX_SWINGS_PER_TICK:

@@ -73,16 +73,19 @@ def _check_panel(page, html):
             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
             let k = 0; for (let i = 3; i < d.length; i += 4) k += d[i] > 0; return k / (d.length / 4); }})()""")
         assert inked > 0.02, f"{canvas_id} is blank ({inked:.3f} inked)"
-    # "step >" seeks viser's player to the next step's first frame (and pauses it there)
-    step = page.eval("__footfall.data.step[__footfall.frame]")
-    last = page.eval("Math.max(...__footfall.data.step)")
-    if step < last:
-        page.eval("document.getElementById('ff-next').click()")
-        assert page.wait_for(f"__footfall.data.step[__footfall.frame] === {step + 1}", timeout_s=10)
-        t2 = page.eval("__footfall.time")
-        assert page.wait_for(f"document.getElementById('ff-readout').innerText.includes('step {step + 1}')",
-                             timeout_s=10)
-        assert abs(page.eval("__footfall.time") - t2) < 1e-6      # paused at the step
+    # seeking pauses viser's player there; "Step >" and "<" move to the next / previous step's
+    # first frame (paused first, so playback cannot move on between reading and clicking)
+    step_js = "__footfall.data.step[__footfall.frame]"
+    page.eval("__footfall.seek(__footfall.data.t[__footfall.data.step.indexOf(1)])")
+    assert page.wait_for(f"{step_js} === 1", timeout_s=10), "seeking did not reach step 1"
+    page.eval("document.getElementById('ff-next').click()")
+    assert page.wait_for(f"{step_js} === 2", timeout_s=10), "Step > did not reach step 2"
+    assert page.wait_for("document.getElementById('ff-readout').innerText.includes('step 2')",
+                         timeout_s=10)
+    t2 = page.eval("__footfall.time")
+    page.eval("document.getElementById('ff-prev').click()")
+    assert page.wait_for(f"{step_js} === 1", timeout_s=10), "Step < did not go back to step 1"
+    assert page.eval("__footfall.time") < t2
     save(page.screenshot(), "static_panel.png")
 
 

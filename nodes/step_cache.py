@@ -31,7 +31,8 @@ import numpy as np
 from footfall.core.legality import StepBatch, StepModel
 
 _FIELDS = tuple(f.name for f in dataclasses.fields(StepBatch))
-MAX_STEPS_PER_MODEL = 2_000_000      # remembered steps per profile (about 200 bytes each)
+MAX_STEPS_PER_MODEL = 200_000        # remembered steps per profile (about 400 bytes each)
+MAX_STEPS_TOTAL = 500_000            # ... over all profiles: least recently used models go first
 
 
 def profile_key(vertices_sz: np.ndarray) -> bytes:
@@ -142,10 +143,11 @@ def _merge(cols: dict, idx: list[int], missing: list[int], batch: StepBatch) -> 
 
 
 class ModelCache:
-    """One SharedStepModel per (profile, body, settings), the least recently used dropped first."""
+    """One SharedStepModel per (profile, body, settings), the least recently used dropped first
+    when there are more than ``max_models`` or they remember more than ``max_steps`` steps."""
 
-    def __init__(self, *, max_models: int = 32) -> None:
-        self.max_models = max_models
+    def __init__(self, *, max_models: int = 32, max_steps: int = MAX_STEPS_TOTAL) -> None:
+        self.max_models, self.max_steps = max_models, max_steps
         self._models: OrderedDict[bytes, SharedStepModel] = OrderedDict()
         self.built = 0
 
@@ -156,8 +158,9 @@ class ModelCache:
             model = SharedStepModel(StepModel(profile, body, energy=energy, step=step))
             self._models[key] = model
             self.built += 1
-            while len(self._models) > self.max_models:
-                self._models.popitem(last=False)
         else:
             self._models.move_to_end(key)
+        while len(self._models) > 1 and (len(self._models) > self.max_models or
+                                         sum(len(m) for m in self._models.values()) > self.max_steps):
+            self._models.popitem(last=False)        # never the model just asked for (the last)
         return model

@@ -121,3 +121,25 @@ def test_shared_step_model_answers_what_the_model_answers():
     ok2, z2, pitch2 = model.support(pool[:, 2])
     assert np.array_equal(ok, ok2) and np.array_equal(z, z2, equal_nan=True)
     assert np.array_equal(shared.candidate_positions(0.0, 3.0), model.candidate_positions(0.0, 3.0))
+
+
+def test_model_cache_keeps_one_model_per_profile_within_its_bounds():
+    from footfall.core.profile import GroundProfile
+    from footfall.nodes.step_cache import ModelCache
+
+    body = load_body(None)
+    flats = [GroundProfile(np.array([[0.0, 0.0], [3.0 + 0.1 * i, 0.0]])) for i in range(3)]
+    cache = ModelCache(max_models=2)
+    a = cache.get(flats[0], body, energy=EnergyParams(), step=StepParams())
+    assert cache.get(GroundProfile(flats[0].vertices_sz.copy()), body, energy=EnergyParams(), step=StepParams()) is a
+    cache.get(flats[1], body, energy=EnergyParams(), step=StepParams())
+    cache.get(flats[2], body, energy=EnergyParams(), step=StepParams())          # drops flats[0]'s, the oldest
+    assert cache.get(flats[0], body, energy=EnergyParams(), step=StepParams()) is not a and cache.built == 4
+    # a bound on remembered steps drops the least recently used models, never the one asked for
+    small = ModelCache(max_steps=10)
+    m = small.get(flats[0], body, energy=EnergyParams(), step=StepParams())
+    s = np.linspace(0.5, 2.0, 12)
+    m.evaluate_many(s, s, s + 0.5)
+    assert len(m) == 12 and small.get(flats[0], body, energy=EnergyParams(), step=StepParams()) is m
+    small.get(flats[1], body, energy=EnergyParams(), step=StepParams())
+    assert small.get(flats[0], body, energy=EnergyParams(), step=StepParams()) is not m

@@ -12,6 +12,11 @@ stop when the maximum is 0, at which point lambda is the optimal efficiency.  Th
 and lambda strictly increases, so this ends exactly, in a handful of iterations.
 
 A configuration is final when it has n legal steps, or fewer whose last lands at the goal.
+
+Speed: the expanded states and their evaluated options live in flat arrays across the calls of
+a walk (search_exact_store.py), and the DP pass is compiled (search_exact_jit.py; same values,
+same tie-breaking as the numpy pass the tests keep).  This eager optimiser evaluates every
+reachable step; search_lazy.py reaches the same optimum evaluating a few percent of them.
 """
 
 from __future__ import annotations

@@ -249,3 +249,27 @@ def test_dinkelbach_on_the_store_graph_matches_a_fresh_table():
     again = dinkelbach(build_graph(warm, lift, stance, 3))
     fresh = dinkelbach(build_graph(StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span), lift, stance, 3))
     assert again == fresh
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_compiled_step_model_equals_the_numpy_reference_on_every_scenario(name):
+    """Lattice steps (what the searches ask) from stances all along each scenario: every reason
+    and iteration count identical, every number equal to rounding."""
+    spec = load_terrain(TERRAINS / f"{name}.yaml")
+    levels = PlannerConfig().step_levels_m()
+    rng = np.random.default_rng(41)
+    stance = np.round(rng.uniform(spec.start_s_m, spec.goal_s_m, 40), 6)
+    lift = np.round(stance - rng.choice(np.concatenate([[0.0], levels]), 40), 6)
+    b = np.repeat(stance, len(levels))
+    a = np.repeat(lift, len(levels))
+    c = np.round(b + np.tile(levels, len(stance)), 6)
+    fast = StepModel(spec.profile, BODY).evaluate_many(a, b, c)
+    ref = StepModel(spec.profile, BODY, compiled=False).evaluate_many(a, b, c)
+    np.testing.assert_array_equal(fast.reason, ref.reason)
+    np.testing.assert_array_equal(fast.swing_iterations, ref.swing_iterations)
+    for field in ("energy_j_per_kg", "control_points_sz", "swing_knee_max_rad", "rise_m", "landing_z_m",
+                  "landing_pitch_rad", "stance_z_m"):
+        np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), rtol=0, atol=1e-9,
+                                   equal_nan=True, err_msg=field)
+    if name not in ("wall_60cm", "gap_wide"):
+        assert fast.legal.any()

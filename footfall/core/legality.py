@@ -143,7 +143,7 @@ class StepResult:
 class StepModel:
     """Support, legality and energy of steps on one profile for one body (pure, immutable)."""
 
-    __slots__ = ("profile", "body", "energy", "step", "compiled", "_sv", "_zv", "_risers_s", "_ground")
+    __slots__ = ("profile", "body", "energy", "step", "compiled", "_sv", "_zv", "_risers_s", "_ground", "_kernel_args")
 
     def __init__(self, profile: GroundProfile, body: Body, *, energy: EnergyParams = EnergyParams(),
                  step: StepParams = StepParams(), compiled: bool = True) -> None:
@@ -158,6 +158,7 @@ class StepModel:
         self._zv = np.ascontiguousarray(profile.vertices_sz[:, 1])
         self._risers_s = profile.risers()[:, 0].copy()
         self._ground = GroundQuery(profile.vertices_sz)
+        self._kernel_args: tuple | None = None     # step_jit's constant arguments, made on first use
 
     # -- support -----------------------------------------------------------------------------
     def support(self, s_m: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -367,20 +368,30 @@ class StepModel:
         from footfall.core.step_jit import kinematics_rows
         from footfall.core.swing import _schedule
 
-        body, sp, g = self.body, self.step, self._ground
-        h = body.ankle_height_m
+        h = self.body.ankle_height_m
         m = todo.size
         code = np.empty(m, dtype=np.int64)
         hip_rot, knee_rot = np.zeros(m), np.zeros(m)
         cp = np.full((m, 4, 2), np.nan)
         its, kmax = np.zeros(m, dtype=np.int64), np.full(m, np.nan)
-        t, basis, margin, side, w_first, w_second = _schedule(sp.swing)
-        kinematics_rows(a_lift[todo], z3[0, todo] + h, a_stance[todo], z3[1, todo] + h, a_land[todo],
-                        z3[2, todo] + h, pitch3[0, todo], pitch3[1, todo], pitch3[2, todo],
-                        self._geo(), self._swing_consts(), _CODES, g.sv, g.zv, g._table, g._offsets,
-                        g._level, g.risers_s, (g.s0, g._inv_bin, int(g.n_bins)),
-                        (basis, t, margin, side, w_first, w_second), self._move_consts(),
-                        int(sp.swing.max_iterations), -_TOUCH_M, code, hip_rot, knee_rot, cp, its, kmax)
+        if self._kernel_args is None:
+            g, sp = self._ground, self.step
+            t, basis, margin, side, w_first, w_second = _schedule(sp.swing)
+            self._kernel_args = (self._geo(), self._swing_consts(), _CODES, g.sv, g.zv, g._table, g._offsets,
+                                 g._level, g.risers_s, (g.s0, g._inv_bin, int(g.n_bins)),
+                                 (basis, t, margin, side, w_first, w_second), self._move_consts(),
+                                 int(sp.swing.max_iterations), -_TOUCH_M)
+        if m == len(a_lift):          # every step passed the cheap tests: no gathers
+            a_s, b_s, c_s, z_a, z_b, z_c, p_a, p_b, p_c = (a_lift, a_stance, a_land, z3[0], z3[1], z3[2],
+                                                           pitch3[0], pitch3[1], pitch3[2])
+        else:
+            a_s, b_s, c_s = a_lift[todo], a_stance[todo], a_land[todo]
+            z_a, z_b, z_c, p_a, p_b, p_c = z3[0, todo], z3[1, todo], z3[2, todo], pitch3[0, todo], \
+                pitch3[1, todo], pitch3[2, todo]
+        kinematics_rows(np.ascontiguousarray(a_s), z_a + h, np.ascontiguousarray(b_s), z_b + h,
+                        np.ascontiguousarray(c_s), z_c + h, np.ascontiguousarray(p_a),
+                        np.ascontiguousarray(p_b), np.ascontiguousarray(p_c), *self._kernel_args,
+                        code, hip_rot, knee_rot, cp, its, kmax)
         good = code == LEGAL
         rows = todo[good]
         energy[rows] = step_energy_j_per_kg(length[rows], rise[rows], hip_rot[good], knee_rot[good],

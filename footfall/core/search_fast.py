@@ -32,8 +32,13 @@ _MAX_ROUNDS = 200
 
 def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *, init_budget: int,
                  max_expansions: int, extra_starts_um: tuple[int, ...], dfs_budget: int = 24,
-                 request_cap: int = 512) -> BfpResult | None:
-    """search_bfp.bfp by the kernel; None when the call must take the reference path."""
+                 request_cap: int = 512, pool_cap: int = 1024, max_rounds: int = _MAX_ROUNDS) -> BfpResult | None:
+    """search_bfp.bfp by the kernel; None when the call must take the reference path.
+
+    ``request_cap``: most steps asked for in one round; ``pool_cap``: configurations a run
+    holds at first (doubled when a run fills it); ``max_rounds``: rounds before giving up
+    to the reference path.  None of them changes the result.
+    """
     n = int(horizon)
     starts = [table.initial_um] + [int(s) for s in extra_starts_um if int(s) != table.initial_um]
     hints = [table.bfp_hints.get(k) for k in range(len(starts))]
@@ -54,10 +59,9 @@ def bfp_compiled(table: StepTable, lift_um: int, stance_um: int, horizon: int, *
     start0 = np.zeros((1, n), dtype=np.int64)
     start0_len, start0_eff, start0_visited = 0, 0.0, 0
     graph = None
-    pool_cap = 1024
     cache = (np.zeros(len(starts), dtype=np.int64), np.zeros((len(starts), 5), dtype=np.int64),
              np.zeros((len(starts), 2, n), dtype=np.int64), np.zeros((len(starts), 2)))
-    for _ in range(_MAX_ROUNDS):
+    for _ in range(max_rounds):
         stores = (store.otab, store.opool, store.ostate, store.keys, store.val, store.skeys, store.sval)
         (status, best_row, best_len, best_eff, visited_init, expanded, new_land, new_len, requests,
          popped0) = bfp_run(lift_um, stance_um, n, starts_arr, hint_len, hint_stance, hint_land, start0, start0_len,

@@ -18,6 +18,8 @@ from footfall.core.plan import PlannerConfig
 from footfall.core.profile import GroundProfile
 from footfall.core.search import StepTable, plan_horizon, to_um
 from footfall.core.search_bfp import bfp
+from footfall.core import search_fast
+from footfall.core.search_fast import bfp_compiled
 from footfall.core.search_jit import extend_rows
 from footfall.core.search_store import StepStore, options_into
 from footfall.io.body import load_body
@@ -110,11 +112,19 @@ def test_compiled_bfp_equals_the_reference_on_random_terrains(seed, monkeypatch)
                 monkeypatch=monkeypatch)
 
 
-def test_compiled_bfp_equals_the_reference_on_random_oracles():
+def test_compiled_bfp_equals_the_reference_on_random_oracles(monkeypatch):
     """Single calls, then a second call one step on (the extra start's hint) and one with a
     shorter horizon (a hint longer than the horizon takes the reference path)."""
     rng = np.random.default_rng(20261214)
     compared = 0
+    paths = {"compiled": 0, "reference": 0}
+
+    def counting(*args, **kwargs):
+        res = bfp_compiled(*args, **kwargs)
+        paths["reference" if res is None else "compiled"] += 1
+        return res
+
+    monkeypatch.setattr(search_fast, "bfp_compiled", counting)
     for _ in range(200):
         levels, n = int(rng.integers(3, 14)), int(rng.integers(1, 6))
         goal = float(rng.uniform(0.4, 5.0))
@@ -145,6 +155,34 @@ def test_compiled_bfp_equals_the_reference_on_random_oracles():
         assert results[1] == results[0]
         compared += len(results[0])
     assert compared > 200
+    assert paths["compiled"] > 200
+
+
+def test_a_resumed_plan_longer_than_the_horizon_takes_the_reference_path(monkeypatch):
+    """After a 4-step call, a 2-step call whose second start resumes from a 4-step plan (the
+    walk shortened its horizon before a wall): the reference's behaviour, by the reference."""
+    paths = []
+
+    def counting(*args, **kwargs):
+        res = bfp_compiled(*args, **kwargs)
+        paths.append(res is None)
+        return res
+
+    monkeypatch.setattr(search_fast, "bfp_compiled", counting)
+    rng = np.random.default_rng(12)
+    for _ in range(10):
+        seed = int(rng.integers(0, 2**32))
+        tables = [StepTable(RandomOracle(seed, p_illegal=0.2), PlannerConfig(horizon=4, levels=13), goal_s_m=9.0,
+                            span_s_m=(-1.0, 10.0), compiled_bfp=compiled) for compiled in (False, True)]
+        out = []
+        for table in tables:
+            first = bfp(table, -600_000, 0, 4)
+            table.bfp_hints[1] = (0, first.landings_um)
+            second = bfp(table, 0, first.landings_um[0], 2)
+            out.append((first.landings_um, first.efficiency_m_kg_per_j, second.landings_um,
+                        second.efficiency_m_kg_per_j, second.init_visited, second.bfp_expanded))
+        assert out[1] == out[0]
+    assert paths.count(True) == 10 and paths.count(False) == 10
 
 
 def test_options_in_numba_equal_the_tables():
@@ -218,3 +256,26 @@ def test_compiled_steps_are_visible_to_the_python_lookups():
     got = table.lookup([(p[k], p[k + 1], p[k + 2]) for k in range(4)])
     assert oracle.calls == calls and all(g[0] for g in got)
     assert (res.landings_um[-1] / 1e6) / sum(g[1] for g in got) == res.efficiency_m_kg_per_j
+
+
+def test_tiny_request_lists_and_pools_give_the_same_result():
+    """A round that fills its request list or its configuration pool (FULL) is evaluated or
+    grown and run again: many more rounds, the same answer."""
+    rng = np.random.default_rng(31)
+    rounds_seen = 0
+    for _ in range(25):
+        levels, n = int(rng.integers(3, 14)), int(rng.integers(1, 5))
+        seed, p_illegal = int(rng.integers(0, 2**32)), float(rng.uniform(0.0, 0.6))
+        tables = [StepTable(RandomOracle(seed, p_illegal=p_illegal),
+                            PlannerConfig(horizon=n, levels=levels), goal_s_m=3.0, span_s_m=(-1.0, 4.0),
+                            compiled_bfp=compiled) for compiled in (False, True)]
+        ref = bfp(tables[0], -500_000, 0, n)
+        small = bfp_compiled(tables[1], -500_000, 0, n, init_budget=64, max_expansions=20_000,
+                             extra_starts_um=tables[1].bfp_extra_starts_um, request_cap=2, pool_cap=2,
+                             max_rounds=100_000)
+        assert small is not None
+        assert (small.landings_um, small.efficiency_m_kg_per_j, small.init_visited, small.bfp_expanded,
+                small.fallback) == (ref.landings_um, ref.efficiency_m_kg_per_j, ref.init_visited, ref.bfp_expanded,
+                                    ref.fallback)
+        rounds_seen += tables[1].model_calls
+    assert rounds_seen > 25 * 3                  # the caps really forced extra rounds

@@ -71,9 +71,10 @@ def cpu_s(pid: int) -> float:
 FIRST_MS = re.compile(r"first frame ([0-9.]+) ms after its plan")
 
 
-def wait_warm(run: LaunchRun, names: set[str], timeout_s: float = 120.0) -> None:
+def wait_warm(run: LaunchRun, names: set[str], timeout_s: float = 900.0) -> None:
     """Wait until each of ``names`` (planner, gait) has logged its warm-up walk: the nodes warm
-    up right after readiness (nodes/warm_up.py), and a figure timed from readiness would count it."""
+    up right after readiness (nodes/warm_up.py), and a figure timed from readiness would count it.
+    With a cold numba cache (a fresh checkout) that is the compile: minutes on a loaded machine."""
     deadline = time.monotonic() + timeout_s
     while not all(any(f"{n} warmed up" in line for line in list(run.lines)) for n in names):
         run.wait_for(r"warmed up", timeout_s=max(0.1, deadline - time.monotonic()))

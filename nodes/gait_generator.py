@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.bus.node import Node, timer
+from footfall.bus.node import Node
 from footfall.core.gait import Frames, GaitParams, GaitStream
 from footfall.core.path import Path2D
 from footfall.core.plan import Footstep
@@ -105,13 +105,15 @@ class GaitGeneratorNode(Node):
         """Right after ready: the warm-up walk (nodes/warm_up.py), then ``gc.freeze``.  After
         readiness, not in setup: on a fresh clone the warm-up compiles the numba kernels, which
         can take longer than the launcher waits for readiness; a request that comes meanwhile
-        waits for it, as it would wait for the compile anyway."""
+        waits for it, as it would wait for the compile anyway.  The tick's schedule starts after
+        it (a schedule started at readiness would count the warm-up as skipped ticks)."""
         from footfall.nodes.warm_up import warm_gait
 
         t0 = time.perf_counter()
         if warm_gait(self.body, self.gait):
             self.log.info("gait warmed up in %.0f ms", (time.perf_counter() - t0) * 1e3)
         gc.freeze()     # what setup and the warm-up made lives as long as the node: collections skip it
+        self.add_timer(1.0 / self.params.tick_hz, self.tick, name="tick")
 
     # ------------------------------------------------------------------ inputs
     def on_profile(self, msg: GroundProfileMsg, topic: str) -> None:
@@ -248,8 +250,8 @@ class GaitGeneratorNode(Node):
         self.publish("humanoid/model", HumanoidModelMsg.from_body(self.body, name=self.params.body or "default"),
                      agent=agent)
 
-    @timer("tick_hz")
     def tick(self) -> None:
+        """Every 1 / tick_hz s (the timer is added in on_start): frames that fell due."""
         for agent in [a for a, w in self.walks.items() if not w.done]:
             self._pump(agent)
 

@@ -16,8 +16,10 @@ Key poses, sagittal (s, z) of the pelvis = the hip joints' midpoint (reconstruct
 The table depends only on the steps known so far, so a stream and a batch build agree.
 
 Split by idea: footfall/core/gait_table.py (the table's data and columns), gait_keys_pushoff.py
-(heel rise, heel-strike roll, toe-off) and gait_keys_place.py (placements on the ground); this
-module builds the table.
+(heel rise, heel-strike roll, toe-off), gait_keys_place.py (placements on the ground) and
+gait_table_steps.py (every step's rows as arrays over steps); this module builds the walk: its
+start, the steps (through gait_table_steps, or one at a time as the reference), its end, and a
+stream's table resumed from a snapshot.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from footfall.core.body import Body
 from footfall.core.gait_keys_place import _seat, _settle, _slope
 from footfall.core.gait_keys_pushoff import (LEVEL, LevelPushOff, _heel_rise_start, _heel_strike_roll, _level_keys,
                                              _push_offs, level_heel_rise_start, level_rise_law, level_weight)
+from footfall.core.gait_table_steps import middle_rows, set_leg
 from footfall.core.gait_table import (EASE_LINEAR, EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, Placement,
                                       _fixed_leg, _height_for, _row, _swing_leg, knee_for_reach_rad, reach_m,
                                       rotate_sz)
@@ -91,12 +94,14 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
 
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
                 initial_right_s_m: float, initial_z_m: float, complete: bool,
-                resume: "tuple[PhaseTable, int] | None" = None) -> PhaseTable:
+                resume: "tuple[PhaseTable, int] | None" = None, vectorised: bool = True) -> PhaseTable:
     """The phase table of the known ``steps`` (a sequence of plan Footsteps).
 
     ``resume = (table, i)``: ``table`` was built (same settings) from the same steps before
     index ``i``; its rows before step ``i`` are kept and only the rest is built, so a stream
     that receives a step at a time does a constant amount of work per step.
+    ``vectorised=False`` builds every step's rows one at a time (the reference of the array path,
+    footfall/core/gait_table_steps.py, which makes all steps but the last at once).
     """
     half = 0.5 * body.hip_width_m
     s_all = [initial_left_s_m, initial_right_s_m] + [float(st.s_m) for st in steps]
@@ -116,13 +121,29 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     if new:
         # The ground under every new toe in one vectorised call (the settle test), then again
         # under the settled toes (the push-off test below): profile look-ups dominate otherwise.
-        toes = np.array([p.toe_sz(body) for p in new])
+        # (Placement.toe_sz of flat placements, all at once.)
+        pitch = np.array([p.pitch for p in new])
+        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+        toes = np.stack([np.array([p.s for p in new]) + dx,
+                         np.array([p.ground_z for p in new]) + body.ankle_height_m / np.cos(pitch) + dz], axis=-1)
         ground = profile.height_max_at(toes[:, 0])
-        new = [_seat(_settle(p, profile, body, float(g)), profile, path, body) for p, g in zip(new, ground)]
-        toes = [p.toe_sz(body) for p in new]
-        ground = profile.height_max_at(np.array([toe[0] for toe in toes]))
-        for p, toe, g in zip(new, toes, ground):
-            p.toe, p.toe_ground_z = toe, float(g)
+        for p, toe in zip(new, toes):
+            p.toe = toe                       # (a tipped or seated copy computes its own)
+        placed = [_settle(p, profile, body, float(g)) for p, g in zip(new, ground)]
+        # Only a foot yawed against the path may need seating (_seat; headings in one look-up).
+        heading = path.heading_at(np.array([p.s for p in placed]))
+        yawed = np.abs(turning.wrap_rad(np.array([p.yaw for p in placed]) - heading)) >= 1e-9
+        placed = [_seat(p, profile, path, body) if y else p for p, y in zip(placed, yawed.tolist())]
+        moved = [q is not p for p, q in zip(new, placed)]
+        if any(moved):
+            toes = toes.copy()
+            for k, (q, m) in enumerate(zip(placed, moved)):
+                if m:
+                    toes[k] = q.toe_sz(body)
+            ground = profile.height_max_at(toes[:, 0])
+        new = placed
+        for p, toe, g in zip(new, toes, ground.tolist()):
+            p.toe, p.toe_ground_z = toe, g
     places = known[:keep] + new
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
@@ -160,6 +181,14 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = _start_row(rows, current, side_all, steps, body,
                                                                          params, stand, d_stand)
 
+    block = None
+    if vectorised and params.heel_rise_t1 >= 1.0 and LEVEL.heel_rise_t1 >= 1.0:
+        # Every step's rows at once (footfall/core/gait_table_steps.py) but the last step's stance
+        # foot in T1 and its end, below: the rows a stream has evaluated are never rebuilt
+        # another way (the last step's T3 and T1 rows come from the same code as the others').
+        block, start_i, t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = middle_rows(
+            steps, start_i, current, side_all, places, durations, rows, snapshots, lift_off_s, k1_s, final_start_s,
+            t, k3, yaw_prev, (roll_pitch, roll_ankle, roll_angle), prefix_rows, body, params)
     k2_all, k3_all, push_offs, levels = _keys_ahead(steps, start_i, current, side_all, places, body, params,
                                                     d_hs, d_load, d_max)
     for i in range(start_i, len(steps)):
@@ -235,20 +264,25 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                 if end_pitch != stance.pitch:
                     u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), end_pitch)
                     stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch, roll_u0=u0, roll_exp=exp_)
-        lift_off_s.append(t)
-        # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
-        reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])
-        rows.append(_row(t, t3, EASE_LINEAR, 3, i, a_st, k3, k1, (yaw_prev, yaw_k1),
-                         {side: {**_swing_leg(b01=(0.0, tau_k1), **swing), "reach_start": reach_start,
-                                 "reach_shift": 1.0 if i == 0 else 0.0},       # the first lifts from standing
-                          -side: _fixed_leg(stance, body)}, body=body))
-        t += t3
-        k1_s.append(t)
-        rows.append(_row(t, t1, EASE_LINEAR, 1, i, t1_pivot, k1, k2, (yaw_k1, yaw_k2),
-                         {side: _swing_leg(b01=(tau_k1, 1.0), **swing), -side: stance_t1}, body=body))
-        t += t1
+        if block is not None:
+            # (the last step's T3 and T1 rows are the block's last two: its stance foot goes in)
+            set_leg(block, len(block["t0"]) - 1, 0 if side == -1 else 1, stance_t1)
+        else:
+            lift_off_s.append(t)
+            # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
+            reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])
+            rows.append(_row(t, t3, EASE_LINEAR, 3, i, a_st, k3, k1, (yaw_prev, yaw_k1),
+                             {side: {**_swing_leg(b01=(0.0, tau_k1), **swing), "reach_start": reach_start,
+                                     "reach_shift": 1.0 if i == 0 else 0.0},       # the first lifts from standing
+                              -side: _fixed_leg(stance, body)}, body=body))
+            t += t3
+            k1_s.append(t)
+            rows.append(_row(t, t1, EASE_LINEAR, 1, i, t1_pivot, k1, k2, (yaw_k1, yaw_k2),
+                             {side: _swing_leg(b01=(tau_k1, 1.0), **swing), -side: stance_t1}, body=body))
+            t += t1
         current[side] = land
-        final_start_s.append(t)
+        if block is None:
+            final_start_s.append(t)
         if more:
             rows.append(_row(t, t2, EASE_LINEAR, 2, i, b_land, k2, k3_next, (yaw_k2, yaw_k2),
                              {side: _fixed_leg(land, body), -side: stance_t2}, body=body))

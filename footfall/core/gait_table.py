@@ -95,23 +95,30 @@ class PhaseTable:
                "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1",
                "pitch_ll", "unroll_b", "land_b", "ankle_off", "swing_lift", "reach_start", "reach_shift")
 
-    def __init__(self, rows: list[dict], *, horizon_s: float, end_s: float,
+    def __init__(self, rows: list, *, horizon_s: float, end_s: float,
                  lift_off_s: list[float], final_start_s: list[float], k1_s: list[float],
                  prefix: "PhaseTable | None" = None, prefix_rows: int = 0, snapshots: list | None = None) -> None:
-        # ``rows`` come after the first ``prefix_rows`` rows of ``prefix`` (a stream's growing walk).
+        # ``rows`` come after the first ``prefix_rows`` rows of ``prefix`` (a stream's growing walk):
+        # row dicts (``_row``), or blocks of many rows already in columns (a dict of arrays).
         keep = prefix_rows if prefix is not None else 0
-        lefts, rights = [row["legs"][0] for row in rows], [row["legs"][1] for row in rows]
+        parts, run = [], []
+        for row in rows:
+            if "legs" in row:
+                run.append(row)
+                continue
+            if run:
+                parts.append(_gather(run))
+                run = []
+            parts.append(row)
+        if run or not parts:
+            parts.append(_gather(run))
         for name in self.COLUMNS:
-            if name in _LEG_DEFAULTS:
-                # A leg column: (left, right) per row, the leg's own value or the default.
-                d = _LEG_DEFAULTS[name]
-                new = np.stack([np.array([leg.get(name, d) for leg in lefts], dtype=np.float64),
-                                np.array([leg.get(name, d) for leg in rights], dtype=np.float64)], axis=1)
-            else:
-                new = np.array([row[name] for row in rows], dtype=np.float64)
-            if keep:
-                old = np.asarray(getattr(prefix, name), dtype=np.float64)[:keep]
-                new = np.concatenate([old, new.reshape((-1,) + old.shape[1:])])
+            pieces = [np.asarray(getattr(prefix, name), dtype=np.float64)[:keep]] if keep else []
+            pieces += [part[name] for part in parts if len(part["t0"])]
+            if not pieces:
+                pieces = [parts[0][name]]
+            new = pieces[0] if len(pieces) == 1 else np.concatenate(
+                [x.reshape((-1,) + pieces[0].shape[1:]) for x in pieces])
             setattr(self, name, new)
         self.snapshots = snapshots if snapshots is not None else []
         # Rows whose pelvis lowering is known already (footfall.core.gait_eval.prepare).
@@ -143,6 +150,21 @@ class PhaseTable:
         if index < 0:
             return self._lift_off_s[0] if self._lift_off_s else float("inf")
         return self._k1_s[index] if index < len(self._k1_s) else float("inf")
+
+
+def _gather(rows: list[dict]) -> dict:
+    """Row dicts -> columns (arrays (m, ...)); a leg column is (left, right) per row, the leg's own
+    value or the default."""
+    lefts, rights = [row["legs"][0] for row in rows], [row["legs"][1] for row in rows]
+    out = {}
+    for name in PhaseTable.COLUMNS:
+        if name in _LEG_DEFAULTS:
+            d = _LEG_DEFAULTS[name]
+            out[name] = np.stack([np.array([leg.get(name, d) for leg in lefts], dtype=np.float64),
+                                  np.array([leg.get(name, d) for leg in rights], dtype=np.float64)], axis=1)
+        else:
+            out[name] = np.array([row[name] for row in rows], dtype=np.float64)
+    return out
 
 
 def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pitch1: float | None = None,

@@ -41,21 +41,27 @@ def placement_yaws_rad(path: Path2D, s_m: object, side: object, *, threshold_rad
     yaws[:k0] = known_rad
     target = np.zeros(len(s))
     target[k0:] = path.heading_at(s[k0:])
-    last = {int(sides[k]): yaws[k] for k in range(k0)}      # side -> the foot's current yaw
+    out = yaws.tolist()
+    tgt = target.tolist()
+    foot_of = [int(f) for f in sides.tolist()]
+    last = {foot_of[k]: out[k] for k in range(k0)}      # side -> the foot's current yaw
+    two_pi = 2.0 * math.pi
     for k in range(k0, len(s)):                # sequential by nature: each yaw depends on the last
-        foot = int(sides[k])
+        foot = foot_of[k]
+        # (wrap_rad on Python floats: the same fmod-based remainder, bit for bit, without numpy's
+        # cost per scalar call)
         if k < 2 or foot not in last:
-            prev = yaws[k - 1] if k > 0 else float(target[0])
-            yaws[k] = prev + float(wrap_rad(target[k] - prev))
-            last[foot] = yaws[k]
+            prev = out[k - 1] if k > 0 else tgt[0]
+            out[k] = prev + (math.pi - (math.pi - (tgt[k] - prev)) % two_pi)
+            last[foot] = out[k]
             continue
         own, other = last[foot], last[-foot]
-        want = own + float(wrap_rad(target[k] - own))
+        want = own + (math.pi - (math.pi - (tgt[k] - own)) % two_pi)
         lo = max(own - threshold_rad, other - threshold_rad)
         hi = min(own + threshold_rad, other + threshold_rad)
-        yaws[k] = min(max(want, lo), hi) if lo <= hi else other
-        last[foot] = yaws[k]
-    return yaws
+        out[k] = min(max(want, lo), hi) if lo <= hi else other
+        last[foot] = out[k]
+    return np.array(out, dtype=np.float64)
 
 
 def placement_xy(path: Path2D, s_m: object, side: object) -> np.ndarray:

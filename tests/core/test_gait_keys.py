@@ -1,17 +1,18 @@
-"""The phase table's level push-off: where it applies, its heel rise, and its K2 whether or not the
-walk goes on (a stream must equal the batch)."""
+"""The phase table: the level push-off (where it applies, its heel rise, its K2 whether or not the
+walk goes on), and the rows built as arrays over steps against the one-step-at-a-time reference."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import pytest
 
 from footfall.core import gait_keys
 from footfall.core.gait import GaitParams
 from footfall.core.gait_keys_pushoff import LEVEL, level_heel_rise_start, level_weight
 from footfall.core.gait_table import Placement
-from test_gait_support import BODY, flat_plan, scenario
+from test_gait_support import BODY, flat_plan, scenario, scenario_names
 
 PARAMS = GaitParams()
 
@@ -109,3 +110,43 @@ def test_hand_built_level_strides_reach_hip_extension():
         hips = np.degrees(frames.angles_rad[:, [1, 4]])
         mid = (frames.step_index >= 2) & (frames.step_index <= 5)
         assert -22.0 <= hips[mid].min() <= -8.0, (step_m, hips[mid].min())
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_array_built_rows_equal_the_one_step_at_a_time_rows(name):
+    """gait_table_steps builds all steps but the last at once; the per-step pass is its reference."""
+    spec, plan, _ = scenario(name)
+    for complete in (True, False):
+        ref = gait_keys.build_table(plan.steps, profile=spec.profile, path=spec.path, body=BODY, params=PARAMS,
+                                    initial_left_s_m=plan.initial_left_s_m, initial_right_s_m=plan.initial_right_s_m,
+                                    initial_z_m=plan.initial_z_m, complete=complete, vectorised=False)
+        got = _table(plan, spec, complete=complete)
+        assert len(got) == len(ref) and got.end_s == pytest.approx(ref.end_s, abs=1e-12)
+        for column in ref.COLUMNS:
+            a, b = getattr(ref, column), getattr(got, column)
+            assert a.shape == b.shape and a.dtype == b.dtype, column
+            assert np.allclose(a, b, rtol=0.0, atol=1e-12), (column, np.abs(a - b).max())
+        for times in ("_lift_off_s", "_k1_s", "_final_start_s"):
+            assert np.allclose(getattr(ref, times), getattr(got, times), rtol=0.0, atol=1e-12), times
+        assert len(ref.snapshots) == len(got.snapshots)
+        for x, y in zip(ref.snapshots, got.snapshots):
+            assert (x is None) == (y is None)
+            if x is not None:
+                assert (x[0].s, x[0].side, x[1].s, x[1].side) == (y[0].s, y[0].side, y[1].s, y[1].side)
+                assert x[8:] == y[8:]
+                assert np.allclose(np.hstack([np.ravel(v) for v in x[2:8]]), np.hstack([np.ravel(v) for v in y[2:8]]),
+                                   rtol=0.0, atol=1e-12)
+
+
+def test_a_resumed_array_build_equals_a_fresh_one():
+    """A stream's table grows a step at a time: resumed builds give the same columns as one build."""
+    spec, plan, _ = scenario("curved_180")
+    table = None
+    for k in range(1, len(plan.steps) + 1):
+        resume = (table, k - 1) if table is not None and k > 1 else None
+        table = gait_keys.build_table(plan.steps[:k], profile=spec.profile, path=spec.path, body=BODY, params=PARAMS,
+                                      initial_left_s_m=plan.initial_left_s_m, initial_right_s_m=plan.initial_right_s_m,
+                                      initial_z_m=plan.initial_z_m, complete=k == len(plan.steps), resume=resume)
+    fresh = _table(plan, spec)
+    for column in fresh.COLUMNS:
+        assert np.array_equal(getattr(fresh, column), getattr(table, column)), column

@@ -1,0 +1,350 @@
+"""The phase-table rows of many steps at once: every step that another step follows (paper §5.1).
+
+``footfall.core.gait_keys.build_table`` builds the walk's start and the last step's stance foot
+and end one at a time (dicts, ``_row``); every step's rows are built here as arrays over steps:
+the key poses (K1, K2, K3), the push-offs (K3 and the heel-strike roll over the roll grid,
+gait_keys_pushoff.py) and the rows' columns (T3, T1, T2 of each step, interleaved), by the same
+rules as the one-step path (``build_table(vectorised=False)``; tests/core/test_gait_keys.py
+compares both on every scenario).  A step's rows depend on the previous step only through its toe-off pose, roll and
+pelvis yaw, which are known from the placements before any row is made, so nothing here loops
+over steps except the bookkeeping of which placement each foot stands on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footfall.core import turning
+from footfall.core.body import Body
+from footfall.core.gait_keys_pushoff import LEVEL
+from footfall.core.gait_table import _LEG_DEFAULTS, _ROLL_GRID, EASE_LINEAR, FIXED, SWING, Placement, rotate_sz
+from footfall.core.ik import leg_ik
+
+__all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg"]
+
+
+_LEVEL_WINDOW = 48            # roll-grid entries (0 to -24 degrees) searched first for the level K2
+
+
+class Places:
+    """The placements of a walk as arrays over placement index k (footfall.core.gait_table.Placement)."""
+
+    __slots__ = ("s", "pitch", "xy", "yaw", "ankle", "toe", "touch", "objects")
+
+    def __init__(self, places: list[Placement], body: Body) -> None:
+        self.objects = places
+        self.s = np.array([p.s for p in places])
+        self.pitch = np.array([p.pitch for p in places])
+        self.xy = np.array([p.xy for p in places], dtype=np.float64).reshape(-1, 2)
+        self.yaw = np.array([p.yaw for p in places])
+        # Placement.ankle_sz: the flat ankle unless the foot was tipped or seated.
+        ground = np.array([p.ground_z for p in places])
+        self.ankle = np.stack([self.s, ground + body.ankle_height_m / np.cos(self.pitch)], axis=-1)
+        for k, p in enumerate(places):
+            if p.ankle is not None:
+                self.ankle[k] = p.ankle
+        self.toe = np.array([p.toe_sz(body) for p in places], dtype=np.float64).reshape(-1, 2)
+        # (A foot seated higher by _seat touches the ground its yawed toe meets.)
+        self.touch = self.toe[:, 1] - np.array([p.toe_ground_z + p.seat_lift for p in places]) <= 5e-4
+
+
+def _height_for(anchor: np.ndarray, s: np.ndarray, radius) -> np.ndarray:
+    """gait_table._height_for over arrays: anchor (m, 2), s (m,), radius scalar or (m,)."""
+    ds = np.minimum(np.abs(s - anchor[:, 0]), radius)
+    return anchor[:, 1] + np.sqrt(radius * radius - ds * ds)
+
+
+def _reach(knee_rad, body: Body):
+    return np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad))
+
+
+def _knee_for_reach(r: np.ndarray, body: Body) -> np.ndarray:
+    l1, l2 = body.thigh_m, body.shank_m
+    return np.arccos(np.clip((r * r - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0))
+
+
+class StepKeys:
+    """Key poses and push-offs of steps ``i`` (m,), all with another step after them."""
+
+    __slots__ = ("i", "side", "lift", "stance", "land", "ctrl", "dur", "rise", "a_st", "b_land", "k2_time",
+                 "k2", "k3", "touch", "pitch2", "pitch3", "ankle3", "angle3", "pivot", "lam", "level")
+
+
+def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land: np.ndarray, side: np.ndarray,
+              pl: Places, durations: np.ndarray, body: Body, params, levels_of) -> StepKeys:
+    """K2, K3 and the push-offs of the steps ``idx`` (placement indices ``lift``, ``stance``,
+    ``land`` and ``side`` per step), as ``gait_keys._keys_ahead`` and the per-step pass make them.
+
+    ``levels_of(stance, land)``: the level weights (m,) (gait_keys_pushoff.level_weight)."""
+    k = StepKeys()
+    k.i, k.side, k.lift, k.stance, k.land = idx, side, lift, stance, land
+    k.ctrl = np.stack([steps[i].swing_control_points_sz for i in idx.tolist()]).astype(np.float64).reshape(-1, 4, 2)
+    k.dur, k.rise = durations[idx], np.array([float(steps[i].rise_m) for i in idx.tolist()])
+    d_hs, d_load = _reach(params.knee_heel_strike_rad, body), _reach(params.knee_loading_rad, body)
+    d_max = body.leg_m - params.reach_margin_m
+    a_st, b_land = pl.ankle[stance], pl.ankle[land]
+    k.a_st, k.b_land = a_st, b_land
+    length = b_land[:, 0] - a_st[:, 0]
+    # K2 (gait_keys._keys_ahead): heel strike, the front knee bent after a long swing descent.
+    k2 = np.empty((len(idx), 2))
+    k2[:, 0] = a_st[:, 0] + np.minimum(params.heel_strike_fraction * length, params.back_offset_max_leg * body.leg_m)
+    drop = np.maximum(k.ctrl[:, 1, 1], k.ctrl[:, 2, 1]) - k.ctrl[:, 3, 1]
+    down = np.clip((drop - params.bent_landing_from_m) / params.bent_landing_span_m, 0.0, 1.0)
+    d_hs_i = np.where(down == 0.0, d_hs, _reach(params.knee_heel_strike_rad
+                                                + down * (params.knee_step_down_rad - params.knee_heel_strike_rad), body))
+    k2[:, 1] = np.minimum(_height_for(b_land, k2[:, 0], d_hs_i), _height_for(a_st, k2[:, 0], d_hs))
+    k.k2_time = k2                                   # the K2 that K1 is timed from
+    k3 = np.empty((len(idx), 2))
+    k3[:, 0] = a_st[:, 0] + np.maximum(params.toe_off_fraction * length, k2[:, 0] - a_st[:, 0])
+    k3[:, 1] = _height_for(b_land, k3[:, 0], d_load)
+    k.touch = pl.touch[stance]
+    # Level ground (gait_keys_pushoff._level_keys): K2 further ahead, the back heel up already.
+    lam = np.where(k.touch, levels_of(stance, land), 0.0)
+    s = k2[:, 0] + lam * (a_st[:, 0] + LEVEL.k2_fraction * length - k2[:, 0])
+    front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
+    k2_level = np.stack([s, front - (1.0 - lam) * np.maximum(0.0, front - back)], axis=-1)
+    # Each back foot rolled about its toe tip over the roll grid (Placement.rolled, all at once).
+    pitch = pl.pitch[stance, None] + _ROLL_GRID                      # (m, g)
+    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+    toe = pl.toe[stance]
+    ankle = np.stack([toe[:, 0, None] - dx, toe[:, 1, None] - dz], axis=-1)       # (m, g, 2)
+    m = np.arange(len(idx))
+    # K3 and the Table-1 heel-strike pitch (gait_keys_pushoff._push_offs), every step at once.
+    ds = np.minimum(np.abs(ankle[..., 0] - k3[:, 0, None]), d_max)
+    z = np.minimum(k3[:, 1, None], ankle[..., 1] + np.sqrt(d_max * d_max - ds * ds))
+    hips = np.stack([np.broadcast_to(k3[:, 0, None], z.shape), z], axis=-1)
+    hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    angle = pitch - (hip - knee)
+    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (k3[:, 1, None] - z)
+    cost = np.where((angle < body.ankle_min_rad + 0.05) | (hip < body.hip_min_rad + 0.05), cost + 10.0, cost)
+    j = np.argmin(cost, axis=1) if len(idx) else np.zeros(0, dtype=np.int64)
+    pitch3 = pitch[m, j]
+    back_pitch = pl.pitch[stance]
+    nominal = back_pitch + params.heel_strike_roll_share * (pitch3 - back_pitch)
+    # The level K2 first: where it is found, the Table-1 heel-strike pitch is not needed.  The
+    # least roll that fits is searched among the first rolls of the grid, then (where none
+    # fits there) the rest: the same first fit as over the whole grid.
+    k.level = np.zeros(len(idx), dtype=bool)
+    jl = np.zeros(len(idx), dtype=np.int64)
+    lv = np.nonzero(lam > 0.0)[0]
+    for lo, hi in ((0, _LEVEL_WINDOW), (_LEVEL_WINDOW, pitch.shape[1])):
+        lv = lv[~k.level[lv]]
+        if not len(lv) or lo >= hi:
+            continue
+        a = ankle[lv, lo:hi]
+        hip, knee, ok = leg_ik(np.broadcast_to(k2_level[lv, None, :], a.shape), a, thigh_m=body.thigh_m,
+                               shank_m=body.shank_m)
+        good = (ok & (knee >= LEVEL.back_knee_rad) & (pitch[lv, lo:hi] - (hip - knee) <= body.ankle_max_rad
+                                                       - np.radians(1.5)) & (hip >= body.hip_min_rad + 0.05))
+        k.level[lv] = good.any(axis=1)
+        jl[lv] = lo + np.argmax(good, axis=1)
+    rest = np.nonzero(~k.level)[0]
+    hip, knee, ok = leg_ik(np.broadcast_to(k2[rest, None, :], ankle[rest].shape), ankle[rest], thigh_m=body.thigh_m,
+                           shank_m=body.shank_m)
+    fine = (ok & (pitch[rest] - (hip - knee) <= body.ankle_max_rad - np.radians(1.5))
+            & (pitch[rest] <= nominal[rest, None] + 1e-12))
+    pitch2 = nominal.copy()
+    pitch2[rest] = np.where(fine.any(axis=1), pitch[rest, np.argmax(fine, axis=1)], nominal[rest])
+    k.lam = np.where(k.level, lam, 0.0)
+    k.k2 = np.where(k.level[:, None], k2_level, k2)
+    k.pivot = np.where(k.level[:, None], a_st + lam[:, None] * (ankle[m, jl] - a_st), a_st)
+    pitch2 = np.where(k.level, pitch[m, jl], pitch2)
+    # A toe that does not touch (a foot on a convex break): no push-off; the double support moves
+    # the pelvis a quarter as far, within reach of the flat back leg.
+    k3_flat = np.empty_like(k3)
+    k3_flat[:, 0] = k.k2[:, 0] + 0.25 * (k3[:, 0] - k.k2[:, 0])
+    k3_flat[:, 1] = np.minimum(_height_for(b_land, k3_flat[:, 0], d_load), _height_for(a_st, k3_flat[:, 0], d_max))
+    hip3, knee3, _ = leg_ik(k3_flat, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    t = k.touch
+    k.k3 = np.where(t[:, None], np.stack([k3[:, 0], z[m, j]], axis=-1), k3_flat)
+    k.pitch3 = np.where(t, pitch3, back_pitch)
+    k.ankle3 = np.where(t[:, None], ankle[m, j], a_st)
+    k.angle3 = np.where(t, angle[m, j], back_pitch - (hip3 - knee3))
+    k.pitch2 = np.where(t, pitch2, back_pitch)
+    return k
+
+
+def _bezier(ctrl: np.ndarray, b: np.ndarray) -> np.ndarray:
+    u = (1.0 - b)[:, None]
+    b = b[:, None]
+    return u**3 * ctrl[:, 0] + 3 * u * u * b * ctrl[:, 1] + 3 * u * b * b * ctrl[:, 2] + b**3 * ctrl[:, 3]
+
+
+def middle_columns(k: StepKeys, pl: Places, *, t0: float, k3_first: np.ndarray, roll_first: tuple,
+                   yaw_first: float, body: Body, params) -> tuple[dict, dict]:
+    """The T3, T1, T2 rows of the steps of ``k`` (interleaved, 3 per step) as PhaseTable columns,
+    and per step the times and the state after it (for the snapshots and the next steps).  The
+    caller drops the T2 row of a last step and puts its own stance foot into its T1 row.
+
+    ``k3_first``, ``roll_first`` = (pitch, ankle (2,), ankle angle), ``yaw_first``: the toe-off
+    pose, the lifted foot's roll and the pelvis yaw where the first of these steps starts."""
+    n = len(k.i)
+    t1, t2, t3 = k.dur[:, 0], k.dur[:, 1], k.dur[:, 2]
+    # The previous step's toe-off pose, roll and yaw (the first step's from the caller).
+    k3 = np.concatenate([k3_first[None], k.k3[:-1]])
+    roll_pitch = np.concatenate([[roll_first[0]], k.pitch3[:-1]])
+    roll_ankle = np.concatenate([np.asarray(roll_first[1], dtype=np.float64)[None], k.ankle3[:-1]])
+    roll_angle = np.concatenate([[roll_first[2]], k.angle3[:-1]])
+    st_yaw, lift_yaw, land_yaw = pl.yaw[k.stance], pl.yaw[k.lift], pl.yaw[k.land]
+    yaw_k1 = 0.5 * (st_yaw + 0.5 * (lift_yaw + land_yaw))
+    yaw_k2 = 0.5 * (st_yaw + land_yaw)
+    yaw_prev = np.concatenate([[yaw_first], yaw_k2[:-1]])
+    # K1: mid-swing, between K3 and K2 in proportion to time; within reach of the swing ankle.
+    tau = t3 / (t3 + t1)
+    b_k1 = tau * tau * (3.0 - 2.0 * tau)
+    k1 = np.empty((n, 2))
+    k1[:, 0] = k3[:, 0] + b_k1 * (k.k2_time[:, 0] - k3[:, 0])
+    k1[:, 1] = np.minimum(_height_for(k.a_st, k1[:, 0], _reach(params.knee_midstance_rad, body)),
+                          _height_for(_bezier(k.ctrl, b_k1), k1[:, 0], body.leg_m - params.reach_margin_m))
+    # Times added up in the per-step pass's order (its rows and these are then the same floats).
+    start, k1_s, final_s, end = (np.empty(n) for _ in range(4))
+    t = t0
+    for j, (a, b, c) in enumerate(zip(t3.tolist(), t1.tolist(), t2.tolist())):
+        start[j] = t
+        t += a
+        k1_s[j] = t
+        t += b
+        final_s[j] = t
+        t += c
+        end[j] = t
+    # Rows: T3 (lift-off to K1), T1 (K1 to heel strike), T2 (double support to toe-off).
+    rows = {"t0": np.stack([start, k1_s, final_s], axis=1),
+            "dur": np.stack([t3, t1, t2], axis=1),
+            "ease": np.full((n, 3), float(EASE_LINEAR)),
+            "phase": np.tile([3.0, 1.0, 2.0], (n, 1)),
+            "step": np.repeat(k.i[:, None].astype(np.float64), 3, axis=1),
+            "pivot": np.stack([k.a_st, k.pivot, k.b_land], axis=1),
+            "yaw": np.stack([np.stack([yaw_prev, yaw_k1], -1), np.stack([yaw_k1, yaw_k2], -1),
+                             np.stack([yaw_k2, yaw_k2], -1)], axis=1),
+            "lower": np.zeros((n, 3, 3))}
+    k0s = np.stack([k3, k1, k.k2], axis=1)
+    k1s = np.stack([k1, k.k2, k.k3], axis=1)
+    piv = rows["pivot"]
+    rows["r"] = np.stack([_knee_for_reach(np.hypot(*(k0s - piv).transpose(2, 0, 1)), body),
+                          _knee_for_reach(np.hypot(*(k1s - piv).transpose(2, 0, 1)), body)], axis=-1)
+    rows["th"] = np.stack([np.arctan2(k0s[..., 0] - piv[..., 0], k0s[..., 1] - piv[..., 1]),
+                           np.arctan2(k1s[..., 0] - piv[..., 0], k1s[..., 1] - piv[..., 1])], axis=-1)
+    # The swinging leg (T3, T1) and the stance foot; in T2 the landed foot and the stance foot.
+    swing = _swing_legs(k, pl, roll_pitch, roll_ankle, roll_angle, tau, b_k1, k3, params)
+    flat_st, flat_land = _fixed(pl, k.stance), _fixed(pl, k.land)
+    st_t1, st_t2 = _fixed(pl, k.stance), _fixed(pl, k.stance)
+    t = k.touch
+    lam = k.lam
+    # gait_keys_pushoff._roll_exponent and level_rise_law over arrays
+    w = np.minimum(1.0, np.abs(k.rise) / params.full_rise_m)
+    exp_old = 1.0 + (1.0 - w) * (params.roll_exponent - 1.0)
+    old_start = (1.0 - w) * (1.0 - params.heel_rise_t1)
+    lstart = old_start + lam * (1.0 - LEVEL.heel_rise_t1 - old_start)
+    lexp = exp_old + lam * (LEVEL.roll_exponent - exp_old)
+    st_t1["pitch1"] = np.where(t, k.pitch2, st_t1["pitch0"])
+    st_t1["roll_exp"] = np.where(t, np.where(lam > 0.0, lexp, exp_old), 1.0)
+    st_t1["roll_u0"] = np.zeros(n)
+    later = t & np.where(lam > 0.0, lstart > 0.0, old_start > 0.0)
+    st_t2["pitch0"] = np.where(t, k.pitch2, st_t2["pitch0"])
+    st_t2["pitch1"] = np.where(t, k.pitch3, st_t2["pitch1"])
+    st_t2["roll_exp"] = np.where(t, 1.0 + lam * (LEVEL.t2_exponent - 1.0), 1.0)
+    reach_start = np.hypot(k3[:, 0] - roll_ankle[:, 0], k3[:, 1] - roll_ankle[:, 1])
+    t3_swing = {**swing[0], "reach_start": reach_start, "reach_shift": (k.i == 0).astype(np.float64)}
+    legs = [(t3_swing, flat_st), (swing[1], st_t1), (flat_land, st_t2)]
+    # Leg columns (rows, [left, right], ...): the moving leg is the step's side, the other the rest;
+    # a column neither sets keeps its default.
+    cols = {name: v.reshape((3 * n,) + v.shape[2:]) for name, v in rows.items()}
+    row = 3 * np.arange(n)
+    mover_leg = np.where(k.side == 1, 0, 1)
+    for name, d in _LEG_DEFAULTS.items():
+        out = np.empty((3 * n, 2) + np.shape(d))
+        out[:] = d
+        for r, (mover, other) in enumerate(legs):
+            if name in mover:
+                out[row + r, mover_leg] = mover[name]
+            if name in other:
+                out[row + r, 1 - mover_leg] = other[name]
+        cols[name] = out
+    out = {"start": start, "k1_s": k1_s, "final_s": final_s, "end": end,
+           "yaw_k2": yaw_k2, "later": later, "k1": k1, "st_t1_u0": st_t1["roll_u0"]}
+    return cols, out
+
+
+def _fixed(pl: Places, k: np.ndarray) -> dict:
+    """gait_table._fixed_leg of placements ``k``, flat."""
+    return {"mode": np.full(len(k), float(FIXED)), "place_s": pl.s[k], "place_xy": pl.xy[k], "foot_yaw": pl.yaw[k],
+            "toe_sz": pl.toe[k], "pitch0": pl.pitch[k], "pitch1": pl.pitch[k], "roll_u0": np.zeros(len(k)),
+            "roll_exp": np.ones(len(k))}
+
+
+def _swing_legs(k: StepKeys, pl: Places, roll_pitch, roll_ankle, roll_angle, tau, b_k1, k3, params):
+    """gait_table._swing_leg of each step in T3 and in T1: two dicts of arrays."""
+    n = len(k.i)
+    ctrl = k.ctrl
+    f_lift = np.stack([np.cos(pl.yaw[k.lift]), np.sin(pl.yaw[k.lift])], axis=-1)
+    f_land = np.stack([np.cos(pl.yaw[k.land]), np.sin(pl.yaw[k.land])], axis=-1)
+    common = {"mode": np.full(n, float(SWING)), "ctrl": ctrl, "lift_s": ctrl[:, 0, 0], "land_s": ctrl[:, 3, 0],
+              "lift_xy": pl.xy[k.lift] + (ctrl[:, 0, 0] - pl.s[k.lift])[:, None] * f_lift,
+              "land_xy": pl.xy[k.land] + (ctrl[:, 3, 0] - pl.s[k.land])[:, None] * f_land,
+              "yaw_ll": np.stack([pl.yaw[k.lift], pl.yaw[k.land]], axis=-1), "off0": roll_ankle - ctrl[:, 0],
+              "off1": pl.ankle[k.land] - ctrl[:, 3], "pitch_ll": np.stack([roll_pitch, pl.pitch[k.land]], axis=-1),
+              "unroll_b": np.maximum(params.unroll_fraction * b_k1, 1e-6), "land_b": np.full(n, params.land_blend_start),
+              "ankle_off": roll_angle}
+    return ({**common, "b01": np.stack([np.zeros(n), tau], axis=-1)},
+            {**common, "b01": np.stack([tau, np.ones(n)], axis=-1)})
+
+
+def middle_rows(steps, start_i: int, current: dict, side_all: list, places: list, durations: np.ndarray, rows: list,
+            snapshots: list, lift_off_s: list, k1_s: list, final_start_s: list, t: float, k3: np.ndarray,
+            yaw_prev: float, roll: tuple, prefix_rows: int, body: Body, params):
+    """The rows of steps ``start_i`` .. as one column block appended to ``rows`` (all but the last
+    step's T2, which the walk's end replaces), their times and snapshots; ``current`` is moved on
+    to the placements before the last step.  Returns the block and the state the last step
+    starts from: (block, its index, t after its T1, K3, pelvis yaw, roll pitch, ankle, angle)."""
+    at = {id(p): k for k, p in enumerate(places)}
+    cur = {1: at[id(current[1])], -1: at[id(current[-1])]}
+    end_i = len(steps)
+    idx = np.arange(start_i, end_i)
+    side = np.array(side_all[2 + start_i:2 + end_i])
+    lift, stance, after = np.empty(len(idx), np.int64), np.empty(len(idx), np.int64), []
+    for j, sd in enumerate(side.tolist()):
+        lift[j], stance[j] = cur[sd], cur[-sd]
+        after.append((cur[1], cur[-1]))            # (before step j moves its foot)
+        cur[sd] = 2 + start_i + j
+    land = idx + 2
+    pl = Places(places, body)
+
+    def levels_of(back: np.ndarray, front: np.ndarray) -> np.ndarray:
+        # gait_keys_pushoff.level_weight over arrays
+        rise = np.abs(pl.ankle[front, 1] - pl.ankle[back, 1])
+        slope = np.maximum(np.abs(pl.pitch[back]), np.abs(pl.pitch[front]))
+        turn = np.abs(turning.wrap_rad(pl.yaw[front] - pl.yaw[back]))
+        return (np.maximum(0.0, 1.0 - rise / LEVEL.rise_m) * np.maximum(0.0, 1.0 - slope / LEVEL.pitch_rad)
+                * np.maximum(0.0, 1.0 - turn / LEVEL.yaw_rad))
+
+    keys = step_keys(steps, idx, lift, stance, land, side, pl, durations, body, params, levels_of)
+    cols, out = middle_columns(keys, pl, t0=t, k3_first=np.asarray(k3, dtype=np.float64), roll_first=roll,
+                               yaw_first=yaw_prev, body=body, params=params)
+    cols = {name: v[:-1] for name, v in cols.items()}            # the last step's T2: its end
+    n_rows = prefix_rows + len(rows)
+    rows.append(cols)
+    m = len(idx)
+    n_lift = len(lift_off_s)
+    lift_off_s += out["start"].tolist()
+    k1_s += out["k1_s"].tolist()
+    final_start_s += out["final_s"].tolist()
+    pitch3, angle3, yaw_k2, end = (a.tolist() for a in (keys.pitch3, keys.angle3, out["yaw_k2"], out["end"]))
+    for j in range(m - 1):
+        left, right = after[j + 1]
+        done = n_lift + j + 1
+        snapshots.append((places[left], places[right], keys.k3[j], pitch3[j], keys.ankle3[j], angle3[j], yaw_k2[j],
+                          end[j], n_rows + 3 * (j + 1), done, done, done))
+    left, right = after[m - 1]
+    current[1], current[-1] = places[left], places[right]
+    q = m - 2                                     # the step before the last: where the last starts
+    if q >= 0:
+        state = (keys.k3[q], float(out["yaw_k2"][q]), float(keys.pitch3[q]), keys.ankle3[q], float(keys.angle3[q]))
+    else:
+        state = (np.asarray(k3, dtype=np.float64), yaw_prev) + tuple(roll)
+    return (cols, end_i - 1, float(out["final_s"][m - 1]), state[0], state[1], state[2], state[3], state[4])
+
+
+def set_leg(block: dict, row: int, leg: int, values: dict) -> None:
+    """Put a row dict's leg (``_fixed_leg``) into row ``row``, leg ``leg`` of a column block."""
+    for name, d in _LEG_DEFAULTS.items():
+        block[name][row, leg] = values.get(name, d)

@@ -86,7 +86,7 @@ PLANNERS = {"bfp": ("bfp", None), "bfp-paper": ("bfp", ()), "bfp-python": ("bfp"
 K13_ONLY = ("bfp-paper", "bfp-python")
 
 
-def _table(model, config, spec, *, lazy: bool = False, starts=None, compiled: bool = True) -> StepTable:
+def _table(model, config, spec, *, lazy: bool = True, starts=None, compiled: bool = True) -> StepTable:
     extra = {} if starts is None else {"bfp_extra_starts_m": starts}
     return StepTable(model, config, goal_s_m=spec.goal_s_m, lazy_exact=lazy, compiled_bfp=compiled,
                      span_s_m=(spec.start_s_m - config.max_step_m, spec.goal_s_m + config.max_step_m), **extra)
@@ -103,7 +103,7 @@ def _states(plan):
     return out
 
 
-def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False, starts=None, compiled: bool = True):
+def walk(spec, body, config, *, candidates: bool = True, lazy: bool = True, starts=None, compiled: bool = True):
     """(plan, table, timed model, planning wall ms, total wall ms, planning CPU ms)."""
     cfg = PlannerConfig(kind=config.kind, horizon=config.horizon, levels=config.levels,
                         terrain_candidates=candidates)
@@ -119,7 +119,7 @@ def walk(spec, body, config, *, candidates: bool = True, lazy: bool = False, sta
     return plan, table, model, planning, total_ms, build_cpu_ms + CpuClock.seconds * 1e3
 
 
-def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = False,
+def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = True,
                starts=None, compiled: bool = True) -> tuple[list[float], list[float]]:
     """Wall and CPU ms of cold single calls (fresh model and cache) at stances along the walk."""
     picks = states[:: max(1, len(states) // samples)][:samples] if states else []
@@ -207,12 +207,13 @@ def run(quick: bool) -> str:
                                      f"{table.model_calls} | {table.triples_evaluated / max(1, len(plan.steps)):.0f} |")
             if levels == 13:
                 config = PlannerConfig(kind="exact", horizon=4, levels=13)
-                plan_l, table_l, model_l, planning_l, _, _ = walk(spec, body, config, lazy=True)
-                cold_l, _ = cold_calls(spec, body, config, _states(plan_l), samples, lazy=True)
-                _, _, _, eager_triples, eager_calls, _, _ = cells["exact"]
-                lazy_rows.append(f"| {name} | {cells['exact'][0]:.2f} / {planning_l / max(1, len(plan_l.steps)):.2f} | "
-                                 f"{cells['exact'][1]:.1f} / {statistics.median(cold_l):.1f} | "
-                                 f"{eager_triples} / {table_l.triples_evaluated} | {eager_calls} / {table_l.model_calls} |")
+                plan_e, table_e, _, _, _, cpu_e = walk(spec, body, config, lazy=False)
+                _, cold_e_cpu = cold_calls(spec, body, config, _states(plan_e), samples, lazy=False)
+                _, _, _, lazy_triples, lazy_calls, lazy_step_cpu, lazy_cold_cpu = cells["exact"]
+                lazy_rows.append(f"| {name} | {cpu_e / max(1, len(plan_e.steps)):.2f} / {lazy_step_cpu:.2f} | "
+                                 f"{statistics.median(cold_e_cpu):.1f} / {lazy_cold_cpu:.1f} | "
+                                 f"{table_e.triples_evaluated} / {lazy_triples} | {table_e.model_calls} / {lazy_calls} | "
+                                 f"{'same' if [st.s_m for st in plan_e.steps] == [st.s_m for st in cells['exact'][2].steps] else 'DIFFERENT'} |")
             timing_rows.append(f"| {name} | {levels} | {cells['bfp'][5]:.2f} / {cells['bfp'][0]:.2f} | "
                                f"{cells['bfp'][6]:.1f} / {cells['bfp'][1]:.1f} | "
                                f"{cells['exact'][5]:.2f} / {cells['exact'][0]:.2f} | "
@@ -291,11 +292,11 @@ def run(quick: bool) -> str:
         "|---|---|---|---|",
         *cand_rows,
         "",
-        "Lazy exact (opt-in, `StepTable(lazy_exact=True)`: key-frame energy bound, only steps that could "
-        "be in the optimum are evaluated) against the eager exact optimiser, K = 13, same optimum:",
+        "Lazy exact (the default, `StepTable(lazy_exact=True)`: key-frame energy bound, only steps that could "
+        "be in the optimum are evaluated) against the eager exact optimiser (`lazy_exact=False`), K = 13, CPU ms:",
         "",
-        "| terrain | ms per step eager / lazy | cold ms eager / lazy | triples eager / lazy | model calls eager / lazy |",
-        "|---|---|---|---|---|",
+        "| terrain | ms per step eager / lazy | cold ms eager / lazy | triples eager / lazy | model calls eager / lazy | walk |",
+        "|---|---|---|---|---|---|",
         *lazy_rows,
         "",
         "Where the time goes (K = 13, whole walk): the step model's share of the walk's time (planning and "

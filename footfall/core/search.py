@@ -6,8 +6,8 @@ The pieces live beside this module:
 - ``search_bfp``: the paper's FIND_INIT + best-first search (§4.2, Fig. 3-4);
 - ``search_exact``: the exact optimum by Dinkelbach + DP over placements, and brute-force
   enumeration for the tests;
-- ``search_lazy``: the same optimum, evaluating only steps that could be in it (opt-in with
-  ``StepTable(lazy_exact=True)``; falls back to ``search_exact`` if its bound ever fails);
+- ``search_lazy``: the same optimum, evaluating only steps that could be in it (the default;
+  ``StepTable(lazy_exact=False)`` for the eager one; falls back to it if its bound ever fails);
 - ``search_whole``: the minimum-energy walk from start to goal in one optimisation.
 """
 

@@ -84,13 +84,13 @@ class StepTable:
 
     def __init__(self, model: object, config: PlannerConfig, *, goal_s_m: float,
                  span_s_m: tuple[float, float], goal_window_m: float | None = None,
-                 lazy_exact: bool = False, bfp_extra_starts_m: tuple[float, ...] = BFP_EXTRA_STARTS_M,
+                 lazy_exact: bool = True, bfp_extra_starts_m: tuple[float, ...] = BFP_EXTRA_STARTS_M,
                  compiled_bfp: bool = True) -> None:
         levels = config.step_levels_m()
         self.model = model
         self.config = config
-        # opt-in: the exact optimiser skips steps that cannot be in the optimum (search_lazy);
-        # fewer model evaluations, more model calls (see docs/planning.md for when it pays)
+        # the exact optimiser skips steps that cannot be in the optimum (search_lazy): the same
+        # optimum from 4-8x fewer evaluations; False = the eager optimiser (docs/planning.md)
         self.lazy_exact = lazy_exact
         self.levels_um = to_um(levels)
         self.min_um = int(self.levels_um[0])

@@ -199,7 +199,7 @@ def test_lazy_exact_equals_eager_and_enumeration_on_random_terrains(seed):
     goal = float(profile.s_max_m) - 0.5
     span = (-0.5, goal + 1.0)
     lazy = StepTable(model, config, goal_s_m=goal, span_s_m=span, lazy_exact=True)
-    eager = StepTable(model, config, goal_s_m=goal, span_s_m=span)
+    eager = StepTable(model, config, goal_s_m=goal, span_s_m=span, lazy_exact=False)
     lift = stance = int(to_um(0.3))
     calls = 0
     while stance < lazy.goal_um and calls < 12:

@@ -259,7 +259,7 @@ def test_lazy_exact_equals_eager_and_enumeration_with_fewer_evaluations(name):
     model = StepModel(spec.profile, BODY)
     config = PlannerConfig(kind="exact", horizon=3)
     span = (spec.start_s_m - 1.0, spec.goal_s_m + 1.0)
-    eager = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span)
+    eager = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span, lazy_exact=False)
     lazy = StepTable(model, config, goal_s_m=spec.goal_s_m, span_s_m=span, lazy_exact=True)
     plan = plan_walk_with(model, config, start_s_m=spec.start_s_m, goal_s_m=spec.goal_s_m, table=lazy)
     assert plan.status == "complete", plan.reason

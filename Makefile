@@ -32,16 +32,21 @@ browser-deps: $(CHROMIUM)
 
 venv: $(STAMP)
 
+# `footfall warm` compiles the numba kernels once (20-60 s on a fresh clone, about 1 s after),
+# so no node, test or benchmark pays the compile inside a timeout.
 # The full pipeline live on the default course (config/terrains/demo_course.yaml): broker,
 # terrain, planner, gait and the browser viewer; a summary of the walk at the end.
 DEMO_ARGS ?=
 demo: $(STAMP)
+	$(VENV)/bin/footfall warm
 	$(VENV)/bin/footfall launch launch/demo.yaml $(DEMO_ARGS) --exit-when-done --summary --linger-s 10
 
 test: $(STAMP) $(CHROMIUM)
+	$(VENV)/bin/footfall warm
 	$(PY) -m pytest
 
 bench: $(STAMP)
+	$(VENV)/bin/footfall warm --quiet
 	@set -e; for f in bench/[a-z]*.py; do echo "== $$f"; $(PY) $$f; done
 
 figures: $(STAMP)

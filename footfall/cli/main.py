@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "view": ("footfall.cli.view", "open a walk (recording.mcap, or plan.json frames.json) in the browser viewer, or --static out.html"),
     "figures": ("footfall.cli.figures", "draw the paper's figures (Fig. 2, Table 2, Fig. 10 strips, Fig. 11, joint angles) as PNGs"),
     "terrain": ("footfall.cli.terrain", "check a terrain (spec, heightmap, mesh): summary, --mesh-out, ray-cast --profile-out"),
+    "warm": ("footfall.cli.warm", "compile the numba kernels now (make demo and make test do it first)"),
 }
 
 EXIT_BAD_INPUT = 2

@@ -2,11 +2,10 @@
 the same payloads in the same order, byte for byte; (2) its nav/path and terrain/profile
 replayed into fresh planner and gait nodes: the recorded plan and frames, exactly (only wall-clock stamps and measured planning times differ).
 
-The planner batches its progressive updates by wall time (``update_period_s``), and the gait's
-first frames depend on how far ahead the plan was known when they were made: with the default
-period two runs can differ by ~1e-4 rad in the first two steps (seen here).  So both runs use a
-period longer than the walk, which makes the update sequence a function of the inputs alone
-(first step, then the whole plan).
+The planner batches its progressive updates by wall time (``update_period_s``, default here), so
+how a plan arrives in pieces differs between runs; the frames must not (the gait's frames depend
+on the plan only: tests/nodes/test_gait_chunking.py checks it chunk by chunk).  Only the final
+plan's header ``seq``, which counts those updates, is left out of the comparison.
 
 Floats are compared to 1e-12 (relative): step energies differ by one ulp between two runs of
 the same planner on the same input now and then (numpy's SIMD reductions depend on array
@@ -38,7 +37,7 @@ def _start_broker(procs):
 
 def _nodes(procs, broker):
     started = []
-    for node, params in (("footstep_planner", ["kind=bfp", "update_period_s=1000"]), ("gait_generator", ["rate=0"])):
+    for node, params in (("footstep_planner", ["kind=bfp"]), ("gait_generator", ["rate=0"])):
         args = ["run", node, *[f"--param={p}" for p in params], *bus_args(broker)]
         started.append(procs(footfall(*args)))
     for proc in started:
@@ -84,6 +83,7 @@ def _same(a, b, where="") -> list[str]:
 def _final_plan(content):
     plans = [body for topic, body in content if topic == "planner/footsteps" and body["status"] == "complete"]
     assert len(plans) == 1
+    plans[0]["header"].update(seq=0)    # counts the progressive updates, batched by wall time
     return plans[0]
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import socket
 import subprocess
@@ -53,7 +54,10 @@ def test_launch_file_with_a_replay_entry(tmp_path, procs, broker):
                                    "--summary"), capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
-    assert "replay exited (code 0)" in out
+    # the replay exits 0 by itself, or, when the walk is streamed before it has exited, the
+    # launcher's orderly stop ends it with code 0 (a replay process exits 0 on SIGTERM)
+    ended = re.search(r"replay (exited|stopped) \(code 0\)", out)
+    assert ended, out[-3000:]
     # the replay starts only once the nodes are subscribed (stream topics are not cached)
-    assert out.index("2 nodes ready; starting 1 replay(s): replay") < out.index("replay exited")
+    assert out.index("2 nodes ready; starting 1 replay(s): replay") < ended.start()
     assert "agent a0: complete" in out

@@ -117,7 +117,7 @@ def test_replanning_mid_walk_keeps_the_stream_continuous(pipeline):
     assert new_plan.steps[-1].s_m < first_plan.steps[-1].s_m
     assert new_plan.steps[-1].y_m != first_plan.steps[-1].y_m                 # it did turn
     assert [s.s_m for s in new_plan.steps[:3]] == [s.s_m for s in first_plan.steps[:3]]
-    assert walk.violations == [] or all("invariant" in v for v in walk.violations)
+    assert walk.violations == [], walk.violations
     t = np.array([f.t_s for f in frames])
     assert np.allclose(np.diff(t), 1 / 60)
     runs = step_runs([f.step_index for f in frames])

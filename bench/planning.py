@@ -239,7 +239,7 @@ def run(quick: bool) -> str:
     return "\n".join([
         f"Step model compiled with numba (footfall/core/step_jit.py, swing_jit.py): the one-time JIT "
         f"compile costs {compile_s:.1f} s of CPU in a fresh process with an empty cache (paid once per "
-        f"machine: `cache=True` keeps it in `footfall/core/__pycache__`); with the cache, importing "
+        f"machine: `cache=True` keeps it in `footfall/core/__pycache__/numba-HASH`, `footfall warm` fills it); with the cache, importing "
         f"numba and loading the kernels costs {load_s:.2f} s per process. Neither is in the times below "
         "(the benchmark loads the kernels first).",
         "",

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["best_path_flat", "useful_flat"]
+__all__ = ["best_path_flat", "options_rows", "useful_flat"]
 
 
 @njit(cache=True)
@@ -85,6 +85,54 @@ def useful_flat(src, w, final, dest, row_off, state_off, pre, suf, out):
             out[r] = pre[s_in + src[r]] + tail >= -1e-12
 
 
+@njit(cache=True)
+def options_rows(b_um, levels_um, lattice_run, cand_um, cand_run, lo, hi, goal_um, max_um, limit_um,
+                 out, cnt):
+    """``StepTable.options`` of many stances at once (the same sorted landings, um).
+
+    ``b_um`` (m,) stances; ``lattice_run`` (m, L) the supported run of each lattice landing
+    (-1: none); ``lo``/``hi`` (m,) each stance's slice of the candidates ``cand_um`` (C,) (with
+    their runs ``cand_run``): a candidate is an option unless a lattice landing already lies on
+    its run.  The goal is one when within ``max_um``; nothing beyond ``limit_um``.  ``out``
+    (sum of the capacities,) receives each stance's options at offset ``sum(L + hi - lo + 1)``
+    of the ones before; ``cnt`` (m,) their number."""
+    n_lev = levels_um.shape[0]
+    base = 0
+    for j in range(b_um.shape[0]):
+        b = b_um[j]
+        cap = n_lev + hi[j] - lo[j] + 1
+        tmp = np.empty(cap, dtype=np.int64)
+        k = 0
+        for q in range(n_lev):
+            tmp[k] = b + levels_um[q]
+            k += 1
+        for c in range(lo[j], hi[j]):
+            r = cand_run[c]
+            keep = True
+            if r >= 0:
+                for q in range(n_lev):
+                    if lattice_run[j, q] == r:
+                        keep = False
+                        break
+            if keep:
+                tmp[k] = cand_um[c]
+                k += 1
+        if 0 < goal_um - b <= max_um:
+            tmp[k] = goal_um
+            k += 1
+        srt = np.sort(tmp[:k])
+        n = 0
+        for q in range(k):
+            v = srt[q]
+            if v > limit_um:
+                break
+            if n == 0 or out[base + n - 1] != v:
+                out[base + n] = v
+                n += 1
+        cnt[j] = n
+        base += cap
+
+
 def _load() -> None:
     """Compile, or load from numba's cache, at import: a planning call never pays for it."""
     one = np.zeros(1, dtype=np.int64)
@@ -93,6 +141,8 @@ def _load() -> None:
     useful_flat(one, np.zeros(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
                 np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1), np.zeros(1),
                 np.zeros(1, dtype=np.bool_))
+    options_rows(one, one, np.full((1, 1), -1, dtype=np.int64), one, one, one, one, 0, 0, 0,
+                 np.zeros(3, dtype=np.int64), one.copy())
 
 
 _load()

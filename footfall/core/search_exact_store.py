@@ -20,6 +20,7 @@ import weakref
 
 import numpy as np
 
+from footfall.core.search_exact_jit import options_rows
 from footfall.core.search_space import StepTable, pair_keys
 
 _STORES: "weakref.WeakKeyDictionary[StepTable, StateStore]" = weakref.WeakKeyDictionary()
@@ -98,9 +99,9 @@ class StateStore:
         keys_new, first = np.unique(keys[new], return_index=True)
         new = new[first]
         a_new, b_new = a_um[new], b_um[new]
-        options = {b: table.options(b) for b in np.unique(b_new).tolist()}
-        parts = [options[b] for b in b_new.tolist()]
-        cnt = np.array([len(p) for p in parts], dtype=np.int64)
+        stances, inverse = np.unique(b_new, return_inverse=True)
+        flat, cnt_u = options_many(table, stances)
+        cnt = cnt_u[inverse]
         k = int(cnt.sum())
         self._reserve(len(new), k)
         s0, r0 = self.states, self.rows
@@ -108,7 +109,8 @@ class StateStore:
         self.off[ids] = r0 + np.cumsum(cnt) - cnt
         self.cnt[ids] = cnt
         if k:
-            self.land[r0:r0 + k] = np.concatenate(parts)
+            off_u = np.cumsum(cnt_u) - cnt_u
+            self.land[r0:r0 + k] = flat[np.arange(k) + np.repeat(off_u[inverse] - (np.cumsum(cnt) - cnt), cnt)]
             self.a[r0:r0 + k] = np.repeat(a_new, cnt)
             self.b[r0:r0 + k] = np.repeat(b_new, cnt)
         self.states, self.rows = s0 + len(new), r0 + k
@@ -128,6 +130,31 @@ class StateStore:
             for name, fill in (("land", 0), ("a", 0), ("b", 0), ("known", False), ("legal", False),
                                ("energy", np.nan), ("reason", 0), ("bound", np.nan)):
                 setattr(self, name, _grown(getattr(self, name), size, fill))
+
+
+def options_many(table: StepTable, b_um: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(landings, counts)``: ``table.options(b)`` of every stance of ``b_um`` (m,) int64 um,
+    concatenated (sum of counts,), and each one's count (m,).  The same landings as ``options``
+    (a test compares them) from one compiled pass, not ~20 us of numpy per stance."""
+    b_um = np.ascontiguousarray(b_um, dtype=np.int64)
+    levels = np.ascontiguousarray(table.levels_um, dtype=np.int64)
+    cands = table.candidates_um
+    if len(cands):
+        lo = np.searchsorted(cands, b_um + table.candidate_min_um, side="left").astype(np.int64)
+        hi = np.searchsorted(cands, b_um + table.max_um, side="right").astype(np.int64)
+        lattice_run = table._run_of((b_um[:, None] + levels[None, :]).ravel()).reshape(len(b_um), len(levels))
+    else:
+        lo = hi = np.zeros(len(b_um), dtype=np.int64)
+        lattice_run = np.full((len(b_um), len(levels)), -1, dtype=np.int64)
+    cap = len(levels) + hi - lo + 1
+    out = np.empty(int(cap.sum()), dtype=np.int64)
+    cnt = np.empty(len(b_um), dtype=np.int64)
+    options_rows(b_um, levels, np.ascontiguousarray(lattice_run, dtype=np.int64),
+                 np.ascontiguousarray(cands, dtype=np.int64),
+                 np.ascontiguousarray(table._candidate_run, dtype=np.int64), lo, hi, int(table.goal_um),
+                 int(table.max_um), int(table.goal_um + table.window_um), out, cnt)
+    keep = np.arange(cnt.sum()) + np.repeat(np.cumsum(cap) - cap - (np.cumsum(cnt) - cnt), cnt)
+    return out[keep], cnt
 
 
 def _grown(a: np.ndarray, size: int, fill) -> np.ndarray:

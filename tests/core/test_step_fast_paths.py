@@ -4,7 +4,8 @@
 - the swing leg's Eq. 3 rotations and limits from its turning points (step_jit._swing_leg)
   against every sample's angles summed one by one (_swing_leg_direct);
 - the compiled DP pass (search_exact_jit.best_path_flat) against the numpy pass it replaced;
-- the exact search's flat state store against the per-entry cache of search_space;
+- the exact search's flat state store against the per-entry cache of search_space, and its
+  compiled options of many stances against StepTable.options;
 - the lazy exact search against the eager one and enumeration on seeded random terrains, and
   its key-frame bound below the model's energy.
 """
@@ -22,7 +23,7 @@ from footfall.core.profile import GroundProfile
 from footfall.core.search import StepTable, enumerate_horizon, plan_horizon, to_um
 from footfall.core.search_exact import Graph, Layer, build_graph, dinkelbach
 from footfall.core.search_exact_jit import best_path_flat
-from footfall.core.search_exact_store import store_of
+from footfall.core.search_exact_store import options_many, store_of
 from footfall.core.search_lazy import keyframe_energy_bound
 from footfall.core.search_space import legal_options
 from footfall.terrain.pieces import random_terrain
@@ -188,6 +189,24 @@ def test_store_rows_equal_the_per_entry_cache():
         np.testing.assert_array_equal(layer.energy, energy)
         a, b = layer.next_a_um, layer.next_b_um
     assert store_of(table).rows > 0
+
+
+@pytest.mark.parametrize("levels", [13, 7])
+def test_compiled_options_of_many_stances_equal_the_table_options(levels):
+    rng = np.random.default_rng(41 + levels)
+    with_candidates = 0
+    for profile in _profiles(rng, 3):
+        model = StepModel(profile, BODY)
+        config = PlannerConfig(kind="exact", horizon=4, levels=levels)
+        lo, hi = profile.s_min_m, profile.s_max_m
+        table = StepTable(model, config, goal_s_m=hi - 0.5, span_s_m=(lo, hi))
+        stances = np.unique(rng.integers(int(to_um(lo)), int(to_um(hi)), 300))
+        flat, counts = options_many(table, stances)
+        expected = [table.options(int(b)) for b in stances]
+        np.testing.assert_array_equal(counts, [len(e) for e in expected])
+        np.testing.assert_array_equal(flat, np.concatenate(expected))
+        with_candidates += len(table.candidates_um) > 0
+    assert with_candidates >= 5        # the terrain-aware candidates are exercised
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -163,6 +163,8 @@ class _Optimistic:
 # Thresholds as fractions of the optimistic optimum: the first round's, and the next ones' while
 # no evaluated configuration is final (lower only when nothing is left above).
 _FIRST_FRACTION = 0.995
+_LAST_FRACTION = 0.97
+_SPLIT = 0.5
 _NO_INCUMBENT_FRACTIONS = (0.98, 0.95, 0.9, 0.75, 0.5, 0.0)
 
 
@@ -182,8 +184,9 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
         return None
     # the first threshold: just below the optimistic optimum (the bound is a few % low), or the
     # previous call's optimum when that is higher (then usually one round)
-    lam = min(max(_FIRST_FRACTION * upper[0], store.last_lambda or 0.0), upper[0])
-    level, rounds = 0, 0
+    last = store.last_lambda or 0.0
+    lam = min(last if last >= _LAST_FRACTION * upper[0] else _FIRST_FRACTION * upper[0], upper[0])
+    level, rounds, split = 0, 0, False
     while rounds < max_rounds:
         work = opt.useful_unknown(lam, optimistic)
         if len(work):
@@ -194,13 +197,21 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
         if found is not None and found[0] >= lam:
             store.last_lambda = found[0]
             return found[0], found[1], rounds
+        # the optimistic optimum with this round's true energies: still >= the optimum
+        now = dinkelbach_flat(opt.flat, optimistic, lam0=lam)
+        if now is None:
+            return None             # no configuration can be final
         if found is not None:
-            lam = found[0]          # a real configuration's efficiency: the next round ends
+            # found <= optimum <= now: the first time, try between them (fewer steps useful
+            # than at found, and usually still below the optimum); then found itself, a real
+            # configuration's efficiency, with which the next round ends
+            lam = found[0] + _SPLIT * (min(now[0], lam) - found[0]) if not split else found[0]
+            split = True
             continue
         # nothing evaluated is final: the next threshold of the schedule
         if level >= len(_NO_INCUMBENT_FRACTIONS):
             return None
-        lam = min(lam, _NO_INCUMBENT_FRACTIONS[level] * upper[0])
+        lam = min(lam, _NO_INCUMBENT_FRACTIONS[level] * upper[0], _FIRST_FRACTION * now[0])
         level += 1
     found = dinkelbach_flat(opt.flat, evaluated)   # pragma: no cover - rounds are bounded
     return None if found is None else (found[0], found[1], rounds)

@@ -8,7 +8,8 @@ calls the step model.  When a step it needs is not in the store, it records the 
 The guess: illegal when the landing lies off every supported stretch (StepTable's scan for
 the candidates); else the same step shifted by one or two lattice spacings, if known; else
 the surrogate, the last evaluated step with the same two lengths (on uniform ground the same
-step translated); else legal at 0.3 m.kg/J.  The driver (search_fast.py) evaluates all requests in one model
+step translated); else legal, with the energy of the surrogate's nearest pair of lengths (a
+lattice spacing or two off) scaled to the landing's length; else legal at 0.3 m.kg/J.  The driver (search_fast.py) evaluates all requests in one model
 call and runs the kernel again; only a run that needed no guess is a result, so guesses
 change how many model calls a planning call makes, never what it returns.
 
@@ -24,12 +25,16 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from footfall.core.search_store import (S_COUNT, S_DATA, S_FULL, S_GOAL, S_K, S_M, S_R, S_USED, _run_of,
+from footfall.core.search_store import (EMPTY, S_COUNT, S_DATA, S_FULL, S_GOAL, S_K, S_M, S_R, S_USED, _run_of,
                                         bisect_left, options_into, slot1, slot2, slot3)
 
 DONE, NEED_FALLBACK, NO_START, FULL = 0, 1, 2, 3
 # a guess for a step no stored step resembles: legal, with every config's efficiency 0.3 m.kg/J
 _GUESS_EFFICIENCY = 0.3
+# before that: the energy of a stored step whose two lengths are a lattice spacing or two
+# off, scaled to the length (nearest first, landing length changes first)
+_NEAR = np.array([(i, j) for d in (1, 2) for j in range(-d, d + 1) for i in range(-d, d + 1)
+                  if abs(i) + abs(j) == d], dtype=np.int64)
 
 # Why the helpers are few and take whole batches: numba reference-counts every array a
 # compiled function touches (an atomic increment and decrement per array per call, ~10 ns);
@@ -156,7 +161,10 @@ def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys
                         rmeta[0] += 1
                 # the guess: illegal if the landing is off every supported stretch (the scan
                 # StepTable made for the candidates); else the same step shifted by a lattice
-                # spacing or two (nearby ground); else the last step with the same two lengths
+                # spacing or two (nearby ground); else the last step with the same two lengths;
+                # else one with nearby lengths (a better climb direction than a flat 0.3 on a
+                # walk's first calls and where the ground changes: fig10a 75 -> 65 steps
+                # evaluated per committed step)
                 g = -1
                 if n_run > 0 and _run_of(c, ost, runs0, n_run) < 0:
                     legal, e = False, 0.0
@@ -173,6 +181,13 @@ def score_rows(rows, idx, m, lens, lift, stance, tkeys, tval, skeys, sval, rkeys
                         legal, e = sval[g, 0] > 0.5, sval[g, 1]
                     else:
                         legal, e = True, (c - b) / 1e6 / _GUESS_EFFICIENCY
+                        for o in range(_NEAR.shape[0]):
+                            l0, l1 = b - a + _NEAR[o, 0] * spacing, c - b + _NEAR[o, 1] * spacing
+                            if l1 > 0:
+                                g = slot2(skeys, l0, l1)
+                                if g >= 0:
+                                    legal, e = True, sval[g, 1] * (c - b) / l1
+                                    break
             if not legal:
                 break
             energy += e

@@ -71,7 +71,26 @@ def keyframe_energy_bound(model: object, a_um: np.ndarray, b_um: np.ndarray, c_u
     with np.errstate(invalid="ignore", over="ignore"):
         bound = step_energy_j_per_kg(to_m(c_um) - to_m(b_um), ground_z[ic] - ground_z[ib], hip, knee,
                                      params=model.energy)
-    return np.where(ok_u[ia] & ok_u[ib] & ok_u[ic] & np.isfinite(bound), bound, np.inf)
+    illegal = _certainly_illegal(model, a_um, b_um, c_um, ground_z[ic] - ground_z[ib])
+    return np.where(ok_u[ia] & ok_u[ib] & ok_u[ic] & np.isfinite(bound) & ~illegal, bound, np.inf)
+
+
+# how far past a cheap test's limit a step must be for the bound to call it illegal: the model
+# decides the steps near a limit (its own float arithmetic), the bound only the clear cases
+_MARGIN_M = 1e-7
+
+
+def _certainly_illegal(model: object, a_um: np.ndarray, b_um: np.ndarray, c_um: np.ndarray,
+                       rise_m: np.ndarray) -> np.ndarray:
+    """Steps that fail one of the model's cheap tests (StepModel.evaluate_many: too short, rise
+    too high, drop too deep) by more than _MARGIN_M: +inf bounds, so the lazy search never
+    counts them as promising (on fig10a a third of the steps it evaluated were such rises)."""
+    sp = model.step
+    length = to_m(c_um) - to_m(b_um)
+    short = (length < sp.min_step_m - _MARGIN_M) | (to_m(a_um) > to_m(b_um) + 1e-9 + _MARGIN_M)
+    high = rise_m >= min(sp.max_rise_m, model.energy.max_rise_m) + _MARGIN_M
+    deep = -rise_m > sp.max_drop_m + _MARGIN_M
+    return short | high | deep
 
 
 def supports_lazy(model: object) -> bool:

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from footfall.core.body import Body
-from footfall.core.legality import StepModel, StepParams, step_geo
+from footfall.core.legality import DROP_TOO_DEEP, RISE_TOO_HIGH, TOO_SHORT, StepModel, StepParams, step_geo
 from footfall.core.plan import PlannerConfig
 from footfall.core.profile import GroundProfile
 from footfall.core.search import StepTable, enumerate_horizon, plan_horizon, to_um
@@ -241,6 +241,7 @@ def test_lazy_exact_equals_eager_and_enumeration_on_random_terrains(seed):
 
 def test_keyframe_bound_is_below_the_model_energy_on_random_steps():
     rng = np.random.default_rng(31)
+    cheap_total = cheap_inf = 0
     for profile in _profiles(rng, 4):
         model = StepModel(profile, BODY)
         lo = float(profile.s_min_m) + 1.0
@@ -253,6 +254,11 @@ def test_keyframe_bound_is_below_the_model_energy_on_random_steps():
         ok = batch.legal
         assert (bound[ok] <= batch.energy_j_per_kg[ok] * (1 + 1e-12)).all()
         assert np.isinf(bound[batch.reason == 2]).all()      # lift-off unsupported: certainly illegal
+        # the cheap tests' clear failures (too short, rise too high, drop too deep) are +inf too
+        cheap = np.isin(batch.reason, [TOO_SHORT, RISE_TOO_HIGH, DROP_TOO_DEEP])
+        cheap_total += int(cheap.sum())
+        cheap_inf += int(np.isinf(bound[cheap]).sum())
+    assert cheap_total > 100 and cheap_inf >= 0.99 * cheap_total
 
 
 def test_dinkelbach_on_the_store_graph_matches_a_fresh_table():

@@ -9,7 +9,8 @@ The guess: illegal when the landing lies off every supported stretch (StepTable'
 the candidates); else the same step shifted by one or two lattice spacings, if known; else
 the surrogate, the last evaluated step with the same two lengths (on uniform ground the same
 step translated); else legal, with the energy of the surrogate's nearest pair of lengths (a
-lattice spacing or two off) scaled to the landing's length; else legal at 0.3 m.kg/J.  The driver (search_fast.py) evaluates all requests in one model
+lattice spacing or up to three off) scaled to the landing's length; else legal at 0.3 m.kg/J.
+The driver (search_fast.py) evaluates all requests in one model
 call and runs the kernel again; only a run that needed no guess is a result, so guesses
 change how many model calls a planning call makes, never what it returns.
 
@@ -31,9 +32,9 @@ from footfall.core.search_store import (EMPTY, S_COUNT, S_DATA, S_FULL, S_GOAL, 
 DONE, NEED_FALLBACK, NO_START, FULL = 0, 1, 2, 3
 # a guess for a step no stored step resembles: legal, with every config's efficiency 0.3 m.kg/J
 _GUESS_EFFICIENCY = 0.3
-# before that: the energy of a stored step whose two lengths are a lattice spacing or two
-# off, scaled to the length (nearest first, landing length changes first)
-_NEAR = np.array([(i, j) for d in (1, 2) for j in range(-d, d + 1) for i in range(-d, d + 1)
+# before that: the energy of a stored step whose two lengths are one to three lattice spacings
+# off, scaled to the length (nearest first; up to 3 rather than 2 or 6: least CPU per step, measured)
+_NEAR = np.array([(i, j) for d in (1, 2, 3) for j in range(-d, d + 1) for i in range(-d, d + 1)
                   if abs(i) + abs(j) == d], dtype=np.int64)
 
 # Why the helpers are few and take whole batches: numba reference-counts every array a

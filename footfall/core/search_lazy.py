@@ -216,15 +216,17 @@ def lazy_dinkelbach(table: StepTable, lift_um: int, stance_um: int, horizon: int
         if found is not None and found[0] >= lam:
             store.last_lambda = found[0]
             return found[0], found[1], rounds
+        if found is not None and split:
+            lam = found[0]          # a real configuration's efficiency: the next round ends
+            continue
         # the optimistic optimum with this round's true energies: still >= the optimum
         now = dinkelbach_flat(opt.flat, optimistic, lam0=lam)
         if now is None:
             return None             # no configuration can be final
         if found is not None:
             # found <= optimum <= now: the first time, try between them (fewer steps useful
-            # than at found, and usually still below the optimum); then found itself, a real
-            # configuration's efficiency, with which the next round ends
-            lam = found[0] + _SPLIT * (min(now[0], lam) - found[0]) if not split else found[0]
+            # than at found, and usually still below the optimum); then found itself
+            lam = found[0] + _SPLIT * (min(now[0], lam) - found[0])
             split = True
             continue
         # nothing evaluated is final: the next threshold of the schedule

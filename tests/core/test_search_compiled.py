@@ -279,3 +279,34 @@ def test_tiny_request_lists_and_pools_give_the_same_result():
                                     ref.fallback)
         rounds_seen += tables[1].model_calls
     assert rounds_seen > 25 * 3                  # the caps really forced extra rounds
+
+
+def test_misleading_guesses_change_the_rounds_never_the_result():
+    """The surrogate only steers the guesses (search_jit.py): scrambled, with wrong energies and
+    legality on every stored pair of lengths, the same- and nearest-lengths guesses mislead
+    the rounds, and each call still returns the reference's configuration bit for bit."""
+    rng = np.random.default_rng(1412)
+    work = {"scrambled": 0, "plain": 0}
+    for _ in range(20):
+        levels, n = int(rng.integers(5, 14)), int(rng.integers(2, 5))
+        seed, p_illegal = int(rng.integers(0, 2**32)), float(rng.uniform(0.0, 0.5))
+        tables = [StepTable(RandomOracle(seed, p_illegal=p_illegal), PlannerConfig(horizon=n, levels=levels),
+                            goal_s_m=4.0, span_s_m=(-1.0, 5.0), compiled_bfp=compiled)
+                  for compiled in (False, True, True)]
+        a, b = -500_000, 0
+        for _step in range(4):
+            store = tables[1].store
+            used = store.skeys[:, 0] != np.iinfo(np.int64).min
+            store.sval[used, 0] = rng.random(int(used.sum())) < 0.5
+            store.sval[used, 1] = rng.uniform(0.01, 50.0, int(used.sum()))
+            ref, got, plain = (bfp(t, a, b, n) for t in tables)
+            for res in (got, plain):
+                assert (res.landings_um, res.efficiency_m_kg_per_j, res.init_visited, res.bfp_expanded,
+                        res.fallback) == (ref.landings_um, ref.efficiency_m_kg_per_j, ref.init_visited,
+                                          ref.bfp_expanded, ref.fallback)
+            if got.landings_um is None or got.landings_um[0] >= tables[1].goal_um:
+                break
+            a, b = b, got.landings_um[0]
+        work["scrambled"] += tables[1].model_calls + tables[1].triples_evaluated
+        work["plain"] += tables[2].model_calls + tables[2].triples_evaluated
+    assert work["scrambled"] > work["plain"]     # the scrambled guesses really cost more work

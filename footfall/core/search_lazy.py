@@ -15,16 +15,22 @@ configuration an optimistic efficiency, and for a threshold lambda:
    large, so every step of q* was useful, hence evaluated.  Otherwise lambda = lambda_sub (a
    real configuration's efficiency) and one more round finishes.
 
-The first lambda is the previous call's optimum on the same table (a walk's next call is the
-last one shifted by a step, and its optimum is close); a cold call steps down from just below
-the optimistic optimum.  Usually one round, so one model call, per planning call.  The answer
-equals the eager one (tests compare both with enumeration).
+The first lambda is the previous call's optimum on the same table when it is within 3 % of
+the optimistic optimum (a walk's next call is the last one shifted by a step, and its optimum
+is close: one round in a walk's steady state), else just below the optimistic optimum.  After a
+round whose best evaluated configuration lies below lambda, the next lambda is halfway between
+it and the refreshed optimistic optimum (fewer steps useful than at the incumbent, usually
+still below the optimum), then the incumbent itself.  Any lambda schedule gives the same answer:
+only the stopping test (step 3) decides it.  The answer equals the eager one (tests compare
+both with enumeration).
 
 The bound: Eq. 4 with the internal energy (Eq. 3) taken over the key frames only.  The model's
 rotation amounts follow the swing leg through its Bezier samples between K0 and K2, and
 sum |d theta| along a path is at least its end-to-end change, so leaving the samples out can
 only lower E_i.  Every evaluated step checks it (E >= bound); if the model ever changes so that
-the bound fails, the table falls back to the eager optimiser for good, with a warning.
+the bound fails, the table falls back to the eager optimiser for good, with a warning.  Steps
+that clearly fail one of the model's cheap tests (too short, rise too high, drop too deep) get
++inf: they are illegal, and a finite bound would make them look promising for a round.
 """
 
 from __future__ import annotations

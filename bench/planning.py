@@ -119,6 +119,17 @@ def walk(spec, body, config, *, candidates: bool = True, lazy: bool = True, star
     return plan, table, model, planning, total_ms, build_cpu_ms + CpuClock.seconds * 1e3
 
 
+def walk_repeated(spec, body, config, repeats: int, **kw):
+    """``walk`` ``repeats`` times from scratch (same plan each time): the first run's plan,
+    table and model with the median planning wall and CPU ms (a single walk of 10-20 ms is at
+    the mercy of one GC pause or one scheduling hiccup on a shared machine)."""
+    runs = [walk(spec, body, config, **kw) for _ in range(max(1, repeats))]
+    plan, table, model, _, total_ms, _ = runs[0]
+    assert all([st.s_m for st in r[0].steps] == [st.s_m for st in plan.steps] for r in runs), "plans differ"
+    return (plan, table, model, statistics.median(r[3] for r in runs), total_ms,
+            statistics.median(r[5] for r in runs))
+
+
 def cold_calls(spec, body, config, states, samples: int, *, lazy: bool = True,
                starts=None, compiled: bool = True) -> tuple[list[float], list[float]]:
     """Wall and CPU ms of cold single calls (fresh model and cache) at stances along the walk."""
@@ -167,8 +178,8 @@ def run(quick: bool) -> str:
                     continue
                 compiled = label != "bfp-python"
                 config = PlannerConfig(kind=kind, horizon=4, levels=levels)
-                plan, table, model, planning, total_ms, cpu_ms = walk(spec, body, config, starts=starts,
-                                                                      compiled=compiled)
+                plan, table, model, planning, total_ms, cpu_ms = walk_repeated(spec, body, config, samples,
+                                                                               starts=starts, compiled=compiled)
                 steps = max(1, len(plan.steps))
                 per_step, per_step_cpu = planning / steps, cpu_ms / steps
                 cold, cold_cpu = cold_calls(spec, body, config, _states(plan), samples, starts=starts,
@@ -207,7 +218,7 @@ def run(quick: bool) -> str:
                                      f"{table.model_calls} | {table.triples_evaluated / max(1, len(plan.steps)):.0f} |")
             if levels == 13:
                 config = PlannerConfig(kind="exact", horizon=4, levels=13)
-                plan_e, table_e, _, _, _, cpu_e = walk(spec, body, config, lazy=False)
+                plan_e, table_e, _, _, _, cpu_e = walk_repeated(spec, body, config, samples, lazy=False)
                 _, cold_e_cpu = cold_calls(spec, body, config, _states(plan_e), samples, lazy=False)
                 _, _, _, lazy_triples, lazy_calls, lazy_step_cpu, lazy_cold_cpu = cells["exact"]
                 lazy_rows.append(f"| {name} | {cpu_e / max(1, len(plan_e.steps)):.2f} / {lazy_step_cpu:.2f} | "
@@ -245,7 +256,7 @@ def run(quick: bool) -> str:
         "",
         f"Horizon n = 4, step lengths 0.30-0.90 m on K levels, terrain-aware candidates on; one process, "
         f"OMP_NUM_THREADS=1. Cold call = fresh step model + empty cache + one call (median of {samples} stances "
-        "along the walk); per step = all planning of a walk (cache warm after the first call) / steps. "
+        f"along the walk); per step = all planning of a walk (cache warm after the first call) / steps, median of {samples} walks from scratch. "
         "The paper's column is its Table 2 (ms per step, Java on a 1.3 GHz CPU, 13 levels)." + load_note
         + (" **--quick**" if quick else ""),
         "",

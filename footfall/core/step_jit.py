@@ -14,7 +14,7 @@ without any (swing_jit._poses), and of the swing leg's angles along its final cu
 at its turning points are evaluated (``_swing_leg``; Eq. 3 sums |d theta|, which over a run in
 one direction is the run's end-to-end change).  tests/core/test_step_fast_paths.py compares
 that with every sample's angles summed.  This file compiles swing_jit.py's functions into its
-kernels: touch it when swing_jit.py changes (swing_jit.py, "Caching").
+kernels (swing_jit.py, "Caching").
 """
 
 from __future__ import annotations

@@ -14,9 +14,9 @@ curve (``_angles``; step_jit.py takes only the few it needs).  ``support_rows`` 
 legality.StepModel.support's loop.
 
 Caching: numba's cache (``cache=True``) keeps a caller's compiled code keyed on the caller's
-own file, and step_jit.py's kernels compile these functions into themselves.  After editing
-this file, touch step_jit.py too (or delete footfall/core/__pycache__/*.nb*), or step_jit's
-cached kernels keep running the old code.
+own file, and step_jit.py's kernels compile these functions into themselves, so an edit here
+alone would leave step_jit's cached kernels running the old code.  footfall/numba_cache.py
+names the cache directory by a hash of every kernel module, so any edit starts a fresh cache.
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.core.search_exact_jit import best_path_flat
+from footfall.core.search_exact_jit import best_path_flat, dinkelbach_loop
 from footfall.core.search_exact_store import store_of
 from footfall.core.search_space import StepTable, legal_options, pair_keys
 
@@ -181,6 +181,20 @@ def dinkelbach_flat(flat: _Flat, energy: np.ndarray, *, lam0: float = 0.0,
     """``dinkelbach`` over a flattened graph with the energies ``energy`` (rows,), starting from
     lambda = ``lam0`` (any start converges: a first lambda above the optimum gives a path
     whose ratio lies below it; the lazy search starts near its answer)."""
+    # compiled (search_exact_jit.dinkelbach_loop): the same iterations without ~40 us of array
+    # calls each; "_dinkelbach_flat_py" below is the reference the tests compare it with
+    rows = np.empty(len(flat.row_off) - 1, dtype=np.int64)
+    ratio, length, iterations = dinkelbach_loop(flat.src, flat.gain, np.ascontiguousarray(energy, dtype=np.float64),
+                                                flat.final, flat.dest, flat.row_off, flat.state_off, flat.value,
+                                                flat.back, float(lam0), int(max_iterations), rows)
+    if length < 0:
+        return None
+    return float(ratio), [int(flat.land[g]) for g in rows[:length]], int(iterations)
+
+
+def _dinkelbach_flat_py(flat: _Flat, energy: np.ndarray, *, lam0: float = 0.0,
+                        max_iterations: int = 64) -> tuple[float, list[int], int] | None:
+    """``dinkelbach_flat`` in Python (the reference for tests)."""
     lam = lam0
     best: tuple[float, list[int]] | None = None
     finite = np.isfinite(energy)

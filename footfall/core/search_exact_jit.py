@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["best_path_flat", "options_rows", "useful_flat"]
+__all__ = ["best_path_flat", "dinkelbach_loop", "options_rows", "useful_flat"]
 
 
 @njit(cache=True)
@@ -133,6 +133,53 @@ def options_rows(b_um, levels_um, lattice_run, cand_um, cand_run, lo, hi, goal_u
         base += cap
 
 
+@njit(cache=True)
+def dinkelbach_loop(src, gain, energy, final, dest, row_off, state_off, value, back, lam0, max_iterations,
+                    rows_out):
+    """``search_exact.dinkelbach_flat``'s iterations in one compiled call: the same weights
+    (gain - lambda E, -inf where E is not finite), the same ``best_path_flat`` pass, the same
+    sums in layer order and the same stopping test, so the same answer bit for bit; in Python
+    each iteration cost ~40 us of array calls around a ~10 us pass.
+
+    ``rows_out`` (layers,): receives the best path's flat rows.  Returns (ratio, path length,
+    iterations): path length -1 when nothing is final."""
+    n = w_len = src.shape[0]
+    w = np.empty(w_len)
+    path = np.empty(rows_out.shape[0], dtype=np.int64)
+    lam = lam0
+    best_ratio = 0.0
+    best_len = -1
+    for iteration in range(1, max_iterations + 1):
+        for r in range(n):
+            e = energy[r]
+            if np.isfinite(e):
+                w[r] = gain[r] - lam * e
+            else:
+                w[r] = -np.inf
+        v, r, layer = best_path_flat(src, w, final, dest, row_off, state_off, value, back)
+        if r < 0:
+            return 0.0, -1, iteration
+        path[layer] = r
+        for k in range(layer, 0, -1):
+            r = back[state_off[k] + src[r]]
+            path[k - 1] = r
+        g = 0.0
+        t = 0.0
+        for k in range(layer + 1):
+            g += gain[path[k]]
+        for k in range(layer + 1):
+            t += energy[path[k]]
+        ratio = g / t
+        if best_len >= 0 and (v <= 1e-12 * max(1.0, g) or ratio <= best_ratio):
+            return best_ratio, best_len, iteration
+        best_ratio = ratio
+        best_len = layer + 1
+        for k in range(layer + 1):
+            rows_out[k] = path[k]
+        lam = ratio
+    return best_ratio, best_len, max_iterations
+
+
 def _load() -> None:
     """Compile, or load from numba's cache, at import: a planning call never pays for it."""
     one = np.zeros(1, dtype=np.int64)
@@ -141,6 +188,10 @@ def _load() -> None:
     useful_flat(one, np.zeros(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
                 np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1), np.zeros(1),
                 np.zeros(1, dtype=np.bool_))
+    rows = np.zeros(1, dtype=np.int64)
+    dinkelbach_loop(one, np.ones(1), np.ones(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
+                    np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1),
+                    one.copy(), 0.0, 64, rows)
     options_rows(one, one, np.full((1, 1), -1, dtype=np.int64), one, one, one, one, 0, 0, 0,
                  np.zeros(3, dtype=np.int64), one.copy())
 

@@ -172,6 +172,29 @@ def test_compiled_dp_pass_equals_the_numpy_pass_ties_included():
                           np.array([0, 1, 1]), np.zeros(1), one.copy())[1] == -1
 
 
+
+def test_compiled_dinkelbach_equals_the_python_iterations():
+    """search_exact_jit.dinkelbach_loop against the Python loop it replaced: the same
+    (efficiency, landings, iterations) bit for bit, from any start, with illegal (inf/NaN)
+    steps, exact ties (energies on a coarse grid) and graphs where nothing is final."""
+    from footfall.core.search_exact import _dinkelbach_flat_py, _Flat, dinkelbach_flat
+
+    rng = np.random.default_rng(31)
+    nones = 0
+    for trial in range(400):
+        flat = _Flat(_random_graph(rng, int(rng.integers(1, 5))))
+        n = len(flat.src)
+        energy = rng.integers(2, 7, n) / 2.0 if trial % 2 else rng.uniform(1.0, 3.0, n)
+        energy = np.where(rng.random(n) < 0.15, np.inf, energy)
+        energy = np.where(rng.random(n) < 0.05, np.nan, energy)
+        if trial % 7 == 0:
+            flat.final[:] = False
+        for lam0 in (0.0, float(rng.uniform(0.0, 1.0)), 5.0):
+            got = dinkelbach_flat(flat, energy, lam0=lam0)
+            assert got == _dinkelbach_flat_py(flat, energy, lam0=lam0), (trial, lam0)
+            nones += got is None
+    assert 0 < nones < 400
+
 def test_store_rows_equal_the_per_entry_cache():
     rng = np.random.default_rng(29)
     profile = GroundProfile(random_terrain(rng, length_m=6.0))

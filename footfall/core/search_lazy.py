@@ -52,24 +52,35 @@ def keyframe_energy_bound(model: object, a_um: np.ndarray, b_um: np.ndarray, c_u
     """Lower bound on each step's energy (J/kg), +inf where a placement is not supported.
 
     Needs only the model's ``body``, ``step``, ``energy`` and ``support``.  The key frames run
-    in footfall/core/step_jit.py (``keyframe_rotations``) once per distinct (lift-off, stance)
-    and (stance, landing) pair, support once per distinct position.
+    in footfall/core/step_jit.py (``keyframe_rotations``) once per run of rows with the same
+    (lift-off, stance) and once per distinct (stance, landing) pair, support once per distinct
+    position.
     """
     from footfall.core.legality import step_geo
     from footfall.core.step_jit import keyframe_rotations
 
     n = len(a_um)
-    pos, inverse = np.unique(np.concatenate([a_um, b_um, c_um]), return_inverse=True)
+    # rows come a state at a time (store.rows_of), so the (lift-off, stance) pairs are runs:
+    # one pair per run, and positions deduplicated over the runs' a, b and every landing
+    # (a third of the keys np.unique would sort over a, b, c of every row)
+    change = np.empty(n, dtype=bool)
+    change[:1] = True
+    np.not_equal(a_um[1:], a_um[:-1], out=change[1:])
+    change[1:] |= b_um[1:] != b_um[:-1]
+    runs = np.flatnonzero(change)
+    ab_idx = np.cumsum(change) - 1
+    r = len(runs)
+    pos, inverse = np.unique(np.concatenate([a_um[runs], b_um[runs], c_um]), return_inverse=True)
     ok_u, z_u, _ = model.support(to_m(pos))
     ok_u = np.asarray(ok_u, dtype=bool)
     ground_z = np.where(ok_u, np.asarray(z_u, dtype=np.float64), 0.0)
     joint_z = ground_z + model.body.ankle_height_m
-    ia, ib, ic = inverse[:n], inverse[n:2 * n], inverse[2 * n:]
+    ra, rb, ic = inverse[:r], inverse[r:2 * r], inverse[2 * r:]
+    ia, ib = ra[ab_idx], rb[ab_idx]
     s_m = to_m(pos)
     m = len(pos)
-    ab_keys, ab_idx = np.unique(ia * m + ib, return_inverse=True)
     bc_keys, bc_idx = np.unique(ib * m + ic, return_inverse=True)
-    ab = np.column_stack([s_m[ab_keys // m], joint_z[ab_keys // m], s_m[ab_keys % m], joint_z[ab_keys % m]])
+    ab = np.column_stack([s_m[ra], joint_z[ra], s_m[rb], joint_z[rb]])
     bc = np.column_stack([s_m[bc_keys // m], joint_z[bc_keys // m], s_m[bc_keys % m], joint_z[bc_keys % m]])
     hip, knee = np.empty(n), np.empty(n)
     keyframe_rotations(ab, bc, ab_idx.astype(np.int64), bc_idx.astype(np.int64),

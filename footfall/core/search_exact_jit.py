@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["best_path_flat", "dinkelbach_loop", "options_rows", "useful_flat"]
+__all__ = ["best_path_flat", "dinkelbach_loop", "optimistic_energy", "options_rows", "state_rows", "useful_flat"]
 
 
 @njit(cache=True)
@@ -180,6 +180,38 @@ def dinkelbach_loop(src, gain, energy, final, dest, row_off, state_off, value, b
     return best_ratio, best_len, max_iterations
 
 
+@njit(cache=True)
+def state_rows(off, cnt):
+    """``(src, rows)`` of states with row slices ``off[i]:off[i] + cnt[i]`` (k,) each: every
+    row of every state in state order, and its state's index (search_exact_store.rows_of)."""
+    n = 0
+    for i in range(off.shape[0]):
+        n += cnt[i]
+    src = np.empty(n, dtype=np.int64)
+    rows = np.empty(n, dtype=np.int64)
+    j = 0
+    for i in range(off.shape[0]):
+        for q in range(cnt[i]):
+            src[j] = i
+            rows[j] = off[i] + q
+            j += 1
+    return src, rows
+
+
+@njit(cache=True)
+def optimistic_energy(known, legal, energy, bound, rows):
+    """Per row of ``rows`` (n,): the energy if evaluated and legal, +inf if evaluated and
+    illegal, else the bound (search_lazy's optimistic energy)."""
+    out = np.empty(rows.shape[0])
+    for j in range(rows.shape[0]):
+        r = rows[j]
+        if known[r]:
+            out[j] = energy[r] if legal[r] else np.inf
+        else:
+            out[j] = bound[r]
+    return out
+
+
 def _load() -> None:
     """Compile, or load from numba's cache, at import: a planning call never pays for it."""
     one = np.zeros(1, dtype=np.int64)
@@ -188,6 +220,8 @@ def _load() -> None:
     useful_flat(one, np.zeros(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
                 np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1), np.zeros(1),
                 np.zeros(1, dtype=np.bool_))
+    state_rows(one, one)
+    optimistic_energy(np.ones(1, dtype=np.bool_), np.ones(1, dtype=np.bool_), np.zeros(1), np.zeros(1), one)
     rows = np.zeros(1, dtype=np.int64)
     dinkelbach_loop(one, np.ones(1), np.ones(1), np.ones(1, dtype=np.bool_), np.full(1, -1, dtype=np.int64),
                     np.array([0, 1], dtype=np.int64), np.array([0, 1, 1], dtype=np.int64), np.zeros(1),

@@ -20,7 +20,7 @@ import weakref
 
 import numpy as np
 
-from footfall.core.search_exact_jit import options_rows
+from footfall.core.search_exact_jit import options_rows, state_rows
 from footfall.core.search_space import StepTable, pair_keys
 
 _STORES: "weakref.WeakKeyDictionary[StepTable, StateStore]" = weakref.WeakKeyDictionary()
@@ -77,11 +77,8 @@ class StateStore:
             self._add(table, a_um, b_um, keys, np.flatnonzero(~hit))
             pos = np.searchsorted(self.keys, keys)
         ids = self.ids[pos]
-        off, cnt = self.off[ids], self.cnt[ids]
-        src = np.repeat(np.arange(len(ids)), cnt)
-        # row j of state i: off[i] + (j - first row of state i in the output)
-        starts = np.cumsum(cnt) - cnt
-        return src, np.arange(int(cnt.sum())) + np.repeat(off - starts, cnt)
+        # every row of every state, in one compiled pass (search_exact_jit.state_rows)
+        return state_rows(self.off[ids], self.cnt[ids])
 
     def evaluate(self, table: StepTable, rows: np.ndarray) -> np.ndarray:
         """Evaluate the unknown ones of ``rows`` in one model call; returns the rows evaluated."""

@@ -41,7 +41,7 @@ import numpy as np
 
 from footfall.core.energy import step_energy_j_per_kg
 from footfall.core.search_exact import Graph, Layer, _Flat, dinkelbach_flat
-from footfall.core.search_exact_jit import useful_flat
+from footfall.core.search_exact_jit import optimistic_energy, useful_flat
 from footfall.core.search_exact_store import StateStore, store_of
 from footfall.core.search_space import StepTable, pair_keys, to_m
 
@@ -179,7 +179,7 @@ class _Optimistic:
 
     def _energy(self, rows: np.ndarray) -> np.ndarray:
         s = self.store
-        return np.where(s.known[rows], np.where(s.legal[rows], s.energy[rows], np.inf), s.bound[rows])
+        return optimistic_energy(s.known, s.legal, s.energy, s.bound, rows)
 
     def energies(self) -> tuple[np.ndarray, np.ndarray]:
         """(optimistic, evaluated-only) energies of every row; +inf where not available."""

@@ -339,12 +339,18 @@ def jit_cost() -> tuple[float, float]:
 
 
 def _warm() -> None:
-    """Compile or load the numba kernels (step model and compiled bfp) before anything is timed."""
+    """Compile or load the numba kernels (step model, compiled bfp, exact lazy and eager) before
+    anything is timed."""
     from footfall.core.profile import GroundProfile
     model = StepModel(GroundProfile([[-3.0, 0.0], [3.0, 0.0]]), load_body(None))
     model.evaluate_many([-0.6], [0.0], [0.6])
     model = StepModel(GroundProfile([[-3.0, 0.0], [14.0, 0.0]]), load_body(None))
     plan_walk_with(model, PlannerConfig(), start_s_m=0.0, goal_s_m=12.0)      # the stores grow too
+    for lazy in (True, False):
+        model = StepModel(GroundProfile([[-3.0, 0.0], [1.0, 0.0], [1.0, 0.15], [6.0, 0.15]]), load_body(None))
+        config = PlannerConfig(kind="exact")
+        table = StepTable(model, config, goal_s_m=5.0, span_s_m=(-1.0, 6.0), lazy_exact=lazy)
+        plan_walk_with(model, config, start_s_m=0.0, goal_s_m=5.0, table=table)
 
 
 def main() -> int:

@@ -23,3 +23,19 @@ bent_landing_span_m: 0.30     # ... fully bent this much further down
 knee_lift_min_deg: 11.0       # a lifting leg is hurried along its curve to keep this knee
 swing_toe_down_deg: 15.0      # swing toe at most this far below its landing pitch (softly)
 knee_swing_min_deg: 30.0      # terminal swing: the foot waits on its curve while the knee would pass this
+# Level-ground push-off (terminal stance: stance hip extends to about -14 deg; docs/gait.md
+# "Push-off"); blended out by the level weight on rises, slopes and turns.
+level_push_off:
+  k2_fraction: 0.57         # pelvis at K2 this share from the back ankle toward the front one (0..1)
+  back_knee_deg: 16.0       # back knee at K2 at least this bent, heel already up (deg)
+  heel_rise_t1: 1.0         # the heel rises over at most this last share of T1 (0..1)
+  roll_exponent: 2.0        # terminal-stance roll ~ u**this: a late heel rise that starts slowly
+  t2_exponent: 1.3          # double-support roll ~ u**this: starts slower than it ends
+  margin_deg: 2.0           # stance ankle kept this far inside its dorsiflexion limit (deg)
+  knee_speed_share: 0.8     # stance knee kept below this share of the joint speed limit (0..1)
+  rise_m: 0.03              # level weight 0 from this height difference of the two ankles (m)
+  pitch_deg: 4.0            # ... or from this ground slope under either foot (deg)
+  yaw_deg: 30.0             # ... or from this heading difference of the feet, a turn (deg)
+  end_exponent: 0.7         # walk's end: the raised back heel comes down ~ u**this (sooner than linear)
+  end_split: 0.8            # ... while the pelvis goes this share of the end's eased arc (0..1)
+  end_heel_t2: 2.0          # ... in this many double-support times (T2 durations)

@@ -28,6 +28,7 @@ import numpy as np
 
 from footfall.core import gait_eval, gait_keys
 from footfall.core.body import Body
+from footfall.core.gait_keys_pushoff import LevelPushOff
 from footfall.core.path import Path2D
 from footfall.core.plan import Footstep, WalkPlan
 from footfall.core.profile import GroundProfile
@@ -80,12 +81,15 @@ class GaitParams:
     knee_lift_min_rad: float = math.radians(11.0)      # a lifting leg is hurried along its curve to keep this
     reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
     lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)
+    level_push_off: LevelPushOff = LevelPushOff()     # level-ground push-off (docs/gait.md "Push-off")
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if isinstance(value, TimingRow):
+            if isinstance(value, (TimingRow, LevelPushOff)):
                 continue
+            if field.name == "level_push_off":
+                raise ValueError(f"gait.level_push_off must be a LevelPushOff, got {value!r}")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"gait.{field.name} must be a finite number, got {value!r}")
         for name in ("fps", "step_time_s", "full_rise_m", "turn_threshold_rad", "start_time_s",

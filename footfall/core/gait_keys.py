@@ -80,16 +80,16 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
             if stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
                 pending.append((i, stance, k3, k2))
         k3_all.append(k3)
-        lam = level_weight(stance, land, body)
+        lam = level_weight(stance, land, body, params.level_push_off)
         if lam > 0.0 and stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
             # Level ground: the pelvis further ahead at heel strike, as high as the front leg
             # allows; the back heel is up already (terminal stance).  The same whether or not
             # another step follows (the swing depends on this pose: a stream stays exact).
-            s = k2[0] + lam * (a_st[0] + LEVEL.k2_fraction * length - k2[0])
+            s = k2[0] + lam * (a_st[0] + params.level_push_off.k2_fraction * length - k2[0])
             front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
             level.append((i, stance, np.array([s, front - (1.0 - lam) * max(0.0, front - back)]), lam))
         cur[side] = land
-    return k2_all, k3_all, _push_offs(pending, body, params, d_max), _level_keys(level, body)
+    return k2_all, k3_all, _push_offs(pending, body, params, d_max), _level_keys(level, body, params.level_push_off)
 
 
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
@@ -182,7 +182,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                                                                          params, stand, d_stand)
 
     block = None
-    if vectorised and params.heel_rise_t1 >= 1.0 and LEVEL.heel_rise_t1 >= 1.0:
+    if vectorised and params.heel_rise_t1 >= 1.0 and params.level_push_off.heel_rise_t1 >= 1.0:
         # Every step's rows at once (footfall/core/gait_table_steps.py) but the last step's stance
         # foot in T1 and its end, below: the rows a stream has evaluated are never rebuilt
         # another way (the last step's T3 and T1 rows come from the same code as the others').
@@ -230,7 +230,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                     u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), pitch2)
                     stance_t1 = _fixed_leg(stance, body, pitch1=pitch2, roll_u0=u0, roll_exp=exp_)
                 stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3,
-                                       roll_exp=1.0 + lam * (LEVEL.t2_exponent - 1.0))
+                                       roll_exp=1.0 + lam * (params.level_push_off.t2_exponent - 1.0))
             else:
                 # The toe does not touch (the foot rests on a convex break of the ground): no
                 # push-off roll about it; the foot leaves flat, the back leg within reach.
@@ -300,14 +300,14 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                 # out: it would still move in the last frame), then the pelvis comes to rest on
                 # the rest of the eased arc over the usual time (a nearly straight knee amplifies
                 # any late motion of the pelvis).
-                a = LEVEL.end_split
+                a = params.level_push_off.end_split
                 ue = a + a * a - a * a * a                 # the eased time of the one-row end there
-                dur, mid, yaw_mid = LEVEL.end_heel_t2 * t2, _arc_point(b_land, k2, end_pose, ue, body), \
-                    yaw_k2 + ue * (yaw_end - yaw_k2)
+                dur = params.level_push_off.end_heel_t2 * t2
+                mid, yaw_mid = _arc_point(b_land, k2, end_pose, ue, body), yaw_k2 + ue * (yaw_end - yaw_k2)
                 rows.append(_row(t, dur, EASE_LINEAR, 2, i, b_land, k2, mid, (yaw_k2, yaw_mid),
                                  {side: _fixed_leg(land, body),
                                   -side: _fixed_leg(stance, body, pitch0=end_pitch, pitch1=final_pitch,
-                                                    roll_exp=LEVEL.end_exponent)}, body=body))
+                                                    roll_exp=params.level_push_off.end_exponent)}, body=body))
                 rows.append(_row(t + dur, t2 + t3, EASE_OUT, 2, i, b_land, mid, end_pose, (yaw_mid, yaw_end),
                                  {side: _fixed_leg(land, body),
                                   -side: _fixed_leg(stance, body, pitch0=final_pitch, pitch1=final_pitch)},

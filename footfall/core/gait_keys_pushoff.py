@@ -6,13 +6,14 @@ through double support (T2) to toe-off (K3), where its ankle is at ``toe_off_ank
 
 * ``_push_offs``: K3 and the Table-1 heel-strike pitch of every step, vectorised over steps;
 * ``_level_keys``: on level ground (``level_weight`` > 0) K2 further ahead with the back heel up
-  already (``LEVEL``, docs/gait.md "Key poses"), so that the stance hip is extended around the
+  already (``GaitParams.level_push_off``, docs/gait.md "Key poses"), so that the stance hip is extended around the
   other heel strike, as in adult gait (about -10..-20 degrees, reconstruction §9);
 * ``_heel_rise_start`` / ``level_heel_rise_start``: when in T1 the heel starts to rise.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -42,18 +43,33 @@ class LevelPushOff:
     end_split: float = 0.8                     # ... while the pelvis goes this share of the end's eased arc,
     end_heel_t2: float = 2.0                   # ... in this many double-support times; then it comes to rest as usual
 
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"level_push_off.{field.name} must be a finite number, got {value!r}")
+        for name in ("k2_fraction", "heel_rise_t1", "knee_speed_share", "end_split"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"level_push_off.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        for name in ("roll_exponent", "t2_exponent", "end_exponent", "end_heel_t2", "rise_m", "pitch_rad", "yaw_rad"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"level_push_off.{name} must be > 0, got {getattr(self, name)!r}")
+        if self.margin_rad < 0:
+            raise ValueError(f"level_push_off.margin_rad must be >= 0, got {self.margin_rad!r}")
 
-LEVEL = LevelPushOff()
+
+LEVEL = LevelPushOff()   # the defaults (GaitParams.level_push_off); readers take it from params
 
 
-def level_weight(back: "Placement", front: "Placement", body: Body) -> float:
-    """1 on level ground, down to 0 at ``LEVEL.rise_m`` of height difference or ``LEVEL.pitch_rad``
-    of slope (slopes and stairs keep the Table-1 push-off: they add dorsiflexion of their own)."""
+def level_weight(back: "Placement", front: "Placement", body: Body, push: LevelPushOff = LEVEL) -> float:
+    """1 on level ground, down to 0 at ``push.rise_m`` of height difference or ``push.pitch_rad``
+    of slope (slopes and stairs keep the Table-1 push-off: they add dorsiflexion of their own);
+    ``push`` is ``GaitParams.level_push_off``."""
     rise = abs(float(front.ankle_sz(body)[1] - back.ankle_sz(body)[1]))
     slope = max(abs(back.pitch), abs(front.pitch))
     turn = abs(float(turning.wrap_rad(front.yaw - back.yaw)))
-    return (max(0.0, 1.0 - rise / LEVEL.rise_m) * max(0.0, 1.0 - slope / LEVEL.pitch_rad)
-            * max(0.0, 1.0 - turn / LEVEL.yaw_rad))
+    return (max(0.0, 1.0 - rise / push.rise_m) * max(0.0, 1.0 - slope / push.pitch_rad)
+            * max(0.0, 1.0 - turn / push.yaw_rad))
 
 
 def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
@@ -92,9 +108,9 @@ def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
                    float(pitch2[q])) for q, p in enumerate(pending)}
 
 
-def _level_keys(level: list, body: Body) -> dict:
+def _level_keys(level: list, body: Body, push: LevelPushOff = LEVEL) -> dict:
     """K2 on level ground of each ``(step, back foot, level K2, weight)``: the least heel rise that
-    lets the back leg reach the K2 pelvis with its knee at least ``LEVEL.back_knee_rad``, inside
+    lets the back leg reach the K2 pelvis with its knee at least ``push.back_knee_rad``, inside
     the ankle range, so that the hip is extended around the other heel strike (terminal stance).
     Returns {step: (K2, back pitch at K2, T1 arc pivot, weight)}; steps with no such pitch keep
     the Table-1 K2.  All steps at once over _ROLL_GRID."""
@@ -106,7 +122,7 @@ def _level_keys(level: list, body: Body) -> dict:
     ankle = np.stack([q[1] for q in rolled])                        # (m, g, 2)
     hip, knee, ok = leg_ik(np.broadcast_to(k2[:, None, :], ankle.shape), ankle, thigh_m=body.thigh_m,
                            shank_m=body.shank_m)
-    good = (ok & (knee >= LEVEL.back_knee_rad) & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5))
+    good = (ok & (knee >= push.back_knee_rad) & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5))
             & (hip >= body.hip_min_rad + 0.05))
     found, j = good.any(axis=1), np.argmax(good, axis=1)
     out = {}
@@ -167,23 +183,24 @@ def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: P
 def level_rise_law(params, rise_m: float, level: float) -> tuple[float, float]:
     """The latest heel-rise start (share of T1) and the roll exponent of a step with level weight
     ``level``: the Table-1 law (``heel_rise_t1``, ``roll_exponent``, by the rise) blended toward
-    ``LEVEL``'s."""
+    ``params.level_push_off``'s."""
     w = min(1.0, abs(rise_m) / params.full_rise_m)
     start = (1.0 - w) * (1.0 - params.heel_rise_t1)
     exp_ = _roll_exponent(params, rise_m)
-    return start + level * (1.0 - LEVEL.heel_rise_t1 - start), exp_ + level * (LEVEL.roll_exponent - exp_)
+    push = params.level_push_off
+    return start + level * (1.0 - push.heel_rise_t1 - start), exp_ + level * (push.roll_exponent - exp_)
 
 
-def level_knee_step_rad(body: Body, t1_s: float, samples: int) -> float:
+def level_knee_step_rad(body: Body, t1_s: float, samples: int, push: LevelPushOff = LEVEL) -> float:
     """The knee change allowed between two of ``samples`` samples of a T1 of ``t1_s``."""
-    return LEVEL.knee_speed_share * body.joint_speed_max_rad_s * t1_s / (samples - 1)
+    return push.knee_speed_share * body.joint_speed_max_rad_s * t1_s / (samples - 1)
 
 
 def level_heel_rise_start(pivot, k1, k2, stance: Placement, body: Body, params, pitch2: float, t1_s: float,
                           start: float, exp_: float) -> tuple[float, float]:
     """The latest heel-rise start (share of T1, from ``start`` back) whose roll toward ``pitch2``
-    keeps the stance leg within reach, its ankle ``LEVEL.margin_rad`` inside the dorsiflexion limit
-    and its knee below ``LEVEL.knee_speed_share`` of the joint speed limit, along the pelvis arc the
+    keeps the stance leg within reach, its ankle ``params.level_push_off.margin_rad`` inside the dorsiflexion limit
+    and its knee below its ``knee_speed_share`` of the joint speed limit, along the pelvis arc the
     frames follow (knee-interpolated radius about ``pivot``, as footfall/core/gait_eval.py moves it)."""
     u = np.linspace(0.0, 1.0, 41)
     r0, r1 = knee_for_reach_rad(math.hypot(k1[0] - pivot[0], k1[1] - pivot[1]), body), \
@@ -194,8 +211,9 @@ def level_heel_rise_start(pivot, k1, k2, stance: Placement, body: Body, params, 
     radius = np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_arc))
     hips = np.stack([pivot[0] + radius * np.sin(th), pivot[1] + radius * np.cos(th)], axis=-1)
     p0, toe = stance.pitch, stance.toe_sz(body)
-    limit = body.ankle_max_rad - LEVEL.margin_rad
-    speed = level_knee_step_rad(body, t1_s, len(u))                   # rad per sample
+    push = params.level_push_off
+    limit = body.ankle_max_rad - push.margin_rad
+    speed = level_knee_step_rad(body, t1_s, len(u), push)                   # rad per sample
     for u0 in np.arange(start, -1e-9, -0.025):
         local = np.clip((u - u0) / max(1.0 - u0, 1e-9), 0.0, 1.0)
         p = p0 + local ** exp_ * (pitch2 - p0)

@@ -16,7 +16,6 @@ import numpy as np
 
 from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_keys_pushoff import LEVEL
 from footfall.core.gait_table import _LEG_DEFAULTS, _ROLL_GRID, EASE_LINEAR, FIXED, SWING, Placement, rotate_sz
 from footfall.core.ik import leg_ik
 
@@ -100,7 +99,7 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     k.touch = pl.touch[stance]
     # Level ground (gait_keys_pushoff._level_keys): K2 further ahead, the back heel up already.
     lam = np.where(k.touch, levels_of(stance, land), 0.0)
-    s = k2[:, 0] + lam * (a_st[:, 0] + LEVEL.k2_fraction * length - k2[:, 0])
+    s = k2[:, 0] + lam * (a_st[:, 0] + params.level_push_off.k2_fraction * length - k2[:, 0])
     front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
     k2_level = np.stack([s, front - (1.0 - lam) * np.maximum(0.0, front - back)], axis=-1)
     # Each back foot rolled about its toe tip over the roll grid (Placement.rolled, all at once).
@@ -134,8 +133,9 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
         a = ankle[lv, lo:hi]
         hip, knee, ok = leg_ik(np.broadcast_to(k2_level[lv, None, :], a.shape), a, thigh_m=body.thigh_m,
                                shank_m=body.shank_m)
-        good = (ok & (knee >= LEVEL.back_knee_rad) & (pitch[lv, lo:hi] - (hip - knee) <= body.ankle_max_rad
-                                                       - np.radians(1.5)) & (hip >= body.hip_min_rad + 0.05))
+        back_knee = params.level_push_off.back_knee_rad
+        good = (ok & (knee >= back_knee) & (pitch[lv, lo:hi] - (hip - knee) <= body.ankle_max_rad
+                                             - np.radians(1.5)) & (hip >= body.hip_min_rad + 0.05))
         k.level[lv] = good.any(axis=1)
         jl[lv] = lo + np.argmax(good, axis=1)
     rest = np.nonzero(~k.level)[0]
@@ -234,15 +234,15 @@ def middle_columns(k: StepKeys, pl: Places, *, t0: float, k3_first: np.ndarray, 
     w = np.minimum(1.0, np.abs(k.rise) / params.full_rise_m)
     exp_old = 1.0 + (1.0 - w) * (params.roll_exponent - 1.0)
     old_start = (1.0 - w) * (1.0 - params.heel_rise_t1)
-    lstart = old_start + lam * (1.0 - LEVEL.heel_rise_t1 - old_start)
-    lexp = exp_old + lam * (LEVEL.roll_exponent - exp_old)
+    lstart = old_start + lam * (1.0 - params.level_push_off.heel_rise_t1 - old_start)
+    lexp = exp_old + lam * (params.level_push_off.roll_exponent - exp_old)
     st_t1["pitch1"] = np.where(t, k.pitch2, st_t1["pitch0"])
     st_t1["roll_exp"] = np.where(t, np.where(lam > 0.0, lexp, exp_old), 1.0)
     st_t1["roll_u0"] = np.zeros(n)
     later = t & np.where(lam > 0.0, lstart > 0.0, old_start > 0.0)
     st_t2["pitch0"] = np.where(t, k.pitch2, st_t2["pitch0"])
     st_t2["pitch1"] = np.where(t, k.pitch3, st_t2["pitch1"])
-    st_t2["roll_exp"] = np.where(t, 1.0 + lam * (LEVEL.t2_exponent - 1.0), 1.0)
+    st_t2["roll_exp"] = np.where(t, 1.0 + lam * (params.level_push_off.t2_exponent - 1.0), 1.0)
     reach_start = np.hypot(k3[:, 0] - roll_ankle[:, 0], k3[:, 1] - roll_ankle[:, 1])
     t3_swing = {**swing[0], "reach_start": reach_start, "reach_shift": (k.i == 0).astype(np.float64)}
     legs = [(t3_swing, flat_st), (swing[1], st_t1), (flat_land, st_t2)]
@@ -314,8 +314,9 @@ def middle_rows(steps, start_i: int, current: dict, side_all: list, places: list
         rise = np.abs(pl.ankle[front, 1] - pl.ankle[back, 1])
         slope = np.maximum(np.abs(pl.pitch[back]), np.abs(pl.pitch[front]))
         turn = np.abs(turning.wrap_rad(pl.yaw[front] - pl.yaw[back]))
-        return (np.maximum(0.0, 1.0 - rise / LEVEL.rise_m) * np.maximum(0.0, 1.0 - slope / LEVEL.pitch_rad)
-                * np.maximum(0.0, 1.0 - turn / LEVEL.yaw_rad))
+        push = params.level_push_off
+        return (np.maximum(0.0, 1.0 - rise / push.rise_m) * np.maximum(0.0, 1.0 - slope / push.pitch_rad)
+                * np.maximum(0.0, 1.0 - turn / push.yaw_rad))
 
     keys = step_keys(steps, idx, lift, stance, land, side, pl, durations, body, params, levels_of)
     cols, out = middle_columns(keys, pl, t0=t, k3_first=np.asarray(k3, dtype=np.float64), roll_first=roll,

@@ -150,3 +150,23 @@ def test_a_resumed_array_build_equals_a_fresh_one():
     fresh = _table(plan, spec)
     for column in fresh.COLUMNS:
         assert np.array_equal(getattr(fresh, column), getattr(table, column)), column
+
+
+def test_a_changed_level_push_off_reaches_both_row_builders_alike():
+    """``GaitParams.level_push_off`` is read by the per-step pass and the array pass alike: a
+    changed push-off changes the rows, and both passes still agree."""
+    from footfall.core.gait_keys_pushoff import LevelPushOff
+    from footfall.core.path import Path2D
+    from footfall.core.profile import GroundProfile
+
+    plan = flat_plan(8, step_m=0.6)
+    profile, path = GroundProfile([[-2.0, 0.0], [20.0, 0.0]]), Path2D.straight(20.0)
+    params = GaitParams(level_push_off=LevelPushOff(k2_fraction=0.54, roll_exponent=1.6, t2_exponent=1.1))
+    tables = [gait_keys.build_table(plan.steps, profile=profile, path=path, body=BODY, params=p,
+                                    initial_left_s_m=0.0, initial_right_s_m=0.0, initial_z_m=0.0, complete=True,
+                                    vectorised=v)
+              for p, v in ((PARAMS, True), (params, True), (params, False))]
+    assert not np.allclose(tables[0].roll_exp, tables[1].roll_exp)
+    for column in tables[1].COLUMNS:
+        a, b = getattr(tables[2], column), getattr(tables[1], column)
+        assert a.shape == b.shape and np.allclose(a, b, rtol=0.0, atol=1e-12), column

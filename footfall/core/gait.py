@@ -81,7 +81,7 @@ class GaitParams:
     knee_lift_min_rad: float = math.radians(11.0)      # a lifting leg is hurried along its curve to keep this
     reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
     lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)
-    level_push_off: LevelPushOff = LevelPushOff()     # level-ground push-off (docs/gait.md "Push-off")
+    level_push_off: LevelPushOff = LevelPushOff()     # level-ground push-off (docs/gait.md "Key poses")
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):

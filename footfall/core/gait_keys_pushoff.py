@@ -27,7 +27,7 @@ from footfall.core.ik import leg_ik
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class LevelPushOff:
-    """The push-off on level ground (docs/gait.md "Push-off"); blended out by ``level_weight``."""
+    """The push-off on level ground (docs/gait.md "Key poses"); blended out by ``level_weight``."""
 
     k2_fraction: float = 0.57                  # pelvis at K2, from the back ankle toward the front one
     back_knee_rad: float = math.radians(16.0)  # back knee at K2 at least this bent (heel already up)

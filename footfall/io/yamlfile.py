@@ -120,9 +120,14 @@ def fail(node: object, field: str, message: str, *, key: object = None) -> typin
     raise ConfigError(f"{where(node, key)}: {field}: {message}")
 
 
-def check_keys(node: object, field: str, *, allowed: typing.Iterable[str], required: typing.Iterable[str] = ()) -> YamlMap:
-    """``node`` must be a mapping with only ``allowed`` keys and every ``required`` one."""
+def check_keys(node: object, field: str, *, allowed: typing.Iterable[str], required: typing.Iterable[str] = (),
+               parent: object = None, key: object = None) -> YamlMap:
+    """``node`` must be a mapping with only ``allowed`` keys and every ``required`` one.
+    ``parent[key]`` is where ``node`` sits: a scalar has no line of its own, so an error about
+    one names the line of its key in the parent."""
     if not isinstance(node, dict):
+        if parent is not None:
+            fail(parent, field or "document", f"expected a mapping, got {_kind(node)}", key=key)
         fail(node, field or "document", f"expected a mapping, got {_kind(node)}")
     allowed = list(allowed)
     for key in node:
@@ -195,20 +200,20 @@ def decode_value(tp: Any, value: object, *, field: str, parent: object, key: obj
             for i, (t, v) in enumerate(zip(item_types, value))
         )
     if dataclasses.is_dataclass(tp):
-        return decode_dataclass(tp, value, field=field)
+        return decode_dataclass(tp, value, field=field, parent=parent, key=key)
     if tp is typing.Any or tp is object:
         return value
     raise TypeError(f"decode_value: unsupported type {tp!r} for {field}")
 
 
-def decode_dataclass(cls: type, node: object, *, field: str = "") -> Any:
+def decode_dataclass(cls: type, node: object, *, field: str = "", parent: object = None, key: object = None) -> Any:
     """Build dataclass ``cls`` from a mapping: unknown keys, missing keys and wrong types fail
     with ``file:line: field: message``; fields not given keep their defaults."""
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     required = [n for n, f in fields.items()
                 if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
-    mapping = check_keys(node, field, allowed=fields, required=required)
+    mapping = check_keys(node, field, allowed=fields, required=required, parent=parent, key=key)
     kwargs = {name: decode_value(hints[name], value, field=_join(field, name), parent=mapping, key=name)
               for name, value in mapping.items()}
     try:

@@ -166,7 +166,7 @@ def _broker(top: YamlMap, args: dict[str, Any]) -> BrokerSpec:
     if node is None:
         return BrokerSpec()
     node = substitute(node, args)
-    return decode_dataclass(BrokerSpec, node, field="broker")
+    return decode_dataclass(BrokerSpec, node, field="broker", parent=top, key="broker")
 
 
 def _collect(top: YamlMap, args: dict[str, Any], *, namespace: str, processes: list[ProcessSpec],

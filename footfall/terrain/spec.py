@@ -227,7 +227,7 @@ def _decode_polyline(seq: Any, node: Any) -> np.ndarray:
 
 
 def _decode_path(node: Any, doc: Any) -> Path2D:
-    check_keys(node, "path", allowed=("waypoints",), required=("waypoints",))
+    check_keys(node, "path", allowed=("waypoints",), required=("waypoints",), parent=doc, key="path")
     seq = node["waypoints"]
     if not isinstance(seq, list) or len(seq) < 2:
         fail(node, "path.waypoints", "expected a list of at least 2 [x_m, y_m] points", key="waypoints")

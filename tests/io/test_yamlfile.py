@@ -58,3 +58,29 @@ def test_errors_name_file_line_and_field(text, message):
 def test_missing_file_is_one_line(tmp_path):
     with pytest.raises(ConfigError, match=r"nope.yaml: no such terrain file$"):
         load_yaml(tmp_path / "nope.yaml", what="terrain file")
+
+
+def test_a_scalar_where_a_mapping_belongs_names_the_line_of_its_key():
+    doc = loads_yaml("name: x\n\ninner: 0.5\n", name="t.yaml")
+    with pytest.raises(ConfigError) as exc:
+        decode_dataclass(Outer, doc)
+    assert str(exc.value) == "t.yaml:3: inner: expected a mapping, got float 0.5"
+
+
+@pytest.mark.parametrize("kind, text, expected", [
+    ("gait", "fps: 60.0\nflat: 0.5\n", ":2: gait.flat: expected a mapping"),
+    ("terrain", "name: t\nprofile:\n  pieces:\n    - flat: 3.0\npath: 5\n", ":5: path: expected a mapping"),
+    ("launch", "nodes:\n  - {name: a, node: terrain}\nbroker: 3\n", ":3: broker: expected a mapping"),
+])
+def test_files_name_the_line_of_a_scalar_given_for_a_block(tmp_path, kind, text, expected):
+    from footfall.io.gait_config import load_gait
+    from footfall.launch.spec import load_launch
+    from footfall.terrain.spec import load_terrain
+
+    path = tmp_path / f"{kind}.yaml"
+    path.write_text(text)
+    loader = {"gait": load_gait, "terrain": load_terrain, "launch": load_launch}[kind]
+    with pytest.raises(ConfigError) as exc:
+        loader(str(path))
+    message = str(exc.value)
+    assert message.startswith(str(path) + expected) and "\n" not in message

@@ -20,32 +20,16 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-
 from footfall.core import gait_keys  # noqa: E402
 from footfall.core.body import Body  # noqa: E402
 from footfall.core.gait import GaitParams  # noqa: E402
 from footfall.core.path import Path2D  # noqa: E402
-from footfall.core.plan import Footstep, PlannerConfig, WalkPlan  # noqa: E402
+from footfall.core.plan import PlannerConfig  # noqa: E402
 from footfall.core.profile import GroundProfile  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _report import write_section  # noqa: E402
-
-
-def level_walk(n: int, *, step_m: float, body: Body) -> WalkPlan:
-    steps, pos, foot = [], {"left": 0.0, "right": 0.0}, "right"
-    for i in range(n):
-        other = "left" if foot == "right" else "right"
-        lift, land = pos[foot], pos[other] + step_m
-        p0, p3 = np.array([lift, body.ankle_height_m]), np.array([land, body.ankle_height_m])
-        mid, span = 0.5 * (p0 + p3), land - lift
-        ctrl = np.array([p0, mid + [-0.1 * span, 0.06], mid + [0.1 * span, 0.06], p3])
-        steps.append(Footstep(index=i, foot=foot, s_m=land, z_m=0.0, pitch_rad=0.0, length_m=step_m, rise_m=0.0,
-                              energy_j_per_kg=2.0, lift_off_s_m=lift, swing_control_points_sz=ctrl))
-        pos[foot], foot = land, other
-    return WalkPlan(status="complete", reason="", goal_s_m=pos[foot], reached_s_m=pos[foot], initial_left_s_m=0.0,
-                    initial_right_s_m=0.0, initial_z_m=0.0, steps=tuple(steps), planner=PlannerConfig())
+from gait import level_walk  # noqa: E402  (bench/gait.py: the same hand-made level walk)
 
 
 def cpu(fn, repeat: int) -> float:

@@ -72,6 +72,21 @@ def level_weight(back: "Placement", front: "Placement", body: Body, push: LevelP
             * max(0.0, 1.0 - turn / push.yaw_rad))
 
 
+def toe_off_cost(pitch: np.ndarray, ankle: np.ndarray, pelvis: np.ndarray, reach: float, body: Body, params):
+    """For back-foot rolls ``pitch`` (m, g) with ankles ``ankle`` (m, g, 2) under pelvis
+    positions ``pelvis`` (m, 2): the pelvis height each roll allows (m, g), the ankle angle
+    (m, g, rad) and the K3 choice's cost (ankle-angle error + 5 rad/m of lowering, +10 near a
+    limit).  Shared by the per-step and the all-steps table builders, which must agree."""
+    ds = np.minimum(np.abs(ankle[..., 0] - pelvis[:, 0, None]), reach)
+    z = np.minimum(pelvis[:, 1, None], ankle[..., 1] + np.sqrt(reach * reach - ds * ds))
+    hips = np.stack([np.broadcast_to(pelvis[:, 0, None], z.shape), z], axis=-1)
+    hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    angle = pitch - (hip - knee)
+    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (pelvis[:, 1, None] - z)
+    cost = np.where((angle < body.ankle_min_rad + 0.05) | (hip < body.hip_min_rad + 0.05), cost + 10.0, cost)
+    return z, angle, cost
+
+
 def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
     """Toe-off (K3) and the heel-strike roll of each ``(step, back foot, K3 start, K2)``.
 
@@ -88,13 +103,7 @@ def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
     rolled = [p[1].rolled(body) for p in pending]
     pitch = np.stack([q[0] for q in rolled])                        # (m, g)
     ankle = np.stack([q[1] for q in rolled])                        # (m, g, 2)
-    ds = np.minimum(np.abs(ankle[..., 0] - pelvis[:, 0, None]), reach)
-    z = np.minimum(pelvis[:, 1, None], ankle[..., 1] + np.sqrt(reach * reach - ds * ds))
-    hips = np.stack([np.broadcast_to(pelvis[:, 0, None], z.shape), z], axis=-1)
-    hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    angle = pitch - (hip - knee)
-    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (pelvis[:, 1, None] - z)
-    cost = np.where((angle < body.ankle_min_rad + 0.05) | (hip < body.hip_min_rad + 0.05), cost + 10.0, cost)
+    z, angle, cost = toe_off_cost(pitch, ankle, pelvis, reach, body, params)
     m = np.arange(len(pending))
     j = np.argmin(cost, axis=1)
     pitch3 = pitch[m, j]

@@ -18,6 +18,7 @@ from footfall.core import turning
 from footfall.core.body import Body
 from footfall.core.gait_table import _LEG_DEFAULTS, _ROLL_GRID, EASE_LINEAR, FIXED, SWING, Placement, rotate_sz
 from footfall.core.ik import leg_ik
+from footfall.core.gait_keys_pushoff import toe_off_cost
 
 __all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg"]
 
@@ -109,13 +110,7 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     ankle = np.stack([toe[:, 0, None] - dx, toe[:, 1, None] - dz], axis=-1)       # (m, g, 2)
     m = np.arange(len(idx))
     # K3 and the Table-1 heel-strike pitch (gait_keys_pushoff._push_offs), every step at once.
-    ds = np.minimum(np.abs(ankle[..., 0] - k3[:, 0, None]), d_max)
-    z = np.minimum(k3[:, 1, None], ankle[..., 1] + np.sqrt(d_max * d_max - ds * ds))
-    hips = np.stack([np.broadcast_to(k3[:, 0, None], z.shape), z], axis=-1)
-    hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    angle = pitch - (hip - knee)
-    cost = np.abs(angle - params.toe_off_ankle_rad) + 5.0 * (k3[:, 1, None] - z)
-    cost = np.where((angle < body.ankle_min_rad + 0.05) | (hip < body.hip_min_rad + 0.05), cost + 10.0, cost)
+    z, angle, cost = toe_off_cost(pitch, ankle, k3, d_max, body, params)
     j = np.argmin(cost, axis=1) if len(idx) else np.zeros(0, dtype=np.int64)
     pitch3 = pitch[m, j]
     back_pitch = pl.pitch[stance]

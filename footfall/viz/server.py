@@ -27,9 +27,16 @@ def _to_log():
 
 
 def start_server(*, host: str, port: int) -> viser.ViserServer:
-    """A viser server bound to ``host:port`` (0 = any free port)."""
+    """A viser server bound to ``host:port`` (0 = any free port).
+
+    viser takes the next free port when ``port`` is busy, and says so only on the stdout we
+    silence: the move is logged as a warning here, naming both ports, so that a user who
+    opened the configured address knows where the viewer went."""
     with _to_log():
-        return viser.ViserServer(host=host, port=port, verbose=False)
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port and server.get_port() != port:
+        log.warning("port %d is busy: the viewer is at http://%s:%d/ instead", port, host, server.get_port())
+    return server
 
 
 def stop_server(server: viser.ViserServer) -> None:

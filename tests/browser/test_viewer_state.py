@@ -184,3 +184,21 @@ def test_a_scenario_planned_in_process_becomes_a_page(tmp_path):
         proc = subprocess.run([sys.executable, "-m", "footfall.cli.main", "view", "--static",
                                str(out), *argv], capture_output=True, text=True, timeout=60)
         assert proc.returncode == 2 and expected in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_busy_port_is_reported_with_the_port_the_viewer_moved_to(caplog):
+    import logging
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        busy = taken.getsockname()[1]
+        with caplog.at_level(logging.WARNING, logger="footfall.viz.server"):
+            v = Viewer(host="127.0.0.1", port=busy, gui=False)
+        try:
+            assert v.port != busy
+            warned = [r.getMessage() for r in caplog.records if r.name == "footfall.viz.server"]
+            assert warned == [f"port {busy} is busy: the viewer is at http://127.0.0.1:{v.port}/ instead"]
+        finally:
+            v.close()

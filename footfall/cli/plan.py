@@ -92,6 +92,12 @@ def summary(run: PlanRun, written: list[pathlib.Path]) -> str:
         f"  planning {sum(ms):.1f} ms in {len(ms)} calls ({per_step:.2f} ms per step, "
         f"median call {statistics.median(ms) if ms else 0.0:.2f} ms)",
     ]
+    if len(ms) > 1 and ms[0] > 5.0 * statistics.median(ms[1:]):
+        # The first call of a process loads the compiled kernels from numba's cache: a one-off
+        # that a long-running planner node pays once, not per walk.
+        rest = sum(ms[1:]) / max(len(plan.steps) - 1, 1)
+        lines.append(f"  (the first call, {ms[0]:.1f} ms, includes loading the compiled kernels; "
+                     f"without it {rest:.2f} ms per step)")
     if plan.status != "complete":
         lines.append(f"  infeasible: {plan.reason}")
     lines += [f"  wrote {p}" for p in written]

@@ -139,3 +139,26 @@ def test_reading_a_bad_plan_json_names_the_field(tmp_path, mutate, needle):
     (tmp_path / "broken.json").write_text('{"format":\n')
     with pytest.raises(ConfigError, match="broken.json:2: not valid JSON"):
         read_plan_json(tmp_path / "broken.json")
+
+
+def test_summary_names_a_first_call_that_loaded_the_kernels():
+    import dataclasses
+
+    from footfall.cli.plan import PlanRun, summary
+    from footfall.core.body import Body
+    from footfall.core.plan import PlannerConfig
+    from footfall.core.profile import GroundProfile
+    from footfall.core.walk import plan_walk
+    from footfall.terrain.spec import load_terrain
+
+    body = Body()
+    plan = plan_walk(GroundProfile([[0.0, 0.0], [4.0, 0.0]]), body, PlannerConfig(), start_s_m=0.3, goal_s_m=2.5)
+    n = len(plan.planning_ms)
+    assert n >= 3
+    spec = load_terrain(TERRAINS / "flat.yaml")
+    slow_first = dataclasses.replace(plan, planning_ms=(40.0,) + (1.0,) * (n - 1))
+    text = summary(PlanRun(spec=spec, body=body, plan=slow_first), [])
+    per_step = (n - 1) / (len(plan.steps) - 1)
+    assert f"(the first call, 40.0 ms, includes loading the compiled kernels; without it {per_step:.2f} ms" in text
+    even = dataclasses.replace(plan, planning_ms=(1.0,) * n)
+    assert "first call" not in summary(PlanRun(spec=spec, body=body, plan=even), [])

@@ -147,7 +147,8 @@ class BagWriter:
     def flush(self) -> None:
         """Close the chunk in progress and hand everything written to the kernel.
 
-        No fsync: a killed process loses nothing the kernel holds; only a power cut would.
+        No fsync here (it would cost a disk round trip every flush period): a killed process
+        loses nothing the kernel holds; only a power cut would, and ``close`` syncs the file.
         """
         try:
             self._writer.flush()
@@ -160,12 +161,15 @@ class BagWriter:
                            f"({self.message_count} messages written before)")
 
     def close(self) -> None:
-        """Write the index, statistics and footer: the file is then 'closed cleanly'."""
+        """Write the index, statistics and footer, and sync the file to disk: it is then
+        'closed cleanly', and a power cut after ``close`` returns loses nothing."""
         if self.closed:
             return
         self.closed = True
         try:
             self._writer.finish()
+            self._file.flush()
+            os.fsync(self._file.fileno())
         except OSError as exc:
             raise self._write_failed(exc) from None
         finally:

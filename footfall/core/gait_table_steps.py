@@ -16,14 +16,12 @@ import numpy as np
 
 from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_table import _LEG_DEFAULTS, _ROLL_GRID, EASE_LINEAR, FIXED, SWING, Placement, rotate_sz
+from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement, rotate_sz
 from footfall.core.ik import leg_ik
-from footfall.core.gait_keys_pushoff import toe_off_cost
+from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
 
 __all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg"]
 
-
-_LEVEL_WINDOW = 48            # roll-grid entries (0 to -24 degrees) searched first for the level K2
 
 
 class Places:
@@ -103,47 +101,33 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     s = k2[:, 0] + lam * (a_st[:, 0] + params.level_push_off.k2_fraction * length - k2[:, 0])
     front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
     k2_level = np.stack([s, front - (1.0 - lam) * np.maximum(0.0, front - back)], axis=-1)
-    # Each back foot rolled about its toe tip over the roll grid (Placement.rolled, all at once).
-    pitch = pl.pitch[stance, None] + _ROLL_GRID                      # (m, g)
-    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+    # Each back foot rolled about its toe tip over the roll grid (Placement.rolled): K3 and the
+    # Table-1 heel-strike pitch (gait_keys_pushoff._push_offs), every step at once, on the
+    # rolls that can matter (footfall/core/gait_table_grid.py: the full grid's answers).
+    rolls = RollRows(pl.pitch[stance], body)
     toe = pl.toe[stance]
-    ankle = np.stack([toe[:, 0, None] - dx, toe[:, 1, None] - dz], axis=-1)       # (m, g, 2)
     m = np.arange(len(idx))
-    # K3 and the Table-1 heel-strike pitch (gait_keys_pushoff._push_offs), every step at once.
-    z, angle, cost = toe_off_cost(pitch, ankle, k3, d_max, body, params)
-    j = np.argmin(cost, axis=1) if len(idx) else np.zeros(0, dtype=np.int64)
-    pitch3 = pitch[m, j]
+    j, z3, angle3 = toe_off_choice(rolls, toe, k3, d_max, body, params)
+    pitch3 = rolls.pitch[rolls.row_of, j]
     back_pitch = pl.pitch[stance]
     nominal = back_pitch + params.heel_strike_roll_share * (pitch3 - back_pitch)
-    # The level K2 first: where it is found, the Table-1 heel-strike pitch is not needed.  The
-    # least roll that fits is searched among the first rolls of the grid, then (where none
-    # fits there) the rest: the same first fit as over the whole grid.
+    # The level K2 first: where it is found, the Table-1 heel-strike pitch is not needed: the
+    # least roll that fits (the first in grid order).
     k.level = np.zeros(len(idx), dtype=bool)
     jl = np.zeros(len(idx), dtype=np.int64)
     lv = np.nonzero(lam > 0.0)[0]
-    for lo, hi in ((0, _LEVEL_WINDOW), (_LEVEL_WINDOW, pitch.shape[1])):
-        lv = lv[~k.level[lv]]
-        if not len(lv) or lo >= hi:
-            continue
-        a = ankle[lv, lo:hi]
-        hip, knee, ok = leg_ik(np.broadcast_to(k2_level[lv, None, :], a.shape), a, thigh_m=body.thigh_m,
-                               shank_m=body.shank_m)
-        back_knee = params.level_push_off.back_knee_rad
-        good = (ok & (knee >= back_knee) & (pitch[lv, lo:hi] - (hip - knee) <= body.ankle_max_rad
-                                             - np.radians(1.5)) & (hip >= body.hip_min_rad + 0.05))
-        k.level[lv] = good.any(axis=1)
-        jl[lv] = lo + np.argmax(good, axis=1)
+    k.level[lv], jl[lv] = first_fit(rolls, lv, toe[lv], k2_level[lv], level=True, nominal=None, body=body,
+                                    params=params)
     rest = np.nonzero(~k.level)[0]
-    hip, knee, ok = leg_ik(np.broadcast_to(k2[rest, None, :], ankle[rest].shape), ankle[rest], thigh_m=body.thigh_m,
-                           shank_m=body.shank_m)
-    fine = (ok & (pitch[rest] - (hip - knee) <= body.ankle_max_rad - np.radians(1.5))
-            & (pitch[rest] <= nominal[rest, None] + 1e-12))
+    fits, jr = first_fit(rolls, rest, toe[rest], k2[rest], level=False, nominal=nominal[rest], body=body,
+                         params=params)
     pitch2 = nominal.copy()
-    pitch2[rest] = np.where(fine.any(axis=1), pitch[rest, np.argmax(fine, axis=1)], nominal[rest])
+    pitch2[rest] = np.where(fits, rolls.pitch[rolls.row_of[rest], jr], nominal[rest])
+    ankle_j, ankle_jl = rolls.ankle(m, j, toe), rolls.ankle(m, jl, toe)
     k.lam = np.where(k.level, lam, 0.0)
     k.k2 = np.where(k.level[:, None], k2_level, k2)
-    k.pivot = np.where(k.level[:, None], a_st + lam[:, None] * (ankle[m, jl] - a_st), a_st)
-    pitch2 = np.where(k.level, pitch[m, jl], pitch2)
+    k.pivot = np.where(k.level[:, None], a_st + lam[:, None] * (ankle_jl - a_st), a_st)
+    pitch2 = np.where(k.level, rolls.pitch[rolls.row_of, jl], pitch2)
     # A toe that does not touch (a foot on a convex break): no push-off; the double support moves
     # the pelvis a quarter as far, within reach of the flat back leg.
     k3_flat = np.empty_like(k3)
@@ -151,10 +135,10 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     k3_flat[:, 1] = np.minimum(_height_for(b_land, k3_flat[:, 0], d_load), _height_for(a_st, k3_flat[:, 0], d_max))
     hip3, knee3, _ = leg_ik(k3_flat, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
     t = k.touch
-    k.k3 = np.where(t[:, None], np.stack([k3[:, 0], z[m, j]], axis=-1), k3_flat)
+    k.k3 = np.where(t[:, None], np.stack([k3[:, 0], z3], axis=-1), k3_flat)
     k.pitch3 = np.where(t, pitch3, back_pitch)
-    k.ankle3 = np.where(t[:, None], ankle[m, j], a_st)
-    k.angle3 = np.where(t, angle[m, j], back_pitch - (hip3 - knee3))
+    k.ankle3 = np.where(t[:, None], ankle_j, a_st)
+    k.angle3 = np.where(t, angle3, back_pitch - (hip3 - knee3))
     k.pitch2 = np.where(t, pitch2, back_pitch)
     return k
 

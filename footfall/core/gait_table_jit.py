@@ -1,0 +1,171 @@
+"""Which rolls of the roll grid can matter, compiled with numba (no trigonometric call per roll).
+
+The phase table's push-offs search, per step, the back foot rolled about its toe over the
+171 rolls of ``gait_table._ROLL_GRID`` (footfall/core/gait_table_grid.py): an argmin of the
+toe-off cost and first fits of the level and Table-1 heel-strike tests, each roll costing a
+two-link IK (two ``arccos`` and an ``arctan2``).  The table must keep its bits, and numpy's
+``arccos``/``arctan2`` (SVML on this machine) differ from libm's in the last bit, so the exact
+values stay numpy's; these kernels only rule rolls OUT, by algebra (square roots, no
+trigonometric call) or a 13th-order arctangent (error < 2e-10 rad), with margins of 1e-6 rad,
+orders above every rounding difference.  A roll that is not ruled out is evaluated by numpy
+exactly as before; so the searches' answers are the full grid's, bit for bit
+(tests/core/test_gait_keys.py, tests/core/test_gait_tables_many.py).
+
+IK geometry (footfall/core/ik.py): hip h, ankle a, ``d`` = |a - h| clipped to the legs'
+range, ``phi`` = atan2(a_s - h_s, h_z - a_z); the shank's angle is ``phi - alpha`` with
+``cos alpha = (shank^2 + d^2 - thigh^2) / (2 shank d)`` (the triangle's angle at the ankle), the
+hip's ``phi + beta``, the knee ``pi - gamma``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["toe_off_mask", "first_fits", "segment_argmin"]
+
+_MARGIN = 1e-6          # rad: far above the few-ulp differences of numpy's and these angles
+_TAN_PI_12 = 0.2679491924311227
+_SQRT3 = 1.7320508075688772
+
+
+@njit(cache=True, error_model="numpy")
+def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1, l2, d_lo, d_hi, out):
+    """``out[q, j]`` = False where roll ``j`` of step ``q`` surely costs more than ``limit``
+    (gait_keys_pushoff.toe_off_cost: its lowering alone, or its ankle angle's error).
+
+    row_of (m,): each step's row of the roll tables dx, dz, cos_psi, sin_psi (u, g) (the roll's
+    ankle offset from the toe tip; cos and sin of pitch - target ankle angle); toe, pelvis (m, 2)."""
+    r2 = reach * reach
+    cos_lim = math.cos(limit + _MARGIN)
+    for q in range(len(row_of)):
+        r = row_of[q]
+        ps, pz, ts, tz = pelvis[q, 0], pelvis[q, 1], toe[q, 0], toe[q, 1]
+        for j in range(dx.shape[1]):
+            a_s = ts - dx[r, j]
+            a_z = tz - dz[r, j]
+            ds0 = min(abs(a_s - ps), reach)
+            z = min(pz, a_z + math.sqrt(r2 - ds0 * ds0))
+            if 5.0 * (pz - z) > limit + 1e-9:          # cost >= its lowering term
+                out[q, j] = False
+                continue
+            ds = a_s - ps
+            dzz = z - a_z
+            d_raw = math.sqrt(ds * ds + dzz * dzz)
+            d = min(max(d_raw, d_lo), d_hi)
+            ca = min(1.0, max(-1.0, (l2 * l2 + d * d - l1 * l1) / (2.0 * l2 * d)))
+            sa = math.sqrt(max(0.0, 1.0 - ca * ca))
+            sp, cp = ds / d_raw, dzz / d_raw
+            sx, cx = sp * ca - cp * sa, cp * ca + sp * sa          # the shank angle x = phi - alpha
+            # cos(x - psi) < cos(limit): |ankle angle - target| > limit (mod 2 pi: a wrapped
+            # angle only ever looks nearer), NaN kept (not ruled out)
+            out[q, j] = not (cx * cos_psi[r, j] + sx * sin_psi[r, j] < cos_lim)
+
+
+@njit(cache=True, error_model="numpy")
+def _atan01(a):
+    # arctan on [0, 1]: reduced to |t| <= tan(pi/12) (atan a = pi/6 + atan t), then Taylor to
+    # t^13 (alternating: error <= t^15 / 15 < 2e-10)
+    base = 0.0
+    if a > _TAN_PI_12:
+        a = (a * _SQRT3 - 1.0) / (a + _SQRT3)
+        base = math.pi / 6.0
+    t2 = a * a
+    p = 1.0 / 13.0
+    p = 1.0 / 11.0 - t2 * p
+    p = 1.0 / 9.0 - t2 * p
+    p = 1.0 / 7.0 - t2 * p
+    p = 1.0 / 5.0 - t2 * p
+    p = 1.0 / 3.0 - t2 * p
+    p = 1.0 - t2 * p
+    return base + a * p
+
+
+@njit(cache=True, error_model="numpy")
+def _atan2(y, x):
+    ay, ax = abs(y), abs(x)
+    if ay == 0.0 and ax == 0.0:
+        return 0.0
+    t = _atan01(ay / ax) if ay <= ax else math.pi / 2.0 - _atan01(ax / ay)
+    if x < 0.0:
+        t = math.pi - t
+    return -t if y < 0.0 else t
+
+
+@njit(cache=True, error_model="numpy")
+def _acos(c):
+    c = min(1.0, max(-1.0, c))
+    return _atan2(math.sqrt(max(0.0, 1.0 - c * c)), c)
+
+
+@njit(cache=True, error_model="numpy")
+def _side(v, lo):
+    """+1 surely v >= lo, -1 surely v < lo, 0 uncertain (or NaN)."""
+    if v >= lo + _MARGIN:
+        return 1
+    if v < lo - _MARGIN:
+        return -1
+    return 0
+
+
+@njit(cache=True, error_model="numpy")
+def first_fits(row_of, pitch, dx, dz, toe, hips, nominal, level, l1, l2, d_min, d_max, ankle_lim, knee_lo, hip_lo,
+               cap, maybe, count, complete):
+    """For each step ``q``: the first ``cap`` rolls (in grid order) that are not surely failing
+    the fit test, in ``maybe[q, :count[q]]``; ``complete[q]`` when the scan covered the grid
+    (every other roll surely fails).  The test (gait_table_steps.step_keys) of leg_ik(hips[q],
+    the rolled ankle): reachable, ankle angle <= ankle_lim, and either (``level``) knee >=
+    knee_lo and hip >= hip_lo, or (Table 1) pitch <= nominal[q] + 1e-12 (exact here).  The scan
+    stops at a roll that surely passes."""
+    g = dx.shape[1]
+    c1 = (l1 * l1 + l2 * l2) / (2.0 * l1 * l2)
+    c2 = 1.0 / (2.0 * l1 * l2)
+    for q in range(len(row_of)):
+        r = row_of[q]
+        hs, hz = hips[q, 0], hips[q, 1]
+        n = 0
+        done = True
+        for j in range(g):
+            if not level and not (pitch[r, j] <= nominal[q] + 1e-12):
+                continue                                        # exact: the same floats as numpy's
+            ds = (toe[q, 0] - dx[r, j]) - hs
+            dzz = hz - (toe[q, 1] - dz[r, j])
+            d_raw = math.sqrt(ds * ds + dzz * dzz)
+            state = 1
+            if d_raw > d_max + 1e-9 + 1e-12 or d_raw < d_min - 1e-9 - 1e-12:
+                state = -1
+            elif not (d_raw <= d_max + 1e-9 - 1e-12 and d_raw >= d_min - 1e-9 + 1e-12):
+                state = 0
+            if state != -1:
+                if not dzz > 1e-3 * d_raw:
+                    state = 0                                   # near atan2's cut: leave it to numpy
+                else:
+                    d = min(max(d_raw, d_min + 1e-12), d_max)
+                    knee = math.pi - _acos(c1 - d * d * c2)
+                    hip = _atan2(ds, dzz) + _acos((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
+                    state = min(state, _side(ankle_lim, pitch[r, j] - (hip - knee)))
+                    if level:
+                        state = min(state, _side(knee, knee_lo), _side(hip, hip_lo))
+            if state == -1:
+                continue
+            maybe[q, n] = j
+            n += 1
+            if state == 1 or n == cap:
+                done = j == g - 1
+                break
+        count[q] = n
+        complete[q] = done
+
+
+@njit(cache=True)
+def segment_argmin(q, cost, m):
+    """Per step ``s`` < m: the index into ``cost`` of the first least cost among the entries
+    with ``q == s`` (q sorted), -1 where there are none; np.argmin's first-minimum rule."""
+    best = np.full(m, -1, dtype=np.int64)
+    for i in range(len(q)):
+        s = q[i]
+        if best[s] < 0 or cost[i] < cost[best[s]]:
+            best[s] = i
+    return best

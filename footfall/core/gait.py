@@ -173,16 +173,19 @@ def generate_frames_batch(plans: Sequence[WalkPlan], profiles: Sequence[GroundPr
                           params: GaitParams = GaitParams()) -> list[Frames]:
     """``generate_frames`` for many agents (one list entry each, equal to it bit for bit).
 
-    One phase table per agent; the lowering pass and the frames of all agents are then computed
-    in one compiled call over the concatenated tables (gait_eval.evaluate_many).  The returned
-    frames are views of arrays shared by the batch."""
+    One phase table per agent, all built at once (gait_tables_many.build_tables: the array work
+    over all agents' steps together, each table equal to its own build_table); the lowering pass
+    and the frames of all agents are then computed in one compiled call over the concatenated
+    tables (gait_eval.evaluate_many).  The returned frames are views of arrays shared by the batch."""
+    from footfall.core.gait_tables_many import build_tables
+
     plans, profiles, paths = list(plans), list(profiles), list(paths)
     if not len(plans) == len(profiles) == len(paths):
         raise ValueError(f"generate_frames_batch: {len(plans)} plans, {len(profiles)} profiles, {len(paths)} paths")
-    tables = [gait_keys.build_table(p.steps, profile=g, path=q, body=body, params=params,
-                                    initial_left_s_m=p.initial_left_s_m, initial_right_s_m=p.initial_right_s_m,
-                                    initial_z_m=p.initial_z_m, complete=True)
-              for p, g, q in zip(plans, profiles, paths)]
+    tables = build_tables([p.steps for p in plans], profiles=profiles, paths=paths,
+                          initial_left_s_m=[p.initial_left_s_m for p in plans],
+                          initial_right_s_m=[p.initial_right_s_m for p in plans],
+                          initial_z_m=[p.initial_z_m for p in plans], body=body, params=params)
     counts = [int(math.floor(t.end_s * params.fps + 1e-9)) + 1 for t in tables]
     return gait_eval.evaluate_many(tables, [np.arange(n) for n in counts], profiles=profiles, paths=paths,
                                    body=body, params=params)

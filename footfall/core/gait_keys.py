@@ -28,9 +28,8 @@ import math
 
 import numpy as np
 
-from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_keys_place import _seat, _settle, _slope
+from footfall.core.gait_keys_place import place_feet
 from footfall.core.gait_keys_pushoff import (LEVEL, LevelPushOff, _heel_rise_start, _heel_strike_roll, _level_keys,
                                              _push_offs, level_heel_rise_start, level_rise_law, level_weight)
 from footfall.core.gait_table_steps import middle_rows, set_leg
@@ -103,53 +102,16 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     ``vectorised=False`` builds every step's rows one at a time (the reference of the array path,
     footfall/core/gait_table_steps.py, which makes all steps but the last at once).
     """
-    half = 0.5 * body.hip_width_m
     s_all = [initial_left_s_m, initial_right_s_m] + [float(st.s_m) for st in steps]
     side_all = [1, -1] + [1 if st.foot == "left" else -1 for st in steps]
     # A resumed build reuses the placements it already made (their inputs are the same steps):
-    # their headings, positions and settling onto the ground; only the new ones are computed,
-    # the headings continuing from the known ones (each depends only on those before it).
+    # their headings, positions and settling onto the ground; only the new ones are computed.
     known = getattr(resume[0], "places", []) if resume is not None else []
     keep = min(len(known), 2 + (resume[1] if resume is not None else 0))
-    yaws = turning.placement_yaws_rad(path, s_all, side_all, threshold_rad=params.turn_threshold_rad,
-                                      known_rad=[p.yaw for p in known[:keep]])
-    xy = turning.placement_xy(path, s_all[keep:], np.asarray(side_all[keep:], dtype=np.float64) * half)
-    init_pitch = [_slope(profile, s) for s in (initial_left_s_m, initial_right_s_m)] if keep < 2 else [0.0, 0.0]
-    new = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
-                     init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k - keep], float(yaws[k]))
-           for k in range(keep, len(s_all))]
-    if new:
-        # The ground under every new toe in one vectorised call (the settle test), then again
-        # under the settled toes (the push-off test below): profile look-ups dominate otherwise.
-        # (Placement.toe_sz of flat placements, all at once.)
-        pitch = np.array([p.pitch for p in new])
-        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
-        toes = np.stack([np.array([p.s for p in new]) + dx,
-                         np.array([p.ground_z for p in new]) + body.ankle_height_m / np.cos(pitch) + dz], axis=-1)
-        ground = profile.height_max_at(toes[:, 0])
-        for p, toe in zip(new, toes):
-            p.toe = toe                       # (a tipped or seated copy computes its own)
-        placed = [_settle(p, profile, body, float(g)) for p, g in zip(new, ground)]
-        # Only a foot yawed against the path may need seating (_seat; headings in one look-up).
-        heading = path.heading_at(np.array([p.s for p in placed]))
-        yawed = np.abs(turning.wrap_rad(np.array([p.yaw for p in placed]) - heading)) >= 1e-9
-        placed = [_seat(p, profile, path, body) if y else p for p, y in zip(placed, yawed.tolist())]
-        moved = [q is not p for p, q in zip(new, placed)]
-        if any(moved):
-            toes = toes.copy()
-            for k, (q, m) in enumerate(zip(placed, moved)):
-                if m:
-                    toes[k] = q.toe_sz(body)
-            ground = profile.height_max_at(toes[:, 0])
-        new = placed
-        for p, toe, g in zip(new, toes, ground.tolist()):
-            p.toe, p.toe_ground_z = toe, g
-    places = known[:keep] + new
+    places = known[:keep] + place_feet(steps, s_all, side_all, known[:keep], profile=profile, path=path, body=body,
+                                       params=params, initial_z_m=initial_z_m)
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
-    d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
-    d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
-    d_max = body.leg_m - params.reach_margin_m
-
+    d_stand = reach_m(params.knee_standing_rad, body)
     current = {1: places[0], -1: places[1]}
     stand = _standing(places[0], places[1], body, d_stand)
     rows: list[dict] = []
@@ -189,6 +151,27 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         block, start_i, t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = middle_rows(
             steps, start_i, current, side_all, places, durations, rows, snapshots, lift_off_s, k1_s, final_start_s,
             t, k3, yaw_prev, (roll_pitch, roll_ankle, roll_angle), prefix_rows, body, params)
+    t = _last_steps(steps, start_i, current, side_all, places, durations, rows, lift_off_s, k1_s, final_start_s,
+                    snapshots, t, k3, yaw_prev, (roll_pitch, roll_ankle, roll_angle), block,
+                    None if block is None else len(block["t0"]) - 1, prefix_rows, complete, body, params)
+    horizon = t if complete else k1_s[-1]
+    table = PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
+                       k1_s=k1_s, prefix=prefix, prefix_rows=prefix_rows, snapshots=snapshots)
+    table.places = places
+    return table
+
+
+def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list, durations: np.ndarray, rows: list,
+                lift_off_s: list, k1_s: list, final_start_s: list, snapshots: list, t: float, k3: np.ndarray,
+                yaw_prev: float, roll: tuple, block: dict | None, block_row: int | None, prefix_rows: int,
+                complete: bool, body: Body, params) -> float:
+    """The rows of steps ``start_i``.. one at a time (all of them for the reference, else only
+    the last step's stance foot, into row ``block_row`` of the column ``block``, and the walk's
+    end), appended to ``rows``, their times and snapshots; returns the time at the end."""
+    roll_pitch, roll_ankle, roll_angle = roll
+    d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
+    d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
+    d_max = body.leg_m - params.reach_margin_m
     k2_all, k3_all, push_offs, levels = _keys_ahead(steps, start_i, current, side_all, places, body, params,
                                                     d_hs, d_load, d_max)
     for i in range(start_i, len(steps)):
@@ -266,7 +249,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                     stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch, roll_u0=u0, roll_exp=exp_)
         if block is not None:
             # (the last step's T3 and T1 rows are the block's last two: its stance foot goes in)
-            set_leg(block, len(block["t0"]) - 1, 0 if side == -1 else 1, stance_t1)
+            set_leg(block, block_row, 0 if side == -1 else 1, stance_t1)
         else:
             lift_off_s.append(t)
             # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
@@ -319,11 +302,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
                                   -side: _fixed_leg(stance, body, pitch0=end_pitch, pitch1=final_pitch)},
                                  body=body))
             t += t2 + t3
-    horizon = t if complete else k1_s[-1]
-    table = PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
-                       k1_s=k1_s, prefix=prefix, prefix_rows=prefix_rows, snapshots=snapshots)
-    table.places = places
-    return table
+    return t
 
 
 def _level_rise(stance: Placement, pivot: np.ndarray, k1: np.ndarray, k2: np.ndarray, pitch2: float,

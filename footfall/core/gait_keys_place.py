@@ -85,3 +85,48 @@ def _seat(place: Placement, profile: GroundProfile, path: Path2D, body: Body) ->
 def _slope(profile: GroundProfile, s: float) -> float:
     h = profile.height_at(np.array([s - 0.01, s + 0.01]))
     return float(np.arctan2(h[1] - h[0], 0.02))
+
+
+def place_feet(steps, s_all: list, side_all: list, known: list, *, profile: GroundProfile, path: Path2D, body: Body,
+               params, initial_z_m: float) -> list[Placement]:
+    """The placements after ``known`` (the first ones, already made) of a walk whose feet are at
+    ``s_all`` (m,) on sides ``side_all`` (m,) (the two initial feet, then ``steps``): on the
+    path (footfall/core/turning.py), settled (``_settle``) and seated (``_seat``), with their
+    toe tips and the ground under them cached.  Headings continue from the known ones (each
+    depends only on those before it)."""
+    keep = len(known)
+    yaws = turning.placement_yaws_rad(path, s_all, side_all, threshold_rad=params.turn_threshold_rad,
+                                      known_rad=[p.yaw for p in known])
+    xy = turning.placement_xy(path, s_all[keep:], np.asarray(side_all[keep:], dtype=np.float64)
+                              * (0.5 * body.hip_width_m))
+    init_pitch = [_slope(profile, s) for s in s_all[:2]] if keep < 2 else [0.0, 0.0]
+    new = [Placement(side_all[k], s_all[k], initial_z_m if k < 2 else float(steps[k - 2].z_m),
+                     init_pitch[k] if k < 2 else float(steps[k - 2].pitch_rad), xy[k - keep], float(yaws[k]))
+           for k in range(keep, len(s_all))]
+    if not new:
+        return new
+    # The ground under every new toe in one vectorised call (the settle test), then again under
+    # the settled toes (the push-off test): profile look-ups dominate otherwise.
+    # (Placement.toe_sz of flat placements, all at once.)
+    pitch = np.array([p.pitch for p in new])
+    dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+    toes = np.stack([np.array([p.s for p in new]) + dx,
+                     np.array([p.ground_z for p in new]) + body.ankle_height_m / np.cos(pitch) + dz], axis=-1)
+    ground = profile.height_max_at(toes[:, 0])
+    for p, toe in zip(new, toes):
+        p.toe = toe                       # (a tipped or seated copy computes its own)
+    placed = [_settle(p, profile, body, float(g)) for p, g in zip(new, ground)]
+    # Only a foot yawed against the path may need seating (_seat; headings in one look-up).
+    heading = path.heading_at(np.array([p.s for p in placed]))
+    yawed = np.abs(turning.wrap_rad(np.array([p.yaw for p in placed]) - heading)) >= 1e-9
+    placed = [_seat(p, profile, path, body) if y else p for p, y in zip(placed, yawed.tolist())]
+    moved = [q is not p for p, q in zip(new, placed)]
+    if any(moved):
+        toes = toes.copy()
+        for k, (q, m) in enumerate(zip(placed, moved)):
+            if m:
+                toes[k] = q.toe_sz(body)
+        ground = profile.height_max_at(toes[:, 0])
+    for p, toe, g in zip(placed, toes, ground.tolist()):
+        p.toe, p.toe_ground_z = toe, g
+    return placed

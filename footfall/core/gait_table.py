@@ -137,6 +137,21 @@ class PhaseTable:
         self._k1_s = k1_s
         self.t_end = self.t0 + self.dur
 
+    @classmethod
+    def from_columns(cls, columns: dict, *, horizon_s: float, end_s: float, lift_off_s: list[float],
+                     final_start_s: list[float], k1_s: list[float]) -> "PhaseTable":
+        """A table whose columns are given whole (each C-contiguous, the integer columns typed, plus
+        ``t_end`` and ``end_deficit``; views of arrays shared by many tables are fine): what
+        ``__init__`` makes of its rows, without gathering them (footfall/core/gait_tables_many.py)."""
+        table = cls.__new__(cls)
+        for name in cls.COLUMNS + ("t_end", "end_deficit"):
+            setattr(table, name, columns[name])
+        table.snapshots = []
+        table.prepared_rows = 0
+        table.horizon_s, table.end_s = horizon_s, end_s
+        table._lift_off_s, table._final_start_s, table._k1_s = lift_off_s, final_start_s, k1_s
+        return table
+
     def __len__(self) -> int:
         return len(self.t0)
 

@@ -16,11 +16,11 @@ import numpy as np
 
 from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement, rotate_sz
+from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement
 from footfall.core.ik import leg_ik
 from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
 
-__all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg"]
+__all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg", "levels_of", "step_times"]
 
 
 
@@ -149,25 +149,41 @@ def _bezier(ctrl: np.ndarray, b: np.ndarray) -> np.ndarray:
     return u**3 * ctrl[:, 0] + 3 * u * u * b * ctrl[:, 1] + 3 * u * b * b * ctrl[:, 2] + b**3 * ctrl[:, 3]
 
 
-def middle_columns(k: StepKeys, pl: Places, *, t0: float, k3_first: np.ndarray, roll_first: tuple,
-                   yaw_first: float, body: Body, params) -> tuple[dict, dict]:
+def _after(first: np.ndarray, values: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``values`` (n, ...) moved one step on: each step gets its predecessor's, the first step of
+    each walk (``starts``) its ``first`` (walks, ...)."""
+    out = np.empty_like(values)
+    out[1:] = values[:-1]
+    out[starts] = first
+    return out
+
+
+def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_first: tuple, yaw_first,
+                   body: Body, params, starts: np.ndarray | None = None) -> tuple[dict, dict]:
     """The T3, T1, T2 rows of the steps of ``k`` (interleaved, 3 per step) as PhaseTable columns,
     and per step the times and the state after it (for the snapshots and the next steps).  The
     caller drops the T2 row of a last step and puts its own stance foot into its T1 row.
 
     ``k3_first``, ``roll_first`` = (pitch, ankle (2,), ankle angle), ``yaw_first``: the toe-off
-    pose, the lifted foot's roll and the pelvis yaw where the first of these steps starts."""
+    pose, the lifted foot's roll and the pelvis yaw where the first of these steps starts, at
+    time ``t0``.  Many walks at once (footfall/core/gait_tables_many.py): ``starts`` (walks,)
+    the index of each walk's first step in ``k``, and per walk ``t0``, ``k3_first`` (walks, 2),
+    ``roll_first`` ((walks,), (walks, 2), (walks,)) and ``yaw_first``."""
     n = len(k.i)
     t1, t2, t3 = k.dur[:, 0], k.dur[:, 1], k.dur[:, 2]
-    # The previous step's toe-off pose, roll and yaw (the first step's from the caller).
-    k3 = np.concatenate([k3_first[None], k.k3[:-1]])
-    roll_pitch = np.concatenate([[roll_first[0]], k.pitch3[:-1]])
-    roll_ankle = np.concatenate([np.asarray(roll_first[1], dtype=np.float64)[None], k.ankle3[:-1]])
-    roll_angle = np.concatenate([[roll_first[2]], k.angle3[:-1]])
+    if starts is None:
+        starts, t0, yaw_first = np.zeros(1, dtype=np.int64), [t0], [yaw_first]
+        k3_first, roll_first = np.asarray(k3_first, dtype=np.float64)[None], (
+            [roll_first[0]], np.asarray(roll_first[1], dtype=np.float64)[None], [roll_first[2]])
+    # The previous step's toe-off pose, roll and yaw (each walk's first step's from the caller).
+    k3 = _after(k3_first, k.k3, starts)
+    roll_pitch = _after(roll_first[0], k.pitch3, starts)
+    roll_ankle = _after(roll_first[1], k.ankle3, starts)
+    roll_angle = _after(roll_first[2], k.angle3, starts)
     st_yaw, lift_yaw, land_yaw = pl.yaw[k.stance], pl.yaw[k.lift], pl.yaw[k.land]
     yaw_k1 = 0.5 * (st_yaw + 0.5 * (lift_yaw + land_yaw))
     yaw_k2 = 0.5 * (st_yaw + land_yaw)
-    yaw_prev = np.concatenate([[yaw_first], yaw_k2[:-1]])
+    yaw_prev = _after(yaw_first, yaw_k2, starts)
     # K1: mid-swing, between K3 and K2 in proportion to time; within reach of the swing ankle.
     tau = t3 / (t3 + t1)
     b_k1 = tau * tau * (3.0 - 2.0 * tau)
@@ -176,16 +192,7 @@ def middle_columns(k: StepKeys, pl: Places, *, t0: float, k3_first: np.ndarray, 
     k1[:, 1] = np.minimum(_height_for(k.a_st, k1[:, 0], _reach(params.knee_midstance_rad, body)),
                           _height_for(_bezier(k.ctrl, b_k1), k1[:, 0], body.leg_m - params.reach_margin_m))
     # Times added up in the per-step pass's order (its rows and these are then the same floats).
-    start, k1_s, final_s, end = (np.empty(n) for _ in range(4))
-    t = t0
-    for j, (a, b, c) in enumerate(zip(t3.tolist(), t1.tolist(), t2.tolist())):
-        start[j] = t
-        t += a
-        k1_s[j] = t
-        t += b
-        final_s[j] = t
-        t += c
-        end[j] = t
+    start, k1_s, final_s, end = step_times(t3, t1, t2, starts, t0)
     # Rows: T3 (lift-off to K1), T1 (K1 to heel strike), T2 (double support to toe-off).
     rows = {"t0": np.stack([start, k1_s, final_s], axis=1),
             "dur": np.stack([t3, t1, t2], axis=1),
@@ -244,6 +251,25 @@ def middle_columns(k: StepKeys, pl: Places, *, t0: float, k3_first: np.ndarray, 
     return cols, out
 
 
+def step_times(t3: np.ndarray, t1: np.ndarray, t2: np.ndarray, starts: np.ndarray, t0) -> tuple:
+    """Each step's lift-off, K1, heel strike and end (n,) from its phase durations (n,), added
+    up one at a time in walking order from each walk's ``t0`` at its first step ``starts``
+    (the per-step pass's order: its rows and these are then the same floats)."""
+    n = len(t3)
+    start, k1_s, final_s, end = (np.empty(n) for _ in range(4))
+    bounds = np.append(np.asarray(starts, dtype=np.int64), n).tolist()
+    a_, b_, c_ = t3.tolist(), t1.tolist(), t2.tolist()
+    for w, t in enumerate(np.asarray(t0, dtype=np.float64).tolist()):
+        for j in range(bounds[w], bounds[w + 1]):
+            start[j] = t
+            t += a_[j]
+            k1_s[j] = t
+            t += b_[j]
+            final_s[j] = t
+            t += c_[j]
+            end[j] = t
+    return start, k1_s, final_s, end
+
 def _fixed(pl: Places, k: np.ndarray) -> dict:
     """gait_table._fixed_leg of placements ``k``, flat."""
     return {"mode": np.full(len(k), float(FIXED)), "place_s": pl.s[k], "place_xy": pl.xy[k], "foot_yaw": pl.yaw[k],
@@ -268,6 +294,18 @@ def _swing_legs(k: StepKeys, pl: Places, roll_pitch, roll_ankle, roll_angle, tau
             {**common, "b01": np.stack([tau, np.ones(n)], axis=-1)})
 
 
+def levels_of(pl: Places, params):
+    """The level weights (m,) of back feet ``back`` and front feet ``front`` (placement indices):
+    gait_keys_pushoff.level_weight over arrays."""
+    def weights(back: np.ndarray, front: np.ndarray) -> np.ndarray:
+        rise = np.abs(pl.ankle[front, 1] - pl.ankle[back, 1])
+        slope = np.maximum(np.abs(pl.pitch[back]), np.abs(pl.pitch[front]))
+        turn = np.abs(turning.wrap_rad(pl.yaw[front] - pl.yaw[back]))
+        push = params.level_push_off
+        return (np.maximum(0.0, 1.0 - rise / push.rise_m) * np.maximum(0.0, 1.0 - slope / push.pitch_rad)
+                * np.maximum(0.0, 1.0 - turn / push.yaw_rad))
+    return weights
+
 def middle_rows(steps, start_i: int, current: dict, side_all: list, places: list, durations: np.ndarray, rows: list,
             snapshots: list, lift_off_s: list, k1_s: list, final_start_s: list, t: float, k3: np.ndarray,
             yaw_prev: float, roll: tuple, prefix_rows: int, body: Body, params):
@@ -288,16 +326,7 @@ def middle_rows(steps, start_i: int, current: dict, side_all: list, places: list
     land = idx + 2
     pl = Places(places, body)
 
-    def levels_of(back: np.ndarray, front: np.ndarray) -> np.ndarray:
-        # gait_keys_pushoff.level_weight over arrays
-        rise = np.abs(pl.ankle[front, 1] - pl.ankle[back, 1])
-        slope = np.maximum(np.abs(pl.pitch[back]), np.abs(pl.pitch[front]))
-        turn = np.abs(turning.wrap_rad(pl.yaw[front] - pl.yaw[back]))
-        push = params.level_push_off
-        return (np.maximum(0.0, 1.0 - rise / push.rise_m) * np.maximum(0.0, 1.0 - slope / push.pitch_rad)
-                * np.maximum(0.0, 1.0 - turn / push.yaw_rad))
-
-    keys = step_keys(steps, idx, lift, stance, land, side, pl, durations, body, params, levels_of)
+    keys = step_keys(steps, idx, lift, stance, land, side, pl, durations, body, params, levels_of(pl, params))
     cols, out = middle_columns(keys, pl, t0=t, k3_first=np.asarray(k3, dtype=np.float64), roll_first=roll,
                                yaw_first=yaw_prev, body=body, params=params)
     cols = {name: v[:-1] for name, v in cols.items()}            # the last step's T2: its end

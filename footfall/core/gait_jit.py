@@ -18,16 +18,17 @@ from numba import njit
 
 from footfall.core.gait_jit_parts import (
     F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP, K_HEEL, K_LEN2,
-    K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1,
-    P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik0, pack_row, path_xy,
-    provisional_pitch, reach_limited, search_right, sole_lift, sole_offsets, swing_pitch)
+    K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S,
+    P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0, Q_B1, SWING, ease,
+    fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, reach_limited, search_right,
+    shank_angle, sole_lift, sole_offsets, swing_pitch)
 
 __all__ = ["prepare_agents", "evaluate_agents"]
 
 # W[j, leg, :]: a sample's leg: hip xyz, ankle xyz, foot yaw, its cos, sin, pitch, planted (1/0),
-# swing Bezier parameter, swing sagittal ankle s, z
-W_HIP, W_ANKLE, W_YAW, W_COS, W_SIN, W_PITCH, W_PLANTED, W_B, W_SAG = 0, 3, 6, 7, 8, 9, 10, 11, 12
-N_W = 14
+# swing Bezier parameter, swing sagittal ankle s, z, a planted foot's pitch cos, sin
+W_HIP, W_ANKLE, W_YAW, W_COS, W_SIN, W_PITCH, W_PLANTED, W_B, W_SAG, W_CP, W_SP = 0, 3, 6, 7, 8, 9, 10, 11, 12, 14, 15
+N_W = 16
 
 
 @njit(cache=True, error_model="numpy")
@@ -45,14 +46,18 @@ def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
     yaw = R[r, P_YAW0] + ue * (R[r, P_YAW1] - R[r, P_YAW0])
     px, py = path_xy(pth, a_lo, a_n, s)
     half = kc[K_HALF_HIP]
-    lx, ly = -math.sin(yaw), math.cos(yaw)
+    if R[r, P_YAW_SAME] != 0.0:
+        lx, ly = -R[r, P_SY], R[r, P_CY]
+    else:
+        lx, ly = -math.sin(yaw), math.cos(yaw)
     W[j, 0, W_HIP], W[j, 0, W_HIP + 1], W[j, 0, W_HIP + 2] = px + half * lx, py + half * ly, pz + half * 0.0
     W[j, 1, W_HIP], W[j, 1, W_HIP + 1], W[j, 1, W_HIP + 2] = px - half * lx, py - half * ly, pz - half * 0.0
     for leg in range(2):
         o = leg_base(leg)
         if R[r, o + F_MODE] == FIXED:
-            ax, ay, az, fy, cf, sf, p = fixed_foot(R, r, o, u, kc)
+            ax, ay, az, fy, cf, sf, p, cp, sp = fixed_foot(R, r, o, u, kc)
             W[j, leg, W_PLANTED], W[j, leg, W_B] = 1.0, -1.0
+            W[j, leg, W_CP], W[j, leg, W_SP] = cp, sp
         else:
             q = o + F_SWING
             # Swing time tau over T3 + T1, the Bezier parameter eased in and out (smoothstep).
@@ -71,16 +76,30 @@ def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
 
 @njit(cache=True, error_model="numpy")
 def _leg_plane(W, j, leg, kc):
-    """The leg in the plane of hip, ankle and the foot's forward axis: d_u, d_l, alpha, hip, knee."""
+    """The leg in the plane of hip, ankle and the foot's forward axis: the ankle's forward,
+    lateral and vertical offsets d_u, d_l, dz, the in-plane drop d_n = hypot(d_l, dz), hip and
+    knee (rad) and the hip's sine and cosine."""
     dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
     dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
     dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
     c, s = W[j, leg, W_COS], W[j, leg, W_SIN]
     d_u = dx * c + dy * s
     d_l = -dx * s + dy * c
-    alpha = math.atan2(d_l, -dz)
-    hip, knee = leg_ik0(d_u, math.hypot(d_l, dz), kc)
-    return d_u, d_l, alpha, hip, knee
+    d_n = math.sqrt(d_l * d_l + dz * dz)
+    hip, knee, sh, ch = leg_ik_trig(d_u, d_n, kc)
+    return d_u, d_l, dz, d_n, hip, knee, sh, ch
+
+
+@njit(cache=True, error_model="numpy")
+def _leg_shank(W, j, leg, kc):
+    """``_leg_plane``'s hip - knee only (the shank's angle: the lowering's swing pitch needs no more)."""
+    dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
+    dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
+    dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
+    c, s = W[j, leg, W_COS], W[j, leg, W_SIN]
+    d_u = dx * c + dy * s
+    d_l = -dx * s + dy * c
+    return shank_angle(d_u, math.sqrt(d_l * d_l + dz * dz), kc)
 
 
 @njit(cache=True, error_model="numpy")
@@ -89,6 +108,11 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
     k = lin_u.shape[0]
     n_rows = hi - m0
     n = n_rows * k
+    # max(sin(pi ue), 1e-3) of the k samples per easing kind (ue depends on u and the kind only)
+    bumps = np.empty((3, k))
+    for kind in range(3):
+        for j in range(k):
+            bumps[kind, j] = max(math.sin(np.pi * ease(lin_u[j], kind)), 1e-3)
     ue_all = np.empty(n)
     deficit = np.empty(n)
     W = np.zeros((n, 2, N_W))
@@ -114,10 +138,11 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
         else:
             start = end_deficit[row - 1] if m0 > lo else deficit[base]
         bump_k = 0.0
+        kind = int(R[row - rb, P_EASE])
         for j in range(1, k - 1):
             ue = ue_all[base + j]
             lin = start * (1.0 - ue) + end * ue
-            bump_k = max(bump_k, (deficit[base + j] - lin) / max(math.sin(np.pi * ue), 1e-3))
+            bump_k = max(bump_k, (deficit[base + j] - lin) / bumps[kind, j])
         lower[row, 0], lower[row, 1], lower[row, 2] = start, end, max(bump_k, 0.0)
     _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift)
     for i in range(n_rows):
@@ -143,9 +168,8 @@ def _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
             if R[r - rb, o + F_MODE] != SWING:
                 continue
             b = W[j, leg, W_B]
-            _, _, _, hip, knee = _leg_plane(W, j, leg, kc)
-            p = swing_pitch(R, r - rb, q, b, hip - knee, kc)
-            hx, hz, tx, tz = sole_offsets(p, kc)
+            p = swing_pitch(R, r - rb, q, b, _leg_shank(W, j, leg, kc), kc)
+            hx, hz, tx, tz = sole_offsets(math.cos(p), math.sin(p), kc)
             a_s, a_z = W[j, leg, W_SAG], W[j, leg, W_SAG + 1]
             need[j] = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
             # What the terrain adds over level ground at the higher end of the swing.
@@ -161,9 +185,10 @@ def _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
                 continue
             key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
             nd = need[j] if jump[key - lo] > kc[K_LIFT_JUMP] else need[j] - level[j]
-            bump = math.sin(np.pi * W[j, leg, W_B])
-            ratio = (nd + 0.002) / max(bump, 0.3) if (nd > 0.01 and bump > 0.3) else 0.0
-            per_row[r - lo] = max(per_row[r - lo], ratio)
+            if nd > 0.01:                       # (the ratio is 0 otherwise: no sine needed)
+                bump = math.sin(np.pi * W[j, leg, W_B])
+                ratio = (nd + 0.002) / max(bump, 0.3) if bump > 0.3 else 0.0
+                per_row[r - lo] = max(per_row[r - lo], ratio)
         # One value per swing: its T3 row and the T1 row after it share it.
         for row in range(m0, hi):
             if R[row - rb, o + F_MODE] != SWING:
@@ -192,7 +217,7 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
         if row_m0[a] < row_hi[a]:
             rb = max(row_lo[a], row_m0[a] - 1)
             for r in range(rb, row_hi[a]):
-                pack_row(pv, fx, sw, R, r - rb, r)
+                pack_row(pv, fx, sw, R, r - rb, r, kc)
             _prepare_agent(R, rb, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
                            path_lo[a], path_n[a], pv[9], sw[5], end_deficit)
 
@@ -221,22 +246,23 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
         r_min = min(max(search_right(t0, lo, hi, t_min) - 1, lo), hi - 1)
         r_max = min(max(search_right(t0, lo, hi, t_max) - 1, lo), hi - 1)
         for r in range(r_min, r_max + 1):           # the rows these frames fall in
-            pack_row(pv, fx, sw, R, r - r_min, r)
+            pack_row(pv, fx, sw, R, r - r_min, r, kc)
         for i in range(frame_lo[a], frame_hi[a]):
             r = min(max(search_right(t0, lo, hi, t[i]) - 1, lo), hi - 1)
             u = min(max((t[i] - t0[r]) / dur[r], 0.0), 1.0)
             px, py, pz, yaw = _sample(R, pth, kc, r - r_min, u, True, path_lo[a], path_n[a], W, 0)
             positions[i, 0, 0], positions[i, 0, 1], positions[i, 0, 2] = px, py, pz
             for leg in range(2):
-                d_u, d_l, alpha, hip, knee = _leg_plane(W, 0, leg, kc)
-                pitch = W[0, leg, W_PITCH]
+                d_u, d_l, dz, d_n, hip, knee, sh, ch = _leg_plane(W, 0, leg, kc)
+                pitch, cp, sp = W[0, leg, W_PITCH], W[0, leg, W_CP], W[0, leg, W_SP]
                 if W[0, leg, W_PLANTED] == 0.0:
                     # The swing foot's pitch, and the ankle lifted where the sole would touch.
                     b = W[0, leg, W_B]
                     q = leg_base(leg) + F_SWING
                     for _ in range(2):
                         pitch = swing_pitch(R, r - r_min, q, b, hip - knee, kc)
-                        hx, hz, tx, tz = sole_offsets(pitch, kc)
+                        cp, sp = math.cos(pitch), math.sin(pitch)
+                        hx, hz, tx, tz = sole_offsets(cp, sp, kc)
                         a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
                         lift = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,
                                          a_z + tz - clearance)
@@ -245,11 +271,14 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                         W[0, leg, W_ANKLE + 2] += lift
                         W[0, leg, W_SAG + 1] += lift
                         dz = W[0, leg, W_ANKLE + 2] - W[0, leg, W_HIP + 2]
-                        alpha = math.atan2(d_l, -dz)
-                        hip, knee = leg_ik0(d_u, math.hypot(d_l, dz), kc)
+                        d_n = math.sqrt(d_l * d_l + dz * dz)
+                        hip, knee, sh, ch = leg_ik_trig(d_u, d_n, kc)
+                alpha = math.atan2(d_l, -dz)
+                if d_n > 0.0:
+                    ca, sa = -dz / d_n, d_l / d_n        # cos, sin of alpha (d_n = hypot(d_l, dz))
+                else:
+                    ca, sa = math.cos(alpha), math.sin(alpha)
                 fy, cf, sf = W[0, leg, W_YAW], W[0, leg, W_COS], W[0, leg, W_SIN]
-                ca, sa = math.cos(alpha), math.sin(alpha)
-                sh, ch = math.sin(hip), math.cos(hip)
                 base = 1 + 5 * leg
                 for c in range(3):
                     positions[i, base, c] = W[0, leg, W_HIP + c]
@@ -258,7 +287,6 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                 positions[i, base + 1, 0] = hx_ + l1 * (sh * cf - ch * (sa * sf))
                 positions[i, base + 1, 1] = hy_ + l1 * (sh * sf - ch * (-sa * cf))
                 positions[i, base + 1, 2] = hz_ + l1 * (sh * 0.0 - ch * ca)
-                cp, sp = math.cos(pitch), math.sin(pitch)
                 ax, ay, az = W[0, leg, W_ANKLE], W[0, leg, W_ANKLE + 1], W[0, leg, W_ANKLE + 2]
                 for pt in range(2):
                     x = -heel if pt == 0 else toe
@@ -277,6 +305,10 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
             support[i] = 0 if (left and right) else (1 if left else (2 if right else 3))
             half = 0.5 * yaw
             pose[i, 0], pose[i, 1], pose[i, 2] = px, py, pz
-            pose[i, 3], pose[i, 4], pose[i, 5], pose[i, 6] = math.cos(half), 0.0, 0.0, math.sin(half)
+            if R[r - r_min, P_YAW_SAME] != 0.0:
+                ch_, sh_ = R[r - r_min, P_CH], R[r - r_min, P_SH]
+            else:
+                ch_, sh_ = math.cos(half), math.sin(half)
+            pose[i, 3], pose[i, 4], pose[i, 5], pose[i, 6] = ch_, 0.0, 0.0, sh_
             step_index[i] = step[r]
             phase_out[i] = phase[r]

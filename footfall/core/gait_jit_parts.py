@@ -30,10 +30,18 @@ from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING
 # kc: indices of the constants (lengths m, angles rad), filled by gait_eval.constants
 (K_THIGH, K_SHANK, K_LEN2, K_2AB, K_HALF_HIP, K_ANKLE_H, K_HEEL, K_TOE, K_ANK_MIN, K_ANK_MAX, K_REACH_T1,
  K_REACH_T3, K_REACH_LAND, K_SOFT, K_FADE, K_TOE_DOWN, K_DEFICIT_REACH, K_CLEARANCE, K_LIFT_JUMP, K_FPS,
- K_NEAR_T1, K_NEAR_T3, K_LOG2, K_W10, K_HALF_W10, K_MARGIN1, K_THIGH2, K_SHANK2, K_2A) = range(29)
-N_CONSTANTS = 29
+ K_NEAR_T1, K_NEAR_T3, K_LOG2, K_W10, K_HALF_W10, K_MARGIN1, K_THIGH2, K_SHANK2, K_2A, K_2B) = range(30)
+N_CONSTANTS = 30
 
 __all__ = ["N_CONSTANTS", "N_ROW", "FIXED", "SWING"]
+
+# The reach limit's root finder (gait_ref.REACH_*, the same values): at most this many points per
+# search; done within this distance under the target, or at this bracket width in b; the first
+# point after b this share of the way back to the within-reach end.
+REACH_ITERATIONS = 40
+REACH_TOL_M = 1e-11
+REACH_TOL_B = 1e-13
+REACH_PROBE = 0.1
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -65,12 +73,15 @@ def logaddexp0(x):
 
 
 # R: pelvis fields of a row, then per leg the planted-foot fields and the swing fields
+# (P_YAW_SAME: the yaw is constant over the row, then P_CY, P_SY, P_CH, P_SH are the cos, sin of it
+# and of half of it; F_FLAT: the planted foot does not roll, then F_AX..F_SP are its ankle, pitch
+# and the pitch's cos, sin: what a frame would compute, once per row.)
 (P_T0, P_DUR, P_EASE, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_TH0, P_TH1, P_YAW0, P_YAW1, P_LOW0, P_LOW1,
- P_LOW2) = range(15)
-N_PELVIS = 15
+ P_LOW2, P_YAW_SAME, P_CY, P_SY, P_CH, P_SH) = range(20)
+N_PELVIS = 20
 (F_MODE, F_PLACE_S, F_PLACE_X, F_PLACE_Y, F_YAW, F_COS, F_SIN, F_TOE_S, F_TOE_Z, F_PITCH0, F_PITCH1, F_ROLL_U0,
- F_ROLL_EXP) = range(13)
-F_SWING = 13
+ F_ROLL_EXP, F_FLAT, F_AX, F_AY, F_AZ, F_P, F_CP, F_SP) = range(20)
+F_SWING = 20
 # swing fields (after F_SWING): the control points (s, z) x 4 at 0..7, then
 Q_UNROLL, Q_LAND_B, Q_LAND_DEN, Q_OFF0, Q_OFF1, Q_LIFT, Q_PL0, Q_PL1, Q_LIFT_S, Q_SPAN, Q_SPAN_OK, Q_Y0, Q_Y1, \
     Q_LIFT_X, Q_LIFT_Y, Q_DX, Q_DY, Q_B0, Q_B1, Q_REACH_START, Q_REACH_SHIFT, Q_STRAIGHT, Q_COS0, Q_SIN0 = (
@@ -85,7 +96,7 @@ def leg_base(leg):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def pack_row(pv, fx, sw, R, i, r):
+def pack_row(pv, fx, sw, R, i, r, kc):
     """Gather row ``r`` of the PhaseTable columns (tuples pv, fx, sw: see gait_eval) into R[i],
     with the derived values computed as gait_ref computes them (_SwingRows)."""
     t0, dur, ease_, phase, _, pivot, rr, th, yaw, lower = pv
@@ -96,6 +107,12 @@ def pack_row(pv, fx, sw, R, i, r):
     R[i, P_PIV_S], R[i, P_PIV_Z], R[i, P_R0], R[i, P_R1] = pivot[r, 0], pivot[r, 1], rr[r, 0], rr[r, 1]
     R[i, P_TH0], R[i, P_TH1], R[i, P_YAW0], R[i, P_YAW1] = th[r, 0], th[r, 1], yaw[r, 0], yaw[r, 1]
     R[i, P_LOW0], R[i, P_LOW1], R[i, P_LOW2] = lower[r, 0], lower[r, 1], lower[r, 2]
+    # yaw0 + ue * 0.0 is yaw0 + 0.0 for every ue in [0, 1] (and -0.0 becomes 0.0 as there).
+    same = yaw[r, 1] == yaw[r, 0]
+    y = yaw[r, 0] + 0.0
+    R[i, P_YAW_SAME] = 1.0 if same else 0.0
+    R[i, P_CY], R[i, P_SY] = math.cos(y), math.sin(y)
+    R[i, P_CH], R[i, P_SH] = math.cos(0.5 * y), math.sin(0.5 * y)
     for leg in range(2):
         o = leg_base(leg)
         fy = foot_yaw[r, leg]
@@ -105,6 +122,12 @@ def pack_row(pv, fx, sw, R, i, r):
         R[i, o + F_TOE_S], R[i, o + F_TOE_Z] = toe_sz[r, leg, 0], toe_sz[r, leg, 1]
         R[i, o + F_PITCH0], R[i, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
         R[i, o + F_ROLL_U0], R[i, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
+        # A foot that does not roll: p0 + progress * 0.0 = p0 + 0.0 for every finite progress >= 0.
+        R[i, o + F_FLAT] = 1.0 if (pitch1[r, leg] == pitch0[r, leg] and roll_exp[r, leg] >= 0.0) else 0.0
+        if R[i, o + F_FLAT] != 0.0 and mode[r, leg] == FIXED:
+            ax, ay, az, p, c, s = _fixed_pose(R, i, o, pitch0[r, leg] + 0.0, kc)
+            R[i, o + F_AX], R[i, o + F_AY], R[i, o + F_AZ] = ax, ay, az
+            R[i, o + F_P], R[i, o + F_CP], R[i, o + F_SP] = p, c, s
         q = o + F_SWING
         for c in range(4):
             R[i, q + 2 * c], R[i, q + 2 * c + 1] = ctrl[r, leg, c, 0], ctrl[r, leg, c, 1]
@@ -235,6 +258,36 @@ def leg_ik0(d_u, d_n, kc):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def leg_ik_trig(d_u, d_n, kc):
+    """``leg_ik0`` and the sine and cosine of the hip angle, by the angle-sum identity from the
+    triangle's sides (two libm calls fewer than sin(hip), cos(hip); equal to rounding):
+    (hip_rad, knee_rad, sin hip, cos hip).  sqrt for hypot: the lengths are far from overflow."""
+    l1, l2 = kc[K_THIGH], kc[K_SHANK]
+    d_raw = math.sqrt(d_u * d_u + d_n * d_n)
+    d = min(max(d_raw, abs(l1 - l2) + 1e-12), l1 + l2)
+    cos_gamma = (kc[K_LEN2] - d * d) / kc[K_2AB]
+    knee = np.pi - math.acos(min(max(cos_gamma, -1.0), 1.0))
+    cb = min(max((kc[K_THIGH2] + d * d - kc[K_SHANK2]) / (kc[K_2A] * d), -1.0), 1.0)
+    hip = math.atan2(d_u, d_n) + math.acos(cb)
+    if d_raw > 0.0:
+        sp, cp = d_u / d_raw, d_n / d_raw           # sin, cos of atan2(d_u, d_n)
+    else:
+        sp, cp = 0.0, 1.0
+    sb = math.sqrt(max(1.0 - cb * cb, 0.0))         # sin(acos(cb))
+    return hip, knee, sp * cb + cp * sb, cp * cb - sp * sb
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def shank_angle(d_u, d_n, kc):
+    """hip_rad - knee_rad of ``leg_ik0``: the shank's angle, atan2(d_u, d_n) less the triangle's
+    angle at the ankle (hip = phi + beta, knee = beta + gamma at the ankle); equal to rounding."""
+    l1, l2 = kc[K_THIGH], kc[K_SHANK]
+    d = min(max(math.sqrt(d_u * d_u + d_n * d_n), abs(l1 - l2) + 1e-12), l1 + l2)
+    cos_ankle = (kc[K_SHANK2] + d * d - kc[K_THIGH2]) / (kc[K_2B] * d)
+    return math.atan2(d_u, d_n) - math.acos(min(max(cos_ankle, -1.0), 1.0))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def swing_point(R, r, q, b, fade):
     """gait_ref._swing_pose_rows at one Bezier parameter ``b`` of the swing at R[r, q:]:
     world ankle x, y, z, foot yaw and its cos, sin, sagittal ankle s, z."""
@@ -274,7 +327,7 @@ def provisional_pitch(R, r, q, b):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
     """gait_ref._reach_limited for one swing sample: the Bezier parameter kept within reach
-    (T1: the foot waits for the hip; T3: it hurries ahead of it), by the same bisection.
+    (T1: the foot waits for the hip; T3: it hurries ahead of it), by the same root finder.
     Returns it and ``swing_point`` there (computed once when the swing is not re-timed)."""
     fade = kc[K_FADE]
     here = swing_point(R, r, q, b, fade)
@@ -305,47 +358,125 @@ def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
         shift = R[r, q + Q_REACH_SHIFT] * soft * kc[K_LOG2]
         if shift > 0.0:
             target = min(limit, target + shift)
+    f_b = dist - target
+    if f_b <= 0.0:                              # within the target at b already (a T3 shift)
+        return b, here
+    # gait_ref._reach_root for one row.
     edge = b0 if late else b1
-    # First the point of the curve beside the hip, then the reach on the monotonic stretch.
-    lo, hi = edge * edge * (3.0 - 2.0 * edge), b
-    for _ in range(7):
-        mid = 0.5 * (lo + hi)
-        ax, ay, az, fy, cf, sf, _, _ = swing_point(R, r, q, mid, fade)
-        fwd = (ax - hx) * cf + (ay - hy) * sf
-        beyond = fwd > 0.0 if late else fwd < 0.0
-        if beyond:
-            hi = mid
-        else:
-            lo = mid
-    ok_side, bad_side = lo, b
-    for _ in range(9):
-        mid = 0.5 * (ok_side + bad_side)
-        ax, ay, az, _, _, _, _, _ = swing_point(R, r, q, mid, fade)
-        dx, dy, dz = ax - hx, ay - hy, az - hz
-        if math.sqrt(dx * dx + dy * dy + dz * dz) <= target:
-            ok_side = mid
-        else:
-            bad_side = mid
-    return ok_side, swing_point(R, r, q, ok_side, fade)
+    sign = 1.0 if late else -1.0                # the foot's forward offset times this > 0: past the hip
+    x = edge * edge * (3.0 - 2.0 * edge)
+    p_x = swing_point(R, r, q, x, fade)
+    f_x, g_x = _reach_fg(p_x, hx, hy, hz, target, sign)
+    if f_x > 0.0 and g_x > 0.0:
+        return x, p_x                           # past the hip at the edge already, and out of reach
+    if f_x <= 0.0:
+        x, f_x, g_x, p_x = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x, b, f_b)
+        if g_x > 0.0:
+            return x, p_x
+    # The crossing found is behind the hip (or the edge is out of reach): from the point of the
+    # curve beside the hip, as the distance is monotonic from there to b.
+    x, f_x, g_x, p_x = _reach_beside(R, r, q, hx, hy, hz, fade, target, sign, x, g_x, p_x, b, sign * ahead)
+    if f_x > 0.0:
+        return x, p_x                           # out of reach even beside the hip: wait there
+    x, f_x, g_x, p_x = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x, b, f_b)
+    return x, p_x
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def fixed_foot(R, r, o, u, kc):
-    """A planted foot (flat or rolling about its toe tip) of the leg at R[r, o:]:
-    ankle x, y, z, yaw, its cos, sin, pitch."""
-    u0 = R[r, o + F_ROLL_U0]
-    local = min(max((u - u0) / max(1.0 - u0, 1e-9), 0.0), 1.0)
-    e = R[r, o + F_ROLL_EXP]
-    progress = local if e == 1.0 else local ** e         # pow(x, 1) is x exactly
-    p0 = R[r, o + F_PITCH0]
-    p = p0 + progress * (R[r, o + F_PITCH1] - p0)
+def _reach_fg(point, hx, hy, hz, target, sign):
+    """At a swing point: its distance from the hip less the target, and its forward offset from
+    the hip times ``sign`` (> 0: past the hip)."""
+    ax, ay, az, _, cf, sf, _, _ = point
+    dx, dy, dz = ax - hx, ay - hy, az - hz
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - target, sign * (dx * cf + dy * sf)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, ok, f_ok, g_ok, p_ok, b, f_b):
+    """gait_ref._reach_secant for one row: from ``ok`` (f <= 0) toward b (f > 0)."""
+    if not f_ok < -REACH_TOL_M:
+        return ok, f_ok, g_ok, p_ok
+    aim = 0.5 * REACH_TOL_M
+    bad, x_prev, f_prev = b, b, f_b
+    x = b + REACH_PROBE * (ok - b)
+    for _ in range(REACH_ITERATIONS):
+        here = swing_point(R, r, q, x, fade)
+        f_x, g_x = _reach_fg(here, hx, hy, hz, target, sign)
+        if f_x <= 0.0:
+            ok, f_ok, g_ok, p_ok = x, f_x, g_x, here
+            if f_x >= -REACH_TOL_M:
+                break
+        else:
+            bad = x
+        if abs(bad - ok) <= REACH_TOL_B:
+            break
+        s = x - (f_x + aim) * (x - x_prev) / (f_x - f_prev)
+        if not (min(ok, bad) < s < max(ok, bad)):
+            s = 0.5 * (ok + bad)
+        x_prev, f_prev, x = x, f_x, s
+    return ok, f_ok, g_ok, p_ok
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _reach_beside(R, r, q, hx, hy, hz, fade, target, sign, lo, g_lo, p_lo, hi, g_hi):
+    """gait_ref._reach_beside for one row: the point beside the hip on [lo (g <= 0), hi (g > 0)],
+    from the side behind the hip: x, f, g and the swing point there."""
+    w_lo, w_hi, kept = g_lo, g_hi, 0           # the values the false position uses (Illinois)
+    for _ in range(REACH_ITERATIONS):
+        if abs(hi - lo) <= REACH_TOL_B or g_lo >= -REACH_TOL_M:
+            break
+        x = _false_position(lo, w_lo, hi, w_hi)
+        here = swing_point(R, r, q, x, fade)
+        _, g_x = _reach_fg(here, hx, hy, hz, target, sign)
+        if g_x > 0.0:
+            hi, w_hi = x, g_x
+            if kept == 1:
+                w_lo *= 0.5
+            kept = 1
+        else:
+            lo, g_lo, w_lo, p_lo = x, g_x, g_x, here
+            if kept == -1:
+                w_hi *= 0.5
+            kept = -1
+    f_lo, g_lo = _reach_fg(p_lo, hx, hy, hz, target, sign)
+    return lo, f_lo, g_lo, p_lo
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _false_position(a, fa, c, fc):
+    """The root of the line through (a, fa), (c, fc) (signs opposite), or the midpoint where
+    rounding puts it outside the open bracket."""
+    x = (a * fc - c * fa) / (fc - fa)
+    if not (min(a, c) < x < max(a, c)):
+        x = 0.5 * (a + c)
+    return x
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _fixed_pose(R, r, o, p, kc):
+    """A planted foot's ankle x, y, z at pitch ``p`` (rolling about its fixed toe tip), and p, cos p, sin p."""
     c, s = math.cos(p), math.sin(p)
     toe, h = kc[K_TOE], -kc[K_ANKLE_H]
     dx, dz = toe * c - h * s, toe * s + h * c
     k = (R[r, o + F_TOE_S] - dx) - R[r, o + F_PLACE_S]
     cf, sf = R[r, o + F_COS], R[r, o + F_SIN]
-    return (R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_TOE_Z] - dz, R[r, o + F_YAW], cf,
-            sf, p)
+    return R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_TOE_Z] - dz, p, c, s
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def fixed_foot(R, r, o, u, kc):
+    """A planted foot (flat or rolling about its toe tip) of the leg at R[r, o:]:
+    ankle x, y, z, yaw, its cos, sin, pitch, the pitch's cos, sin."""
+    if R[r, o + F_FLAT] != 0.0:             # packed once per row (pack_row)
+        return (R[r, o + F_AX], R[r, o + F_AY], R[r, o + F_AZ], R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN],
+                R[r, o + F_P], R[r, o + F_CP], R[r, o + F_SP])
+    u0 = R[r, o + F_ROLL_U0]
+    local = min(max((u - u0) / max(1.0 - u0, 1e-9), 0.0), 1.0)
+    e = R[r, o + F_ROLL_EXP]
+    progress = local if e == 1.0 else local ** e         # pow(x, 1) is x exactly
+    p0 = R[r, o + F_PITCH0]
+    ax, ay, az, p, c, s = _fixed_pose(R, r, o, p0 + progress * (R[r, o + F_PITCH1] - p0), kc)
+    return ax, ay, az, R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN], p, c, s
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -362,8 +493,7 @@ def swing_pitch(R, r, q, b, shank, kc):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def sole_offsets(p, kc):
-    """Heel and toe relative to the ankle (x, z) at pitch ``p`` (gait_keys.rotate_sz)."""
-    c, s = math.cos(p), math.sin(p)
+def sole_offsets(c, s, kc):
+    """Heel and toe relative to the ankle (x, z) at a pitch of cosine ``c``, sine ``s`` (gait_keys.rotate_sz)."""
     heel, toe, h = -kc[K_HEEL], kc[K_TOE], -kc[K_ANKLE_H]
     return heel * c - h * s, heel * s + h * c, toe * c - h * s, toe * s + h * c

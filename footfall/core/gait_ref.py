@@ -199,26 +199,127 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b:
     if not picked:
         return out
     rows, target, edge, late = (np.concatenate(x) for x in (picked, targets, edges, lates))
-    # First the point of the curve beside the hip (the foot's forward offset changes sign
-    # there), so the distance is monotonic on the stretch searched next.
-    lo, hi = edge, b[rows].copy()
-    sub = rows_all.take(rows)
-    hip_rows = hips[rows]
-    for _ in range(7):
-        mid = 0.5 * (lo + hi)
-        a_mid, f_mid = _swing_ankle_rows(sub, mid, params)
-        fwd = (a_mid[:, 0] - hip_rows[:, 0]) * np.cos(f_mid) + (a_mid[:, 1] - hip_rows[:, 1]) * np.sin(f_mid)
-        beyond = np.where(late, fwd > 0.0, fwd < 0.0)
-        lo, hi = np.where(beyond, lo, mid), np.where(beyond, mid, hi)
-    ok_side, bad_side = (lo, b[rows].copy())
-    for _ in range(9):
-        mid = 0.5 * (ok_side + bad_side)
-        a_mid, _ = _swing_ankle_rows(sub, mid, params)
-        ok = np.linalg.norm(a_mid - hip_rows, axis=1) <= target
-        ok_side = np.where(ok, mid, ok_side)
-        bad_side = np.where(ok, bad_side, mid)
-    out[rows] = ok_side
+    out[rows] = _reach_root(rows_all.take(rows), b[rows], hips[rows], target, edge, late, dist[rows], ahead[rows],
+                            params)
     return out
+
+
+# The reach limit's root finder (gait_jit_parts.REACH_*, the same values): at most this many
+# points per search; done within this distance under the target, or at this bracket width in b;
+# the first point after b this share of the way back to the within-reach end.
+REACH_ITERATIONS = 40
+REACH_TOL_M = 1e-11
+REACH_TOL_B = 1e-13
+REACH_PROBE = 0.1
+
+
+def _false_position(a: np.ndarray, fa: np.ndarray, c: np.ndarray, fc: np.ndarray) -> np.ndarray:
+    """The root of the line through (a, fa), (c, fc) (signs opposite), or the midpoint where
+    rounding puts it outside the open bracket."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (a * fc - c * fa) / (fc - fa)
+    inside = (np.minimum(a, c) < x) & (x < np.maximum(a, c))
+    return np.where(inside, x, 0.5 * (a + c))
+
+
+def _reach_root(sub: _SwingRows, b: np.ndarray, hips: np.ndarray, target: np.ndarray, edge: np.ndarray,
+                late: np.ndarray, dist_b: np.ndarray, ahead_b: np.ndarray, params) -> np.ndarray:
+    """The re-timed Bezier parameter of each row: where the distance from the hip comes to
+    ``target`` on the stretch of the curve past the point beside the hip up to ``b`` (beyond
+    reach; the distance grows monotonically there), approached from within reach; the point
+    beside the hip where even that is out of reach.  ``edge``: the swing's parameter at the
+    phase boundary on the hip's side.
+
+    A safeguarded secant from b (the root is near it: the limit engages softly) lands within
+    ``REACH_TOL_M`` under the target in ~5 points, where the 7 + 9-step bisection this replaces
+    needed 16 and was quantised to 1/512 of its bracket (a sub-millimetre stair-step in the
+    swing ankle).  It searches from the edge; only when the crossing it finds is behind the hip
+    (or the edge is out of reach) is the point beside the hip found first (regula falsi,
+    Illinois rule, on the foot's forward offset, which changes sign there)."""
+    sign = np.where(late, 1.0, -1.0)            # forward offset times this > 0: past the hip
+
+    def at(idx: np.ndarray, x: np.ndarray):
+        a, fy = _swing_ankle_rows(sub.take(idx), x, params)
+        d = a - hips[idx]
+        return np.linalg.norm(d, axis=1) - target[idx], sign[idx] * (d[:, 0] * np.cos(fy) + d[:, 1] * np.sin(fy))
+
+    n = len(b)
+    f_b = dist_b - target
+    out = b.copy()                              # within the target at b already (a T3 shift): not re-timed
+    x = edge.copy()
+    f_x, g_x = at(np.arange(n), x)
+    todo = f_b > 0.0
+    settled = todo & (f_x > 0.0) & (g_x > 0.0)  # past the hip at the edge already, and out of reach
+    out[settled] = x[settled]
+    todo &= ~settled
+    first = np.nonzero(todo & (f_x <= 0.0))[0]
+    x[first], f_x[first], g_x[first] = _reach_secant(at, first, x[first], f_x[first], g_x[first], b[first],
+                                                     f_b[first])
+    found = first[g_x[first] > 0.0]
+    out[found] = x[found]
+    todo[found] = False
+    # The crossing found is behind the hip (or the edge is out of reach): from the point beside the hip.
+    rest = np.nonzero(todo)[0]
+    x[rest], f_x[rest], g_x[rest] = _reach_beside(at, rest, x[rest], g_x[rest], b[rest], sign[rest] * ahead_b[rest])
+    out[rest] = x[rest]                         # out of reach even beside the hip: wait there
+    again = rest[f_x[rest] <= 0.0]
+    out[again] = _reach_secant(at, again, x[again], f_x[again], g_x[again], b[again], f_b[again])[0]
+    return out
+
+
+def _reach_secant(at, rows: np.ndarray, ok: np.ndarray, f_ok: np.ndarray, g_ok: np.ndarray, b: np.ndarray,
+                  f_b: np.ndarray):
+    """From ``ok`` (within reach, f <= 0) toward ``b`` (f > 0): the secant through the last two
+    points, aimed a little inside (at f = -REACH_TOL_M / 2), from b and a probe a share of the
+    way back; bisection of the bracket [ok, bad] where the secant leaves it.  (ok, f, g) there."""
+    ok, f_ok, g_ok = ok.copy(), f_ok.copy(), g_ok.copy()
+    aim = 0.5 * REACH_TOL_M
+    bad, x_prev, f_prev = b.copy(), b.copy(), f_b.copy()
+    x = b + REACH_PROBE * (ok - b)
+    searching = f_ok < -REACH_TOL_M
+    for _ in range(REACH_ITERATIONS):
+        idx = np.nonzero(searching)[0]
+        if not len(idx):
+            break
+        xi = x[idx]
+        f_x, g_x = at(rows[idx], xi)
+        within = f_x <= 0.0
+        w, o = idx[within], idx[~within]
+        ok[w], f_ok[w], g_ok[w] = xi[within], f_x[within], g_x[within]
+        bad[o] = xi[~within]
+        done = (within & (f_x >= -REACH_TOL_M)) | (np.abs(bad[idx] - ok[idx]) <= REACH_TOL_B)
+        searching[idx[done]] = False
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = xi - (f_x + aim) * (xi - x_prev[idx]) / (f_x - f_prev[idx])
+        lo, hi = np.minimum(ok[idx], bad[idx]), np.maximum(ok[idx], bad[idx])
+        s = np.where((lo < s) & (s < hi), s, 0.5 * (ok[idx] + bad[idx]))
+        x_prev[idx], f_prev[idx] = xi, f_x
+        x[idx] = s
+    return ok, f_ok, g_ok
+
+
+def _reach_beside(at, rows: np.ndarray, lo: np.ndarray, g_lo: np.ndarray, hi: np.ndarray, g_hi: np.ndarray):
+    """The point beside the hip on [lo (forward offset g <= 0), hi (g > 0)], from the side behind
+    the hip: regula falsi with the Illinois rule (a side kept twice has its value halved, w_*).
+    (x, f, g) there."""
+    lo, g_lo, hi = lo.copy(), g_lo.copy(), hi.copy()
+    w_lo, w_hi, kept = g_lo.copy(), g_hi.copy(), np.zeros(len(lo), dtype=np.int8)
+    for _ in range(REACH_ITERATIONS):
+        idx = np.nonzero(~((np.abs(hi - lo) <= REACH_TOL_B) | (g_lo >= -REACH_TOL_M)))[0]
+        if not len(idx):
+            break
+        x = _false_position(lo[idx], w_lo[idx], hi[idx], w_hi[idx])
+        _, g_x = at(rows[idx], x)
+        past = g_x > 0.0
+        p_, q_ = idx[past], idx[~past]
+        hi[p_], w_hi[p_] = x[past], g_x[past]
+        w_lo[p_] = np.where(kept[p_] == 1, 0.5 * w_lo[p_], w_lo[p_])
+        kept[p_] = 1
+        lo[q_], g_lo[q_], w_lo[q_] = x[~past], g_x[~past], g_x[~past]
+        w_hi[q_] = np.where(kept[q_] == -1, 0.5 * w_hi[q_], w_hi[q_])
+        kept[q_] = -1
+    f_lo, g_lo = at(rows, lo)
+    return lo, f_lo, g_lo
 
 
 def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, profile: GroundProfile,

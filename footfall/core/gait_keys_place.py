@@ -130,3 +130,102 @@ def place_feet(steps, s_all: list, side_all: list, known: list, *, profile: Grou
     for p, toe, g in zip(placed, toes, ground.tolist()):
         p.toe, p.toe_ground_z = toe, g
     return placed
+
+
+def _grouped(objects: list, walk_of: np.ndarray, fn, *values: np.ndarray) -> np.ndarray:
+    """``fn(obj, *values[items of its walks])`` per distinct object (a path or profile shared by
+    many walks: one call), put back in item order; ``walk_of`` (m,) each item's walk."""
+    groups: dict = {}
+    for w, obj in enumerate(objects):
+        groups.setdefault(id(obj), (obj, []))[1].append(w)
+    if len(groups) == 1:
+        return fn(objects[0], *values)
+    out = None
+    for obj, walks in groups.values():
+        sel = np.nonzero(np.isin(walk_of, walks))[0]
+        part = fn(obj, *(v[sel] for v in values))
+        if out is None:
+            out = np.empty((len(walk_of),) + part.shape[1:], dtype=part.dtype)
+        out[sel] = part
+    return out
+
+
+class PlacedFeet:
+    """The placements of many walks (``place_feet`` of each, in one pass over all of them) as
+    arrays over placement index k (m,): s, ground_z, pitch, xy (m, 2), yaw, ankle (m, 2) (as
+    Placement.ankle_sz), seat_lift, toe (m, 2), toe_ground (m,); ``moved``: {k: the Placement
+    that _settle or _seat made}; ``at(k)`` the Placement itself (equal to place_feet's)."""
+
+    def __init__(self, steps: list, side: np.ndarray, seg: np.ndarray, profiles: list, paths: list,
+                 left: list, right: list, z0: list, body: Body, params) -> None:
+        from footfall.core.gait_table_jit import placement_yaws
+
+        walks = len(steps)
+        counts = np.diff(seg)
+        walk_of = np.repeat(np.arange(walks), counts)
+        flat = [st for walk in steps for st in walk]
+        first = np.zeros(len(walk_of), dtype=bool)
+        first[seg[:-1]] = first[seg[:-1] + 1] = True
+        s = np.empty(len(walk_of))
+        s[seg[:-1]], s[seg[:-1] + 1] = left, right
+        s[~first] = [float(st.s_m) for st in flat]
+        ground_z = np.empty(len(s))
+        ground_z[first] = np.repeat(np.asarray(z0, dtype=np.float64), 2)
+        ground_z[~first] = [float(st.z_m) for st in flat]
+        # The initial feet's pitch (gait_keys_place._slope, all at once).
+        s0 = s[first]
+        h = _grouped(profiles, np.repeat(np.arange(walks), 2),
+                     lambda g, x: g.height_at(np.stack([x - 0.01, x + 0.01], axis=-1)), s0)
+        pitch = np.empty(len(s))
+        pitch[first] = np.arctan2(h[:, 1] - h[:, 0], 0.02)
+        pitch[~first] = [float(st.pitch_rad) for st in flat]
+        target = _grouped(paths, walk_of, lambda q, x: q.heading_at(x), s)
+        yaw = np.empty(len(s))
+        placement_yaws(target, np.ascontiguousarray(side, dtype=np.int64), np.asarray(seg, dtype=np.int64),
+                       float(params.turn_threshold_rad), yaw)
+        xy = _grouped(paths, walk_of, lambda q, x, y: turning.placement_xy(q, x, y), s,
+                      side.astype(np.float64) * (0.5 * body.hip_width_m))
+        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+        toe = np.stack([s + dx, ground_z + body.ankle_height_m / np.cos(pitch) + dz], axis=-1)
+        ground = _grouped(profiles, walk_of, lambda g, x: g.height_max_at(x), toe[:, 0])
+        self.side, self.s, self.ground_z, self.pitch, self.xy, self.yaw = side, s, ground_z, pitch, xy, yaw
+        self.toe, self.toe_ground, self.walk_of = toe, ground, walk_of
+        self.ankle = np.stack([s, ground_z + body.ankle_height_m / np.cos(pitch)], axis=-1)
+        self.seat_lift = np.zeros(len(s))
+        self.moved: dict = {}
+        # Settling (a toe in the air) and seating (a foot yawed against the path) are rare: one
+        # Placement each, by place_feet's own functions.
+        for k in np.nonzero(~(toe[:, 1] - ground <= 5e-4))[0].tolist():
+            p = self._flat(k)
+            q = _settle(p, profiles[walk_of[k]], body, float(ground[k]))
+            if q is not p:
+                self.moved[k] = q
+                self.s[k], self.pitch[k], self.xy[k], self.ankle[k] = q.s, q.pitch, q.xy, q.ankle
+        heading = _grouped(paths, walk_of, lambda q, x: q.heading_at(x), self.s)
+        for k in np.nonzero(np.abs(turning.wrap_rad(yaw - heading)) >= 1e-9)[0].tolist():
+            p = self.at(k)
+            q = _seat(p, profiles[walk_of[k]], paths[walk_of[k]], body)
+            if q is not p:
+                self.moved[k] = q
+                self.ankle[k], self.seat_lift[k] = q.ankle, q.seat_lift
+        if self.moved:
+            ks = np.array(sorted(self.moved))
+            self.toe[ks] = [self.moved[k].toe_sz(body) for k in ks.tolist()]
+            self.toe_ground[ks] = _grouped([profiles[w] for w in walk_of[ks].tolist()], np.arange(len(ks)),
+                                           lambda g, x: g.height_max_at(x), self.toe[ks, 0])
+        for k, q in self.moved.items():
+            q.toe, q.toe_ground_z = self.toe[k], float(self.toe_ground[k])
+
+    def _flat(self, k: int) -> Placement:
+        p = Placement(int(self.side[k]), float(self.s[k]), float(self.ground_z[k]), float(self.pitch[k]), self.xy[k],
+                      float(self.yaw[k]))
+        p.toe = self.toe[k]
+        return p
+
+    def at(self, k: int) -> Placement:
+        q = self.moved.get(k)
+        if q is not None:
+            return q
+        p = self._flat(k)
+        p.toe_ground_z = float(self.toe_ground[k])
+        return p

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["toe_off_mask", "first_fits", "segment_argmin"]
+__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws"]
 
 _MARGIN = 1e-6          # rad: far above the few-ulp differences of numpy's and these angles
 _TAN_PI_12 = 0.2679491924311227
@@ -169,3 +169,35 @@ def segment_argmin(q, cost, m):
         if best[s] < 0 or cost[i] < cost[best[s]]:
             best[s] = i
     return best
+
+
+@njit(cache=True)
+def placement_yaws(target, side, seg, threshold, out):
+    """turning.placement_yaws_rad of walks ``seg[w]:seg[w + 1]`` (target headings and sides (m,),
+    each walk from its two initial feet), the same operations in the same order, into ``out``
+    (numba's float % is Python's: fmod, then the divisor's sign)."""
+    two_pi = 2.0 * math.pi
+    for w in range(len(seg) - 1):
+        lo = seg[w]
+        last_l, last_r = 0.0, 0.0
+        for k in range(lo, seg[w + 1]):
+            foot = side[k]
+            if k - lo < 2:
+                prev = out[k - 1] if k > lo else target[lo]
+                out[k] = prev + (math.pi - ((math.pi - (target[k] - prev)) % two_pi))
+            else:
+                own, other = (last_l, last_r) if foot == 1 else (last_r, last_l)
+                want = own + (math.pi - ((math.pi - (target[k] - own)) % two_pi))
+                a, b = own - threshold, other - threshold
+                lo_ = b if b > a else a                         # Python's max(a, b)
+                a, b = own + threshold, other + threshold
+                hi_ = b if b < a else a                         # Python's min(a, b)
+                if lo_ <= hi_:
+                    v = lo_ if lo_ > want else want
+                    out[k] = hi_ if hi_ < v else v
+                else:
+                    out[k] = other
+            if foot == 1:
+                last_l = out[k]
+            else:
+                last_r = out[k]

@@ -45,6 +45,14 @@ class Places:
         # (A foot seated higher by _seat touches the ground its yawed toe meets.)
         self.touch = self.toe[:, 1] - np.array([p.toe_ground_z + p.seat_lift for p in places]) <= 5e-4
 
+    @classmethod
+    def from_arrays(cls, s, pitch, xy, yaw, ankle, toe, toe_ground, seat_lift) -> "Places":
+        """The same arrays made from those of the placements (gait_keys_place.PlacedFeet)."""
+        pl = cls.__new__(cls)
+        pl.objects, pl.s, pl.pitch, pl.xy, pl.yaw, pl.ankle, pl.toe = None, s, pitch, xy, yaw, ankle, toe
+        pl.touch = toe[:, 1] - (toe_ground + seat_lift) <= 5e-4
+        return pl
+
 
 def _height_for(anchor: np.ndarray, s: np.ndarray, radius) -> np.ndarray:
     """gait_table._height_for over arrays: anchor (m, 2), s (m,), radius scalar or (m,)."""
@@ -159,7 +167,8 @@ def _after(first: np.ndarray, values: np.ndarray, starts: np.ndarray) -> np.ndar
 
 
 def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_first: tuple, yaw_first,
-                   body: Body, params, starts: np.ndarray | None = None) -> tuple[dict, dict]:
+                   body: Body, params, starts: np.ndarray | None = None,
+                   rows_at: tuple[np.ndarray, int] | None = None) -> tuple[dict, dict]:
     """The T3, T1, T2 rows of the steps of ``k`` (interleaved, 3 per step) as PhaseTable columns,
     and per step the times and the state after it (for the snapshots and the next steps).  The
     caller drops the T2 row of a last step and puts its own stance foot into its T1 row.
@@ -234,17 +243,25 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     legs = [(t3_swing, flat_st), (swing[1], st_t1), (flat_land, st_t2)]
     # Leg columns (rows, [left, right], ...): the moving leg is the step's side, the other the rest;
     # a column neither sets keeps its default.
-    cols = {name: v.reshape((3 * n,) + v.shape[2:]) for name, v in rows.items()}
-    row = 3 * np.arange(n)
+    # (``rows_at`` = (dst (n, 3), total): the rows go to rows dst of columns of ``total`` rows.)
+    if rows_at is None:
+        dst, total = 3 * np.arange(n)[:, None] + np.arange(3), 3 * n
+        cols = {name: v.reshape((3 * n,) + v.shape[2:]) for name, v in rows.items()}
+    else:
+        dst, total = rows_at
+        cols = {}
+        for name, v in rows.items():
+            cols[name] = np.zeros((total,) + v.shape[2:])       # (spare rows: defined)
+            cols[name][dst] = v
     mover_leg = np.where(k.side == 1, 0, 1)
     for name, d in _LEG_DEFAULTS.items():
-        out = np.empty((3 * n, 2) + np.shape(d))
+        out = np.empty((total, 2) + np.shape(d))
         out[:] = d
         for r, (mover, other) in enumerate(legs):
             if name in mover:
-                out[row + r, mover_leg] = mover[name]
+                out[dst[:, r], mover_leg] = mover[name]
             if name in other:
-                out[row + r, 1 - mover_leg] = other[name]
+                out[dst[:, r], 1 - mover_leg] = other[name]
         cols[name] = out
     out = {"start": start, "k1_s": k1_s, "final_s": final_s, "end": end,
            "yaw_k2": yaw_k2, "later": later, "k1": k1, "st_t1_u0": st_t1["roll_u0"]}

@@ -30,7 +30,7 @@ import numpy as np
 
 from footfall.core.body import Body
 from footfall.core.gait_keys import _last_steps, _standing, _start_row, build_table
-from footfall.core.gait_keys_place import place_feet
+from footfall.core.gait_keys_place import PlacedFeet
 from footfall.core.gait_table import PhaseTable, _gather, reach_m
 from footfall.core.gait_table_steps import Places, levels_of, middle_columns, step_keys
 from footfall.core.path import Path2D
@@ -77,26 +77,17 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
           params) -> list[PhaseTable]:
     """build_tables of walks that all have steps, on the array path."""
     d_stand = reach_m(params.knee_standing_rad, body)
-    walks = []
-    all_places: list = []
-    for st, profile, path, l0, r0, z in zip(steps, profiles, paths, left, right, z0):
-        s_all = [float(l0), float(r0)] + [float(x.s_m) for x in st]
-        side_all = [1, -1] + [1 if x.foot == "left" else -1 for x in st]
-        places = place_feet(st, s_all, side_all, [], profile=profile, path=path, body=body, params=params,
-                            initial_z_m=z)
-        rows: list = []
-        current = {1: places[0], -1: places[1]}
-        start = _start_row(rows, current, side_all, st, body, params, _standing(places[0], places[1], body, d_stand),
-                           d_stand)
-        walks.append((st, side_all, places, rows, start, len(all_places)))
-        all_places += places
     n_steps = np.array([len(st) for st in steps], dtype=np.int64)
     starts = np.cumsum(n_steps) - n_steps                      # each walk's first step in the arrays
     n = int(n_steps.sum())
     walk_of = np.repeat(np.arange(len(steps)), n_steps)
     local = np.arange(n) - starts[walk_of]                      # the step's index in its walk
-    base = np.array([w[5] for w in walks], dtype=np.int64)[walk_of]   # its walk's first placement
-    side = np.array([sd for w in walks for sd in w[1][2:]], dtype=np.int64)
+    sides = [[1, -1] + [1 if x.foot == "left" else -1 for x in st] for st in steps]
+    seg = np.concatenate([[0], np.cumsum(n_steps + 2)])         # each walk's placements
+    feet = PlacedFeet(steps, np.array([sd for w in sides for sd in w], dtype=np.int64), seg, profiles, paths,
+                      left, right, z0, body, params)
+    base = seg[:-1][walk_of]                                    # the step's walk's first placement
+    side = np.array([sd for w in sides for sd in w[2:]], dtype=np.int64)
     land = base + 2 + local
     # The placement each foot stands on before each step: the latest of its side so far, or its
     # initial one (index 0 left, 1 right), as middle_rows' bookkeeping (walks never mix: a
@@ -107,21 +98,34 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         before.append(np.maximum(np.concatenate([[-1], latest[:-1]]), base + initial))
     lift = np.where(side == 1, before[0], before[1])
     stance = np.where(side == 1, before[1], before[0])
+    walks = []
+    for w, st in enumerate(steps):
+        first = (feet.at(int(seg[w])), feet.at(int(seg[w]) + 1))
+        rows: list = []
+        start = _start_row(rows, {1: first[0], -1: first[1]}, sides[w], st, body, params,
+                           _standing(first[0], first[1], body, d_stand), d_stand)
+        walks.append((st, sides[w], rows, start))
     flat_steps = [x for w in walks for x in w[0]]
     durations = params.timing.phase_durations_s([float(x.rise_m) for x in flat_steps])
-    pl = Places(all_places, body)
+    pl = Places.from_arrays(feet.s, feet.pitch, feet.xy, feet.yaw, feet.ankle, feet.toe, feet.toe_ground,
+                            feet.seat_lift)
     keys = step_keys(flat_steps, np.arange(n), lift, stance, land, side, pl, durations, body, params,
                      levels_of(pl, params))
     keys.i = local
-    first = [w[4] for w in walks]                               # (t, K3, yaw, roll pitch, ankle, angle)
+    first = [w[3] for w in walks]                               # (t, K3, yaw, roll pitch, ankle, angle)
+    # All tables in one set of columns: per walk its start row, its steps' T3, T1, T2 rows (the
+    # last step's T2 is where its end rows go: they overwrite it) and room for two end rows.
+    row_lo = 3 * starts + 2 * np.arange(len(walks))
+    dst = (row_lo + 1)[walk_of, None] + 3 * local[:, None] + np.arange(3)
     cols, times = middle_columns(
         keys, pl, t0=np.array([f[0] for f in first]), k3_first=np.array([f[1] for f in first], dtype=np.float64),
         roll_first=(np.array([f[3] for f in first], dtype=np.float64),
                     np.array([f[4] for f in first], dtype=np.float64), np.array([f[5] for f in first])),
-        yaw_first=np.array([f[2] for f in first], dtype=np.float64), body=body, params=params, starts=starts)
+        yaw_first=np.array([f[2] for f in first], dtype=np.float64), body=body, params=params, starts=starts,
+        rows_at=(dst, int(3 * n + 2 * len(walks))))
     last = starts + n_steps - 1
     tables_times = []
-    for w, (st, side_all, places, rows, start, p0) in enumerate(walks):
+    for w, (st, side_all, rows, start) in enumerate(walks):
         q = int(last[w])
         lo, hi = int(starts[w]), q + 1
         if q > lo:                       # the step before the last: where the last starts
@@ -129,47 +133,36 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
                      (float(keys.pitch3[q - 1]), keys.ankle3[q - 1], float(keys.angle3[q - 1])))
         else:
             state = (np.asarray(start[1], dtype=np.float64), start[2], tuple(start[3:]))
-        current = {1: all_places[int(before[0][q])], -1: all_places[int(before[1][q])]}
+        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
+        places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
         end = _last_steps(st, len(st) - 1, current, side_all, places, durations[lo:hi], rows, lift_off_s, k1_s,
                           final_start_s, [], float(times["final_s"][q]), state[0], state[1], state[2], cols,
-                          3 * q + 1, 0, True, body, params)
+                          int(dst[q, 1]), 0, True, body, params)
         tables_times.append((end, lift_off_s, k1_s, final_start_s))
-    return _assemble(walks, cols, n_steps, starts, tables_times)
+    return _assemble(walks, cols, row_lo, 3 * n_steps, tables_times)
 
 
-def _assemble(walks: list, cols: dict, n_steps: np.ndarray, starts: np.ndarray, times: list) -> list[PhaseTable]:
-    """All tables' columns in one array each: per walk its start row, its steps' rows (all but
-    the last step's T2, which its end replaces) and its end rows; the tables are views."""
-    dict_rows = [row for w in walks for row in w[3]]
-    n_dict = np.array([len(w[3]) for w in walks], dtype=np.int64)       # start row + end rows
-    n_block = 3 * n_steps - 1
-    length = n_dict + n_block
-    row_lo = np.cumsum(length) - length
-    total = int(length.sum())
-    # Destinations: the start row first, the block after it, the end rows last.
-    block_dst = np.repeat(row_lo + 1, n_block) + (np.arange(int(n_block.sum())) - np.repeat(np.cumsum(n_block)
-                                                                                           - n_block, n_block))
-    dict_dst = np.concatenate([[lo] + list(range(lo + 1 + b, lo + b + d))
-                               for lo, b, d in zip(row_lo.tolist(), n_block.tolist(), n_dict.tolist())])
-    keep = np.ones(3 * int(n_steps.sum()), dtype=bool)
-    keep[3 * (starts + n_steps - 1) + 2] = False                         # each walk's last T2
+def _assemble(walks: list, cols: dict, row_lo: np.ndarray, n_block: np.ndarray, times: list) -> list[PhaseTable]:
+    """Each walk's start and end rows put into the columns (rows ``row_lo`` and from ``row_lo +
+    n_block`` on); the tables are views of them."""
+    dict_rows = [row for w in walks for row in w[2]]
+    n_dict = [len(w[2]) for w in walks]                                  # start row + end rows
+    dict_dst = np.concatenate([[lo] + list(range(lo + b, lo + b + d - 1))
+                               for lo, b, d in zip(row_lo.tolist(), n_block.tolist(), n_dict)])
     dicts = _gather(dict_rows)
     big = {}
     for name in PhaseTable.COLUMNS:
-        block = cols[name][keep]
-        column = np.empty((total,) + block.shape[1:])
-        column[block_dst] = block
+        column = cols[name]
         column[dict_dst] = dicts[name]
         big[name] = column.astype(_INT_COLUMNS[name]) if name in _INT_COLUMNS else column
     big["t_end"] = big["t0"] + big["dur"]
-    big["end_deficit"] = np.zeros(total)
+    big["end_deficit"] = np.zeros(len(big["t0"]))
     tables = []
-    for w, (lo, hi) in enumerate(zip(row_lo.tolist(), (row_lo + length).tolist())):
+    for w, (lo, length) in enumerate(zip(row_lo.tolist(), (n_block + np.array(n_dict) - 1).tolist())):
         end, lift_off_s, k1_s, final_start_s = times[w]
-        table = PhaseTable.from_columns({name: v[lo:hi] for name, v in big.items()}, horizon_s=end, end_s=end,
-                                        lift_off_s=lift_off_s, final_start_s=final_start_s, k1_s=k1_s)
-        table.places = walks[w][2]
+        table = PhaseTable.from_columns({name: v[lo:lo + length] for name, v in big.items()}, horizon_s=end,
+                                        end_s=end, lift_off_s=lift_off_s, final_start_s=final_start_s, k1_s=k1_s)
         tables.append(table)
     return tables

@@ -29,6 +29,7 @@ __all__ = ["RollRows", "toe_off_choice", "first_fit"]
 
 TOE_OFF_LIMIT_RAD = 0.02     # rolls whose toe-off cost surely exceeds this are not evaluated
 _CAP = 6                     # uncertain rolls kept per step by the fit filter before the full grid
+_TOE_OFF_CAP = 32            # rolls kept per step by the toe-off filter before the full grid
 
 
 class RollRows:
@@ -70,11 +71,13 @@ def toe_off_choice(rolls: RollRows, toe: np.ndarray, pelvis: np.ndarray, reach: 
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
     toe, pelvis = np.ascontiguousarray(toe), np.ascontiguousarray(pelvis)
     psi = rolls.pitch - params.toe_off_ankle_rad
-    mask = np.empty((m, rolls.pitch.shape[1]), dtype=np.bool_)
+    keep, count = np.empty((m, _TOE_OFF_CAP), dtype=np.int64), np.empty(m, dtype=np.int64)
     l1, l2 = body.thigh_m, body.shank_m
     toe_off_mask(rolls.row_of, rolls.dx, rolls.dz, np.cos(psi), np.sin(psi), toe, pelvis, float(reach),
-                 TOE_OFF_LIMIT_RAD, l1, l2, abs(l1 - l2) + 1e-12, l1 + l2, mask)
-    q, j = np.nonzero(mask)
+                 TOE_OFF_LIMIT_RAD, l1, l2, abs(l1 - l2) + 1e-12, l1 + l2, keep, count)
+    kept = np.minimum(count, _TOE_OFF_CAP)
+    q = np.repeat(np.arange(m), kept)
+    j = keep[np.arange(_TOE_OFF_CAP) < kept[:, None]]
     z, angle, cost = toe_off_cost(rolls.pitch[rolls.row_of[q], j][:, None], rolls.ankle(q, j, toe[q])[:, None, :],
                                   pelvis[q], reach, body, params)
     z, angle, cost = z[:, 0], angle[:, 0], cost[:, 0]
@@ -82,6 +85,7 @@ def toe_off_choice(rolls: RollRows, toe: np.ndarray, pelvis: np.ndarray, reach: 
     ok = best >= 0
     ok[ok] = cost[best[ok]] < TOE_OFF_LIMIT_RAD        # then every roll left out costs more
     ok[q[np.isnan(cost)]] = False
+    ok[count > _TOE_OFF_CAP] = False
     out_j, out_z, out_angle = np.empty(m, dtype=np.int64), np.empty(m), np.empty(m)
     out_j[ok], out_z[ok], out_angle[ok] = j[best[ok]], z[best[ok]], angle[best[ok]]
     rest = np.nonzero(~ok)[0]

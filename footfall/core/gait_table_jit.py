@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws"]
+__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws", "fill_legs"]
 
 _MARGIN = 1e-6          # rad: far above the few-ulp differences of numpy's and these angles
 _TAN_PI_12 = 0.2679491924311227
@@ -32,24 +32,29 @@ _SQRT3 = 1.7320508075688772
 
 
 @njit(cache=True, error_model="numpy")
-def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1, l2, d_lo, d_hi, out):
-    """``out[q, j]`` = False where roll ``j`` of step ``q`` surely costs more than ``limit``
-    (gait_keys_pushoff.toe_off_cost: its lowering alone, or its ankle angle's error).
+def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1, l2, d_lo, d_hi, keep, count):
+    """The rolls ``j`` of each step ``q`` whose toe-off cost (gait_keys_pushoff.toe_off_cost) may
+    be at most ``limit``, in grid order in ``keep[q, :count[q]]``; the others surely cost more
+    (their lowering alone, or their ankle angle's error).  ``count[q]`` > keep's width: too
+    many to keep (the caller evaluates the whole grid).
 
     row_of (m,): each step's row of the roll tables dx, dz, cos_psi, sin_psi (u, g) (the roll's
     ankle offset from the toe tip; cos and sin of pitch - target ankle angle); toe, pelvis (m, 2)."""
     r2 = reach * reach
     cos_lim = math.cos(limit + _MARGIN)
+    g = dx.shape[1]
+    cap = keep.shape[1]
+    flag = np.empty(g, dtype=np.bool_)
     for q in range(len(row_of)):
         r = row_of[q]
         ps, pz, ts, tz = pelvis[q, 0], pelvis[q, 1], toe[q, 0], toe[q, 1]
-        for j in range(dx.shape[1]):
+        for j in range(g):
             a_s = ts - dx[r, j]
             a_z = tz - dz[r, j]
             ds0 = min(abs(a_s - ps), reach)
             z = min(pz, a_z + math.sqrt(r2 - ds0 * ds0))
             if 5.0 * (pz - z) > limit + 1e-9:          # cost >= its lowering term
-                out[q, j] = False
+                flag[j] = False
                 continue
             ds = a_s - ps
             dzz = z - a_z
@@ -60,8 +65,15 @@ def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1
             sp, cp = ds / d_raw, dzz / d_raw
             sx, cx = sp * ca - cp * sa, cp * ca + sp * sa          # the shank angle x = phi - alpha
             # cos(x - psi) < cos(limit): |ankle angle - target| > limit (mod 2 pi: a wrapped
-            # angle only ever looks nearer), NaN kept (not ruled out)
-            out[q, j] = not (cx * cos_psi[r, j] + sx * sin_psi[r, j] < cos_lim)
+            # angle only ever looks nearer); NaN is kept
+            flag[j] = not (cx * cos_psi[r, j] + sx * sin_psi[r, j] < cos_lim)
+        n = 0
+        for j in range(g):
+            if flag[j]:
+                if n < cap:
+                    keep[q, n] = j
+                n += 1
+        count[q] = n
 
 
 @njit(cache=True, error_model="numpy")
@@ -201,3 +213,22 @@ def placement_yaws(target, side, seg, threshold, out):
                 last_l = out[k]
             else:
                 last_r = out[k]
+
+
+@njit(cache=True)
+def fill_legs(out, dst, left, m0, o0, m1, o1, m2, o2):
+    """A leg column of the rows of steps (gait_table_steps.middle_columns): row ``dst[j, r]``
+    (r = T3, T1, T2 of step j) gets the moving leg's values ``m_r[j]`` on the step's side (leg 0
+    where ``left[j]``) and ``o_r[j]`` on the other leg.  Sources are (n, P), or (1, P) for a
+    default shared by every step; ``out`` is (rows, 2, P).  Values are copied as they are."""
+    srcs = ((m0, o0), (m1, o1), (m2, o2))
+    for j in range(dst.shape[0]):
+        mover = 0 if left[j] else 1
+        for r in range(3):
+            row = dst[j, r]
+            for which in range(2):
+                src = srcs[r][which]
+                jj = j if src.shape[0] > 1 else 0
+                leg = mover if which == 0 else 1 - mover
+                for p in range(src.shape[1]):
+                    out[row, leg, p] = src[jj, p]

@@ -19,6 +19,7 @@ from footfall.core.body import Body
 from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement
 from footfall.core.ik import leg_ik
 from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
+from footfall.core.gait_table_jit import fill_legs
 
 __all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg", "levels_of", "step_times"]
 
@@ -244,29 +245,32 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     # Leg columns (rows, [left, right], ...): the moving leg is the step's side, the other the rest;
     # a column neither sets keeps its default.
     # (``rows_at`` = (dst (n, 3), total): the rows go to rows dst of columns of ``total`` rows.)
-    if rows_at is None:
-        dst, total = 3 * np.arange(n)[:, None] + np.arange(3), 3 * n
-        cols = {name: v.reshape((3 * n,) + v.shape[2:]) for name, v in rows.items()}
-    else:
-        dst, total = rows_at
-        cols = {}
-        for name, v in rows.items():
-            cols[name] = np.zeros((total,) + v.shape[2:])       # (spare rows: defined)
-            cols[name][dst] = v
-    mover_leg = np.where(k.side == 1, 0, 1)
+    cols = {}
+    for name, v in rows.items():
+        cols[name] = _placed(v, rows_at)
+    dst, total = rows_at if rows_at is not None else (3 * np.arange(n)[:, None] + np.arange(3), 3 * n)
+    left = k.side == 1
     for name, d in _LEG_DEFAULTS.items():
-        out = np.empty((total, 2) + np.shape(d))
-        out[:] = d
-        for r, (mover, other) in enumerate(legs):
-            if name in mover:
-                out[dst[:, r], mover_leg] = mover[name]
-            if name in other:
-                out[dst[:, r], 1 - mover_leg] = other[name]
-        cols[name] = out
+        shape = np.shape(d)
+        size = int(np.prod(shape))
+        out = (np.empty if rows_at is None else np.zeros)((total, 2, size))    # (spare rows: defined)
+        sources = [np.ascontiguousarray(leg.get(name, d), dtype=np.float64).reshape(-1, size)
+                   for pair in legs for leg in pair]
+        fill_legs(out, dst, left, *sources)
+        cols[name] = out.reshape((total, 2) + shape)
     out = {"start": start, "k1_s": k1_s, "final_s": final_s, "end": end,
            "yaw_k2": yaw_k2, "later": later, "k1": k1, "st_t1_u0": st_t1["roll_u0"]}
     return cols, out
 
+
+def _placed(block: np.ndarray, rows_at) -> np.ndarray:
+    """Rows (n, 3, ...) as a column: (3 n, ...), or at rows ``rows_at[0]`` of ``rows_at[1]``."""
+    if rows_at is None:
+        return block.reshape((-1,) + block.shape[2:])
+    dst, total = rows_at
+    out = np.zeros((total,) + block.shape[2:])              # (spare rows: defined)
+    out[dst.reshape(-1)] = block.reshape((-1,) + block.shape[2:])
+    return out
 
 def step_times(t3: np.ndarray, t1: np.ndarray, t2: np.ndarray, starts: np.ndarray, t0) -> tuple:
     """Each step's lift-off, K1, heel strike and end (n,) from its phase durations (n,), added

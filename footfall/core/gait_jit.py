@@ -31,7 +31,7 @@ W_HIP, W_ANKLE, W_YAW, W_COS, W_SIN, W_PITCH, W_PLANTED, W_B, W_SAG, W_CP, W_SP 
 N_W = 16
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
     """gait_ref._pelvis, _hips and _feet at row ``r``, local time ``u``: the legs into W[j];
     returns the pelvis x, y, z and yaw."""
@@ -42,7 +42,9 @@ def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
     s = R[r, P_PIV_S] + radius * math.sin(t)
     pz = R[r, P_PIV_Z] + radius * math.cos(t)
     if lowered:
-        pz = pz - (R[r, P_LOW0] * (1.0 - ue) + R[r, P_LOW1] * ue + R[r, P_LOW2] * math.sin(np.pi * ue))
+        # (a row without a bump adds 0.0 * sin = +0.0: the sine skipped, the same bits)
+        bump = R[r, P_LOW2] * math.sin(np.pi * ue) if R[r, P_LOW2] != 0.0 else 0.0
+        pz = pz - (R[r, P_LOW0] * (1.0 - ue) + R[r, P_LOW1] * ue + bump)
     yaw = R[r, P_YAW0] + ue * (R[r, P_YAW1] - R[r, P_YAW0])
     px, py = path_xy(pth, a_lo, a_n, s)
     half = kc[K_HALF_HIP]
@@ -74,7 +76,7 @@ def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
     return px, py, pz, yaw
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _leg_plane(W, j, leg, kc):
     """The leg in the plane of hip, ankle and the foot's forward axis: the ankle's forward,
     lateral and vertical offsets d_u, d_l, dz, the in-plane drop d_n = hypot(d_l, dz), hip and
@@ -90,7 +92,7 @@ def _leg_plane(W, j, leg, kc):
     return d_u, d_l, dz, d_n, hip, knee, sh, ch
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _leg_shank(W, j, leg, kc):
     """``_leg_plane``'s hip - knee only (the shank's angle: the lowering's swing pitch needs no more)."""
     dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
@@ -102,32 +104,55 @@ def _leg_shank(W, j, leg, kc):
     return shank_angle(d_u, math.sqrt(d_l * d_l + dz * dz), kc)
 
 
-@njit(cache=True, error_model="numpy")
-def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit):
-    """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1); row r is R[r - rb]."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit,
+                   bumps, W, deficit, need, level, swing_b, jump, per_row):
+    """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1); row r is R[r - rb].
+
+    One pass over the samples (a sample's legs in W[0], its deficit and, per swinging leg, what
+    the swing lift needs: gait_ref._swing_lifts' need, level and b), then per row; the work
+    arrays come from the caller, sized for the largest agent, so they stay in cache (and no
+    reference counting: numba's atomic increments per array argument were a tenth of the time)."""
     k = lin_u.shape[0]
     n_rows = hi - m0
     n = n_rows * k
-    # max(sin(pi ue), 1e-3) of the k samples per easing kind (ue depends on u and the kind only)
-    bumps = np.empty((3, k))
-    for kind in range(3):
-        for j in range(k):
-            bumps[kind, j] = max(math.sin(np.pi * ease(lin_u[j], kind)), 1e-3)
-    ue_all = np.empty(n)
-    deficit = np.empty(n)
-    W = np.zeros((n, 2, N_W))
     reach = kc[K_DEFICIT_REACH]
+    h = kc[K_ANKLE_H]
+    for row in range(hi - lo):
+        jump[row, 0], jump[row, 1] = 0.0, 0.0
+    prev_key0, prev_key1, prev_need0, prev_need1 = -1, -1, 0.0, 0.0
     for j in range(n):
         r = m0 + j // k
         u = lin_u[j % k]
-        ue_all[j] = ease(u, R[r - rb, P_EASE])
-        _sample(R, pth, kc, r - rb, u, False, a_lo, a_n, W, j)
+        _sample(R, pth, kc, r - rb, u, False, a_lo, a_n, W, 0)
         worst = -np.inf
         for leg in range(2):
-            dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
-            dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
-            dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
+            dx = W[0, leg, W_ANKLE] - W[0, leg, W_HIP]
+            dy = W[0, leg, W_ANKLE + 1] - W[0, leg, W_HIP + 1]
+            dz = W[0, leg, W_ANKLE + 2] - W[0, leg, W_HIP + 2]
             worst = max(worst, -dz - math.sqrt(max(reach * reach - (dx * dx + dy * dy), 0.0)))
+            o = leg_base(leg)
+            if R[r - rb, o + F_MODE] != SWING:
+                continue
+            # gait_ref._swing_lifts at this sample: the sole's need at the provisional pitch.
+            q = o + F_SWING
+            b = W[0, leg, W_B]
+            p = swing_pitch(R, r - rb, q, b, _leg_shank(W, 0, leg, kc), kc)
+            hx, hz, tx, tz = sole_offsets(math.cos(p), math.sin(p), kc)
+            a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
+            nd = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
+            need[j, leg], swing_b[j, leg] = nd, b
+            # What the terrain adds over level ground at the higher end of the swing.
+            top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
+            level[j, leg] = max(top - min(a_z + hz, a_z + tz), 0.0)
+            key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
+            prev_key, prev_need = (prev_key0, prev_need0) if leg == 0 else (prev_key1, prev_need1)
+            if key == prev_key:
+                jump[key - lo, leg] = max(jump[key - lo, leg], abs(nd - prev_need))
+            if leg == 0:
+                prev_key0, prev_need0 = key, nd
+            else:
+                prev_key1, prev_need1 = key, nd
         deficit[j] = worst + 1e-4 if worst > 0.0 else 0.0
     # Per phase: the ends matched to the neighbouring phases, a sine bump inside.
     for i in range(n_rows):
@@ -140,53 +165,32 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
         bump_k = 0.0
         kind = int(R[row - rb, P_EASE])
         for j in range(1, k - 1):
-            ue = ue_all[base + j]
+            ue = ease(lin_u[j], kind)
             lin = start * (1.0 - ue) + end * ue
             bump_k = max(bump_k, (deficit[base + j] - lin) / bumps[kind, j])
         lower[row, 0], lower[row, 1], lower[row, 2] = start, end, max(bump_k, 0.0)
-    _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift)
+    _swing_lifts(R, rb, kc, lo, m0, hi, k, jump, need, level, swing_b, swing_lift, per_row)
     for i in range(n_rows):
         end_deficit[m0 + i] = deficit[i * k + k - 1]
 
 
-@njit(cache=True, error_model="numpy")
-def _swing_lifts(R, rb, prof, kc, lo, m0, hi, p_lo, p_hi, k, W, swing_lift):
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _swing_lifts(R, rb, kc, lo, m0, hi, k, jump, need, level, swing_b, swing_lift, per_row):
     """gait_ref._swing_lifts: per swing, the height of a sin(pi t) rise keeping the sole off the
-    ground at every sample (the swing samples of a leg in row order)."""
+    ground at every sample (from the samples' need, level and b, and the per-swing jumps)."""
     n = (hi - m0) * k
-    h = kc[K_ANKLE_H]
-    need = np.empty(n)
-    level = np.empty(n)
     for leg in range(2):
         o = leg_base(leg)
-        q = o + F_SWING
-        jump = np.zeros(hi - lo)
-        per_row = np.zeros(hi - lo)
-        prev_key, prev_need = -1, 0.0
-        for j in range(n):
-            r = m0 + j // k
-            if R[r - rb, o + F_MODE] != SWING:
-                continue
-            b = W[j, leg, W_B]
-            p = swing_pitch(R, r - rb, q, b, _leg_shank(W, j, leg, kc), kc)
-            hx, hz, tx, tz = sole_offsets(math.cos(p), math.sin(p), kc)
-            a_s, a_z = W[j, leg, W_SAG], W[j, leg, W_SAG + 1]
-            need[j] = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
-            # What the terrain adds over level ground at the higher end of the swing.
-            top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
-            level[j] = max(top - min(a_z + hz, a_z + tz), 0.0)
-            key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
-            if key == prev_key:
-                jump[key - lo] = max(jump[key - lo], abs(need[j] - prev_need))
-            prev_key, prev_need = key, need[j]
+        for row in range(hi - lo):
+            per_row[row] = 0.0
         for j in range(n):
             r = m0 + j // k
             if R[r - rb, o + F_MODE] != SWING:
                 continue
             key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
-            nd = need[j] if jump[key - lo] > kc[K_LIFT_JUMP] else need[j] - level[j]
+            nd = need[j, leg] if jump[key - lo, leg] > kc[K_LIFT_JUMP] else need[j, leg] - level[j, leg]
             if nd > 0.01:                       # (the ratio is 0 otherwise: no sine needed)
-                bump = math.sin(np.pi * W[j, leg, W_B])
+                bump = math.sin(np.pi * swing_b[j, leg])
                 ratio = (nd + 0.002) / max(bump, 0.3) if bump > 0.3 else 0.0
                 per_row[r - lo] = max(per_row[r - lo], ratio)
         # One value per swing: its T3 row and the T1 row after it share it.
@@ -213,13 +217,27 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
     for a in range(row_lo.shape[0]):
         most = max(most, row_hi[a] - row_m0[a] + 1)
     R = np.empty((most, N_ROW))
+    k = lin_u.shape[0]
+    # max(sin(pi ue), 1e-3) of the k samples per easing kind (ue depends on u and the kind only)
+    bumps = np.empty((3, k))
+    for kind in range(3):
+        for j in range(k):
+            bumps[kind, j] = max(math.sin(np.pi * ease(lin_u[j], kind)), 1e-3)
+    W = np.zeros((1, 2, N_W))
+    n = most * k
+    deficit, need, level, swing_b = np.empty(n), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    rows = 1
+    for a in range(row_lo.shape[0]):
+        rows = max(rows, row_hi[a] - row_lo[a])
+    jump, per_row = np.empty((rows, 2)), np.empty(rows)
     for a in range(row_lo.shape[0]):
         if row_m0[a] < row_hi[a]:
             rb = max(row_lo[a], row_m0[a] - 1)
             for r in range(rb, row_hi[a]):
                 pack_row(pv, fx, sw, R, r - rb, r, kc)
             _prepare_agent(R, rb, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
-                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit)
+                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit, bumps, W, deficit, need, level, swing_b, jump,
+                           per_row)
 
 
 @njit(cache=True, error_model="numpy")
@@ -247,8 +265,17 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
         r_max = min(max(search_right(t0, lo, hi, t_max) - 1, lo), hi - 1)
         for r in range(r_min, r_max + 1):           # the rows these frames fall in
             pack_row(pv, fx, sw, R, r - r_min, r, kc)
+        r = r_min
         for i in range(frame_lo[a], frame_hi[a]):
-            r = min(max(search_right(t0, lo, hi, t[i]) - 1, lo), hi - 1)
+            # Frames mostly come in time order: the last frame's row, or the next one, is this
+            # frame's when its start is at or before t and the next row's start after it (what
+            # the search gives on the sorted starts); else search.
+            ti = t[i]
+            if not (t0[r] <= ti and (r + 1 == hi or ti < t0[r + 1])):
+                if r + 1 < hi and t0[r + 1] <= ti and (r + 2 == hi or ti < t0[r + 2]):
+                    r += 1
+                else:
+                    r = min(max(search_right(t0, lo, hi, ti) - 1, lo), hi - 1)
             u = min(max((t[i] - t0[r]) / dur[r], 0.0), 1.0)
             px, py, pz, yaw = _sample(R, pth, kc, r - r_min, u, True, path_lo[a], path_n[a], W, 0)
             positions[i, 0, 0], positions[i, 0, 1], positions[i, 0, 2] = px, py, pz

@@ -45,7 +45,7 @@ __all__ = ["EASE_LINEAR", "EASE_OUT", "EASE_SMOOTH", "FIXED", "SWING", "LEVEL", 
 
 
 def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list, body: Body, params,
-                d_hs: float, d_load: float, d_max: float):
+                d_hs: float, d_load: float, d_max: float, level_keys: bool = True):
     """K2 of every step from ``start_i`` on, the K3 start that follows it, and the push-offs.
 
     These depend only on the placements (not on the time line), so they are computed before
@@ -88,7 +88,9 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
             front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
             level.append((i, stance, np.array([s, front - (1.0 - lam) * max(0.0, front - back)]), lam))
         cur[side] = land
-    return k2_all, k3_all, _push_offs(pending, body, params, d_max), _level_keys(level, body, params.level_push_off)
+    # (``level_keys=False``: the level entries as they are, for one _level_keys over many walks)
+    levels = _level_keys(level, body, params.level_push_off) if level_keys else level
+    return k2_all, k3_all, _push_offs(pending, body, params, d_max), levels
 
 
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
@@ -164,16 +166,17 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
 def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list, durations: np.ndarray, rows: list,
                 lift_off_s: list, k1_s: list, final_start_s: list, snapshots: list, t: float, k3: np.ndarray,
                 yaw_prev: float, roll: tuple, block: dict | None, block_row: int | None, prefix_rows: int,
-                complete: bool, body: Body, params) -> float:
+                complete: bool, body: Body, params, keys: tuple | None = None) -> float:
     """The rows of steps ``start_i``.. one at a time (all of them for the reference, else only
     the last step's stance foot, into row ``block_row`` of the column ``block``, and the walk's
-    end), appended to ``rows``, their times and snapshots; returns the time at the end."""
+    end), appended to ``rows``, their times and snapshots; returns the time at the end.
+    ``keys``: _keys_ahead's result, when the caller made it."""
     roll_pitch, roll_ankle, roll_angle = roll
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
     d_max = body.leg_m - params.reach_margin_m
-    k2_all, k3_all, push_offs, levels = _keys_ahead(steps, start_i, current, side_all, places, body, params,
-                                                    d_hs, d_load, d_max)
+    k2_all, k3_all, push_offs, levels = keys if keys is not None else _keys_ahead(
+        steps, start_i, current, side_all, places, body, params, d_hs, d_load, d_max)
     for i in range(start_i, len(steps)):
         step = steps[i]
         side = side_all[2 + i]

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws", "fill_legs"]
+__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws", "fill_legs", "step_times"]
 
 _MARGIN = 1e-6          # rad: far above the few-ulp differences of numpy's and these angles
 _TAN_PI_12 = 0.2679491924311227
@@ -42,6 +42,7 @@ def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1
     ankle offset from the toe tip; cos and sin of pitch - target ankle angle); toe, pelvis (m, 2)."""
     r2 = reach * reach
     cos_lim = math.cos(limit + _MARGIN)
+    c0, c1 = l2 * l2 - l1 * l1, 1.0 / (2.0 * l2)
     g = dx.shape[1]
     cap = keep.shape[1]
     flag = np.empty(g, dtype=np.bool_)
@@ -59,10 +60,12 @@ def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1
             ds = a_s - ps
             dzz = z - a_z
             d_raw = math.sqrt(ds * ds + dzz * dzz)
+            inv = 1.0 / d_raw
             d = min(max(d_raw, d_lo), d_hi)
-            ca = min(1.0, max(-1.0, (l2 * l2 + d * d - l1 * l1) / (2.0 * l2 * d)))
+            inv_d = inv if d == d_raw else 1.0 / d
+            ca = min(1.0, max(-1.0, (c0 + d * d) * inv_d * c1))
             sa = math.sqrt(max(0.0, 1.0 - ca * ca))
-            sp, cp = ds / d_raw, dzz / d_raw
+            sp, cp = ds * inv, dzz * inv
             sx, cx = sp * ca - cp * sa, cp * ca + sp * sa          # the shank angle x = phi - alpha
             # cos(x - psi) < cos(limit): |ankle angle - target| > limit (mod 2 pi: a wrapped
             # angle only ever looks nearer); NaN is kept
@@ -232,3 +235,19 @@ def fill_legs(out, dst, left, m0, o0, m1, o1, m2, o2):
                 leg = mover if which == 0 else 1 - mover
                 for p in range(src.shape[1]):
                     out[row, leg, p] = src[jj, p]
+
+
+@njit(cache=True)
+def step_times(t3, t1, t2, bounds, t0, start, k1_s, final_s, end):
+    """gait_table_steps.step_times' loop: per walk ``bounds[w]:bounds[w + 1]`` from ``t0[w]``,
+    each step's lift-off, K1, heel strike and end, added up one at a time in walking order."""
+    for w in range(len(t0)):
+        t = t0[w]
+        for j in range(bounds[w], bounds[w + 1]):
+            start[j] = t
+            t += t3[j]
+            k1_s[j] = t
+            t += t1[j]
+            final_s[j] = t
+            t += t2[j]
+            end[j] = t

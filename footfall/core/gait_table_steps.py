@@ -19,6 +19,7 @@ from footfall.core.body import Body
 from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement
 from footfall.core.ik import leg_ik
 from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
+from footfall.core import gait_table_jit as jit
 from footfall.core.gait_table_jit import fill_legs
 
 __all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg", "levels_of", "step_times"]
@@ -85,7 +86,9 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     ``levels_of(stance, land)``: the level weights (m,) (gait_keys_pushoff.level_weight)."""
     k = StepKeys()
     k.i, k.side, k.lift, k.stance, k.land = idx, side, lift, stance, land
-    k.ctrl = np.stack([steps[i].swing_control_points_sz for i in idx.tolist()]).astype(np.float64).reshape(-1, 4, 2)
+    # (concatenated, not stacked: np.stack's per-array expand costs ~0.3 us a step)
+    k.ctrl = np.concatenate([np.asarray(steps[i].swing_control_points_sz).reshape(4, 2)
+                             for i in idx.tolist()]).astype(np.float64).reshape(-1, 4, 2)
     k.dur, k.rise = durations[idx], np.array([float(steps[i].rise_m) for i in idx.tolist()])
     d_hs, d_load = _reach(params.knee_heel_strike_rad, body), _reach(params.knee_loading_rad, body)
     d_max = body.leg_m - params.reach_margin_m
@@ -272,24 +275,18 @@ def _placed(block: np.ndarray, rows_at) -> np.ndarray:
     out[dst.reshape(-1)] = block.reshape((-1,) + block.shape[2:])
     return out
 
+
 def step_times(t3: np.ndarray, t1: np.ndarray, t2: np.ndarray, starts: np.ndarray, t0) -> tuple:
     """Each step's lift-off, K1, heel strike and end (n,) from its phase durations (n,), added
     up one at a time in walking order from each walk's ``t0`` at its first step ``starts``
     (the per-step pass's order: its rows and these are then the same floats)."""
     n = len(t3)
-    start, k1_s, final_s, end = (np.empty(n) for _ in range(4))
-    bounds = np.append(np.asarray(starts, dtype=np.int64), n).tolist()
-    a_, b_, c_ = t3.tolist(), t1.tolist(), t2.tolist()
-    for w, t in enumerate(np.asarray(t0, dtype=np.float64).tolist()):
-        for j in range(bounds[w], bounds[w + 1]):
-            start[j] = t
-            t += a_[j]
-            k1_s[j] = t
-            t += b_[j]
-            final_s[j] = t
-            t += c_[j]
-            end[j] = t
-    return start, k1_s, final_s, end
+    out = tuple(np.empty(n) for _ in range(4))
+    bounds = np.append(np.asarray(starts, dtype=np.int64), n)
+    jit.step_times(*(np.ascontiguousarray(x, dtype=np.float64) for x in (t3, t1, t2)), bounds,
+                   np.asarray(t0, dtype=np.float64).reshape(-1), *out)
+    return out
+
 
 def _fixed(pl: Places, k: np.ndarray) -> dict:
     """gait_table._fixed_leg of placements ``k``, flat."""

@@ -29,7 +29,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from footfall.core.body import Body
-from footfall.core.gait_keys import _last_steps, _standing, _start_row, build_table
+from footfall.core.gait_keys import _keys_ahead, _last_steps, _standing, _start_row, build_table
+from footfall.core.gait_keys_pushoff import _level_keys
 from footfall.core.gait_keys_place import PlacedFeet
 from footfall.core.gait_table import PhaseTable, _gather, reach_m
 from footfall.core.gait_table_steps import Places, levels_of, middle_columns, step_keys
@@ -124,6 +125,20 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         yaw_first=np.array([f[2] for f in first], dtype=np.float64), body=body, params=params, starts=starts,
         rows_at=(dst, int(3 * n + 2 * len(walks))))
     last = starts + n_steps - 1
+    # The last steps' keys (gait_keys._keys_ahead), their level K2 searches in one call.
+    d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
+    ahead, level = [], []
+    for w, (st, side_all, rows, start) in enumerate(walks):
+        q = int(last[w])
+        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
+        places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
+        found = _keys_ahead(st, len(st) - 1, current, side_all, places, body, params, d_hs, d_load,
+                            body.leg_m - params.reach_margin_m, level_keys=False)
+        ahead.append((current, places, found))
+        level += [((w, i), *rest) for i, *rest in found[3]]
+    levels: list[dict] = [{} for _ in walks]
+    for (w, i), value in _level_keys(level, body, params.level_push_off).items():
+        levels[w][i] = value
     tables_times = []
     for w, (st, side_all, rows, start) in enumerate(walks):
         q = int(last[w])
@@ -133,13 +148,13 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
                      (float(keys.pitch3[q - 1]), keys.ankle3[q - 1], float(keys.angle3[q - 1])))
         else:
             state = (np.asarray(start[1], dtype=np.float64), start[2], tuple(start[3:]))
-        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
-        places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
+        current, places, found = ahead[w]
+        found = found[:3] + (levels[w],)
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
         end = _last_steps(st, len(st) - 1, current, side_all, places, durations[lo:hi], rows, lift_off_s, k1_s,
                           final_start_s, [], float(times["final_s"][q]), state[0], state[1], state[2], cols,
-                          int(dst[q, 1]), 0, True, body, params)
+                          int(dst[q, 1]), 0, True, body, params, found)
         tables_times.append((end, lift_off_s, k1_s, final_start_s))
     return _assemble(walks, cols, row_lo, 3 * n_steps, tables_times)
 

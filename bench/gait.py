@@ -7,7 +7,8 @@ Run by ``make bench``; ``--quick`` for a smoke run.  Writes its section of docs/
   pass and the frame evaluation; beside it the numpy reference of the last two (gait_ref.py),
   measured in the same run; the real-time factor is frames/s over 60;
 - a batch: ``generate_frames_batch`` over ``--agents`` agents each on its own walk, and the
-  same split for the batch (tables, then one lowering and evaluation call for all agents);
+  same split for the batch (tables, all built at once by ``build_tables``, then one lowering and
+  evaluation call for all agents); beside it the same tables built one ``build_table`` at a time;
 - streaming: the same walk through ``GaitStream`` a step at a time in blocks of 6 frames (how
   the node runs it);
 - the checker: ``check_motion`` on the long walk (frames checked per second) and its verdict.
@@ -31,6 +32,7 @@ import numpy as np  # noqa: E402
 from footfall.core import gait_eval, gait_keys, gait_ref  # noqa: E402
 from footfall.core.body import Body  # noqa: E402
 from footfall.core.gait import GaitParams, GaitStream, generate_frames, generate_frames_batch  # noqa: E402
+from footfall.core.gait_tables_many import build_tables  # noqa: E402
 from footfall.core.motion_check import check_motion  # noqa: E402
 from footfall.core.path import Path2D  # noqa: E402
 from footfall.core.plan import Footstep, PlannerConfig, WalkPlan  # noqa: E402
@@ -125,11 +127,22 @@ def main() -> None:
     counts = [len(f) for f in batch]
     n_batch = sum(counts)
 
-    def batch_tables():
+    def batch_tables():                  # what generate_frames_batch builds: all tables at once
+        return build_tables([p.steps for p in plans], profiles=profiles, paths=paths,
+                            initial_left_s_m=[p.initial_left_s_m for p in plans],
+                            initial_right_s_m=[p.initial_right_s_m for p in plans],
+                            initial_z_m=[p.initial_z_m for p in plans], body=body, params=params)
+
+    def loop_tables():                   # the same tables one build_table at a time
         return [gait_keys.build_table(p.steps, **{**kw, "initial_left_s_m": p.initial_left_s_m,
                                                    "initial_right_s_m": p.initial_right_s_m}) for p in plans]
 
     b_tab, b_low, b_eval = split(batch_tables, profiles, paths, body, params, counts, batch_repeat)
+    tab_many, tab_loop = [], []
+    for _ in range(batch_repeat):        # alternated, so that both see the same load
+        tab_many.append(cpu(batch_tables, 1)[0])
+        tab_loop.append(cpu(loop_tables, 1)[0])
+    tab_many, tab_loop = statistics.median(tab_many + [b_tab]), statistics.median(tab_loop)
 
     def stream_all() -> int:
         stream = GaitStream(profile, path, body, params=params, initial_left_s_m=0.0, initial_right_s_m=0.0,
@@ -167,11 +180,12 @@ Where the time goes (CPU ms), measured side by side:
 
 | stage | one agent | one agent, numpy reference | batch of {agents} |
 |---|---|---|---|
-| phase table (gait_keys.build_table, per agent) | {ms(one_tab)} | (same) | {ms(b_tab)} |
+| phase tables (batch: gait_tables_many.build_tables, all agents at once) | {ms(one_tab)} | (same) | {ms(b_tab)} |
+| phase tables one at a time (gait_keys.build_table per agent), same run | (same) | (same) | {ms(tab_loop)} |
 | lowering pass (24 samples per phase, swing reach bisection, swing lifts) | {ms(one_low)} | {ms(ref_low)} | {ms(b_low)} |
 | frame evaluation | {ms(one_eval)} | {ms(ref_eval)} | {ms(b_eval)} |
 
-Lowering and evaluation are compiled with numba (footfall/core/gait_jit.py), a sample or frame at a time, all agents' tables in one call; they are {(ref_low + ref_eval) / (one_low + one_eval):.1f}x faster than the numpy reference here. The phase table is {one_tab / (one_tab + one_low + one_eval):.0%} of one walk's time and {b_tab / (b_tab + b_low + b_eval):.0%} of the batch's.
+Lowering and evaluation are compiled with numba (footfall/core/gait_jit.py), a sample or frame at a time, all agents' tables in one call; they are {(ref_low + ref_eval) / (one_low + one_eval):.1f}x faster than the numpy reference here. The phase table is {one_tab / (one_tab + one_low + one_eval):.0%} of one walk's time and {b_tab / (b_tab + b_low + b_eval):.0%} of the batch's. Phase tables of the batch: {tab_many / agents * 1e3:.2f} ms per agent built together, {tab_loop / agents * 1e3:.2f} ms one at a time ({tab_loop / tab_many:.1f}x; medians of {batch_repeat} alternated runs; load average {os.getloadavg()[0]:.1f}).
 
 Motion checker on the same walk: {n / t_check:,.0f} frames/s checked; violations: {len(violations)} ({', '.join(sorted({v.kind for v in violations})) or 'none'}).
 """

@@ -219,22 +219,30 @@ def placement_yaws(target, side, seg, threshold, out):
 
 
 @njit(cache=True)
+def _copy_leg(out, rows, left, src, mover):
+    # rows (n,): each step's row; the moving leg (``mover``) is leg 0 where left, else leg 1
+    one = src.shape[0] == 1
+    size = src.shape[1]
+    for j in range(len(rows)):
+        leg = (0 if left[j] else 1) if mover else (1 if left[j] else 0)
+        jj = 0 if one else j
+        row = rows[j]
+        for p in range(size):
+            out[row, leg, p] = src[jj, p]
+
+
+@njit(cache=True)
 def fill_legs(out, dst, left, m0, o0, m1, o1, m2, o2):
     """A leg column of the rows of steps (gait_table_steps.middle_columns): row ``dst[j, r]``
     (r = T3, T1, T2 of step j) gets the moving leg's values ``m_r[j]`` on the step's side (leg 0
     where ``left[j]``) and ``o_r[j]`` on the other leg.  Sources are (n, P), or (1, P) for a
     default shared by every step; ``out`` is (rows, 2, P).  Values are copied as they are."""
-    srcs = ((m0, o0), (m1, o1), (m2, o2))
-    for j in range(dst.shape[0]):
-        mover = 0 if left[j] else 1
-        for r in range(3):
-            row = dst[j, r]
-            for which in range(2):
-                src = srcs[r][which]
-                jj = j if src.shape[0] > 1 else 0
-                leg = mover if which == 0 else 1 - mover
-                for p in range(src.shape[1]):
-                    out[row, leg, p] = src[jj, p]
+    _copy_leg(out, dst[:, 0], left, m0, True)
+    _copy_leg(out, dst[:, 0], left, o0, False)
+    _copy_leg(out, dst[:, 1], left, m1, True)
+    _copy_leg(out, dst[:, 1], left, o1, False)
+    _copy_leg(out, dst[:, 2], left, m2, True)
+    _copy_leg(out, dst[:, 2], left, o2, False)
 
 
 @njit(cache=True)

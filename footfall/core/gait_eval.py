@@ -28,7 +28,7 @@ from footfall.core.gait_keys import PhaseTable
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
 
-__all__ = ["prepare", "prepare_many", "evaluate", "evaluate_many", "constants"]
+__all__ = ["prepare", "prepare_many", "evaluate", "evaluate_many", "frame_buffers", "constants"]
 
 # Column groups passed to the kernels (names of PhaseTable columns), see gait_jit_parts.
 _PV = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower")
@@ -192,9 +192,27 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
     return evaluate_many([table], [frame_index], profiles=[profile], paths=[path], body=body, params=params)[0]
 
 
+# The output arrays of the frame evaluation: (trailing shape, dtype) of positions_m, angles_rad,
+# pelvis_pose, rotation, adduction, support, step_index, phase (footfall.core.gait.Frames).
+_OUT = (((11, 3), np.float64), ((7,), np.float64), ((7,), np.float64), ((2,), np.float64), ((2,), np.float64),
+        ((), np.int8), ((), np.int64), ((), np.int8))
+
+
+def frame_buffers(n: int) -> tuple[np.ndarray, ...]:
+    """Output arrays for ``n`` frames (426 bytes a frame) to pass to ``evaluate_many(out=...)``
+    call after call.  Fresh arrays cost their page faults on first write (here about 120 ns a
+    frame with 4 KiB pages, and the first large allocation with transparent huge pages
+    (numpy madvises arrays >= 4 MiB) stalled up to 0.7 s compacting memory); reused ones do not."""
+    return tuple(np.empty((n, *shape), dtype) for shape, dtype in _OUT)
+
+
 def evaluate_many(tables: Sequence[PhaseTable], frame_indices: Sequence[np.ndarray], *,
-                  profiles: Sequence[GroundProfile], paths: Sequence[Path2D], body: Body, params) -> list:
-    """``evaluate`` for many agents in one kernel call: a Frames per agent (views of shared arrays)."""
+                  profiles: Sequence[GroundProfile], paths: Sequence[Path2D], body: Body, params,
+                  out: Sequence[np.ndarray] | None = None) -> list:
+    """``evaluate`` for many agents in one kernel call: a Frames per agent (views of shared arrays).
+
+    ``out``: arrays from ``frame_buffers(m)`` with m >= the total frame count, written instead of
+    new ones; the Frames returned are views of them (valid until the next call that reuses them)."""
     from footfall.core.gait import Frames          # the data type lives with the public API
 
     if not len(tables):
@@ -215,10 +233,23 @@ def evaluate_many(tables: Sequence[PhaseTable], frame_indices: Sequence[np.ndarr
     lengths = np.array([len(x) for x in tables], dtype=np.int64)
     row_hi = np.cumsum(lengths)
     prof, prof_lo, prof_hi, pth, path_lo, path_n = world
-    out = (np.empty((n, 11, 3)), np.empty((n, 7)), np.empty((n, 7)), np.empty((n, 2)), np.empty((n, 2)),
-           np.empty(n, np.int8), np.empty(n, np.int64), np.empty(n, np.int8))
+    out = frame_buffers(n) if out is None else _checked_out(out, n)
     pv, fx, sw = _groups(cat)
     evaluate_agents(pv, fx, sw, prof, pth, constants(body, params), t, frame_lo, frame_hi, row_hi - lengths, row_hi,
                     prof_lo, prof_hi, path_lo, path_n, *out)
     return [Frames(t[a:b], *(x[a:b] for x in out)) for a, b in zip(frame_lo.tolist(), frame_hi.tolist())]
 
+
+def _checked_out(out: Sequence[np.ndarray], n: int) -> tuple[np.ndarray, ...]:
+    """The first ``n`` rows of caller-supplied output arrays, checked against frame_buffers' layout."""
+    if len(out) != len(_OUT):
+        raise ValueError(f"evaluate_many out: expected the {len(_OUT)} arrays of frame_buffers, got {len(out)}")
+    views = []
+    for i, (arr, (shape, dtype)) in enumerate(zip(out, _OUT)):
+        if (not isinstance(arr, np.ndarray) or arr.dtype != dtype or arr.shape[1:] != shape or len(arr) < n
+                or not arr.flags.c_contiguous or not arr.flags.writeable):
+            raise ValueError(f"evaluate_many out[{i}]: expected a writeable C-contiguous {np.dtype(dtype).name} "
+                             f"array of shape (>= {n}, {', '.join(map(str, shape))}), got "
+                             f"{getattr(arr, 'dtype', type(arr).__name__)} {getattr(arr, 'shape', '')}")
+        views.append(arr[:n])
+    return tuple(views)

@@ -361,24 +361,32 @@ def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
     f_b = dist - target
     if f_b <= 0.0:                              # within the target at b already (a T3 shift)
         return b, here
-    # gait_ref._reach_root for one row.
+    # gait_ref._reach_root for one row: from b toward the edge (the swing's parameter at the
+    # phase boundary on the hip's side), the crossing nearest b.
     edge = b0 if late else b1
     sign = 1.0 if late else -1.0                # the foot's forward offset times this > 0: past the hip
-    x = edge * edge * (3.0 - 2.0 * edge)
-    p_x = swing_point(R, r, q, x, fade)
-    f_x, g_x = _reach_fg(p_x, hx, hy, hz, target, sign)
-    if f_x > 0.0 and g_x > 0.0:
-        return x, p_x                           # past the hip at the edge already, and out of reach
-    if f_x <= 0.0:
-        x, f_x, g_x, p_x = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x, b, f_b)
-        if g_x > 0.0:
+    e = edge * edge * (3.0 - 2.0 * edge)
+    x, f_x, g_x, p_x, found = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, e, np.inf, 0.0, here, False,
+                                            b, f_b)
+    if found and g_x > 0.0:
+        return x, p_x
+    if not found:
+        # Nothing within reach from b back to the edge: the edge, if past the hip already.
+        x, p_x = e, swing_point(R, r, q, e, fade)
+        f_x, g_x = _reach_fg(p_x, hx, hy, hz, target, sign)
+        if f_x > 0.0 and g_x > 0.0:
             return x, p_x
-    # The crossing found is behind the hip (or the edge is out of reach): from the point of the
-    # curve beside the hip, as the distance is monotonic from there to b.
+        if f_x <= 0.0 and g_x > 0.0:
+            x, f_x, g_x, p_x, found = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x,
+                                                    True, b, f_b)
+            return x, p_x
+    # The crossing is behind the hip (or none): from the point of the curve beside the hip, where
+    # the foot waits if it is out of reach there.
     x, f_x, g_x, p_x = _reach_beside(R, r, q, hx, hy, hz, fade, target, sign, x, g_x, p_x, b, sign * ahead)
     if f_x > 0.0:
-        return x, p_x                           # out of reach even beside the hip: wait there
-    x, f_x, g_x, p_x = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x, b, f_b)
+        return x, p_x
+    x, f_x, g_x, p_x, found = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x, True, b,
+                                            f_b)
     return x, p_x
 
 
@@ -392,10 +400,11 @@ def _reach_fg(point, hx, hy, hz, target, sign):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, ok, f_ok, g_ok, p_ok, b, f_b):
-    """gait_ref._reach_secant for one row: from ``ok`` (f <= 0) toward b (f > 0)."""
-    if not f_ok < -REACH_TOL_M:
-        return ok, f_ok, g_ok, p_ok
+def _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, ok, f_ok, g_ok, p_ok, found, b, f_b):
+    """gait_ref._reach_secant for one row: from b (f > 0) toward ``ok`` (f <= 0 where ``found``,
+    else not evaluated).  Returns ok, f, g, the swing point there, and whether it was found."""
+    if found and not f_ok < -REACH_TOL_M:
+        return ok, f_ok, g_ok, p_ok, found
     aim = 0.5 * REACH_TOL_M
     bad, x_prev, f_prev = b, b, f_b
     x = b + REACH_PROBE * (ok - b)
@@ -403,7 +412,7 @@ def _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, ok, f_ok, g_ok, p_ok,
         here = swing_point(R, r, q, x, fade)
         f_x, g_x = _reach_fg(here, hx, hy, hz, target, sign)
         if f_x <= 0.0:
-            ok, f_ok, g_ok, p_ok = x, f_x, g_x, here
+            ok, f_ok, g_ok, p_ok, found = x, f_x, g_x, here, True
             if f_x >= -REACH_TOL_M:
                 break
         else:
@@ -414,7 +423,7 @@ def _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, ok, f_ok, g_ok, p_ok,
         if not (min(ok, bad) < s < max(ok, bad)):
             s = 0.5 * (ok + bad)
         x_prev, f_prev, x = x, f_x, s
-    return ok, f_ok, g_ok, p_ok
+    return ok, f_ok, g_ok, p_ok, found
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

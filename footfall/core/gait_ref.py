@@ -224,18 +224,17 @@ def _false_position(a: np.ndarray, fa: np.ndarray, c: np.ndarray, fc: np.ndarray
 
 def _reach_root(sub: _SwingRows, b: np.ndarray, hips: np.ndarray, target: np.ndarray, edge: np.ndarray,
                 late: np.ndarray, dist_b: np.ndarray, ahead_b: np.ndarray, params) -> np.ndarray:
-    """The re-timed Bezier parameter of each row: where the distance from the hip comes to
-    ``target`` on the stretch of the curve past the point beside the hip up to ``b`` (beyond
-    reach; the distance grows monotonically there), approached from within reach; the point
-    beside the hip where even that is out of reach.  ``edge``: the swing's parameter at the
-    phase boundary on the hip's side.
+    """The re-timed Bezier parameter of each row: the crossing of the target distance from the
+    hip nearest ``b`` (beyond reach) on the stretch of the curve past the point beside the hip,
+    approached from within reach; the point beside the hip where nothing past it is within
+    reach (the foot waits there), or the edge where the foot is past the hip already there.
+    ``edge``: the swing's parameter at the phase boundary on the hip's side.
 
-    A safeguarded secant from b (the root is near it: the limit engages softly) lands within
+    A safeguarded secant from b (the crossing is near it: the limit engages softly) lands within
     ``REACH_TOL_M`` under the target in ~5 points, where the 7 + 9-step bisection this replaces
-    needed 16 and was quantised to 1/512 of its bracket (a sub-millimetre stair-step in the
-    swing ankle).  It searches from the edge; only when the crossing it finds is behind the hip
-    (or the edge is out of reach) is the point beside the hip found first (regula falsi,
-    Illinois rule, on the foot's forward offset, which changes sign there)."""
+    needed 16 and was quantised to 1/512 of its bracket.  Only where the crossing it finds is
+    behind the hip (or there is none) is the point beside the hip found (regula falsi, Illinois
+    rule, on the foot's forward offset, which changes sign there) and searched from."""
     sign = np.where(late, 1.0, -1.0)            # forward offset times this > 0: past the hip
 
     def at(idx: np.ndarray, x: np.ndarray):
@@ -246,37 +245,44 @@ def _reach_root(sub: _SwingRows, b: np.ndarray, hips: np.ndarray, target: np.nda
     n = len(b)
     f_b = dist_b - target
     out = b.copy()                              # within the target at b already (a T3 shift): not re-timed
-    x = edge.copy()
-    f_x, g_x = at(np.arange(n), x)
-    todo = f_b > 0.0
-    settled = todo & (f_x > 0.0) & (g_x > 0.0)  # past the hip at the edge already, and out of reach
-    out[settled] = x[settled]
-    todo &= ~settled
-    first = np.nonzero(todo & (f_x <= 0.0))[0]
-    x[first], f_x[first], g_x[first] = _reach_secant(at, first, x[first], f_x[first], g_x[first], b[first],
-                                                     f_b[first])
-    found = first[g_x[first] > 0.0]
-    out[found] = x[found]
-    todo[found] = False
-    # The crossing found is behind the hip (or the edge is out of reach): from the point beside the hip.
-    rest = np.nonzero(todo)[0]
-    x[rest], f_x[rest], g_x[rest] = _reach_beside(at, rest, x[rest], g_x[rest], b[rest], sign[rest] * ahead_b[rest])
-    out[rest] = x[rest]                         # out of reach even beside the hip: wait there
-    again = rest[f_x[rest] <= 0.0]
-    out[again] = _reach_secant(at, again, x[again], f_x[again], g_x[again], b[again], f_b[again])[0]
+    todo = np.nonzero(f_b > 0.0)[0]
+    x, f_x, g_x, found = _reach_secant(at, todo, edge[todo], np.full(len(todo), np.inf), np.zeros(len(todo)),
+                                       np.zeros(len(todo), dtype=bool), b[todo], f_b[todo])
+    done = found & (g_x > 0.0)
+    out[todo[done]] = x[done]
+    # Nothing within reach from b back to the edge: the edge, if past the hip already.
+    lost = np.nonzero(~found)[0]
+    x[lost] = edge[todo[lost]]
+    f_x[lost], g_x[lost] = at(todo[lost], x[lost])
+    past = lost[g_x[lost] > 0.0]
+    out[todo[past]] = x[past]
+    again = past[f_x[past] <= 0.0]
+    out[todo[again]] = _reach_secant(at, todo[again], x[again], f_x[again], g_x[again],
+                                     np.ones(len(again), dtype=bool), b[todo[again]], f_b[todo[again]])[0]
+    # The crossing is behind the hip (or none): from the point of the curve beside the hip, where
+    # the foot waits if it is out of reach there.
+    rest = np.nonzero(~done & ~np.isin(np.arange(len(todo)), past))[0]
+    rows = todo[rest]
+    x_r, f_r, g_r = _reach_beside(at, rows, x[rest], g_x[rest], b[rows], sign[rows] * ahead_b[rows])
+    out[rows] = x_r
+    within = f_r <= 0.0
+    w = rows[within]
+    out[w] = _reach_secant(at, w, x_r[within], f_r[within], g_r[within], np.ones(len(w), dtype=bool), b[w],
+                           f_b[w])[0]
     return out
 
 
-def _reach_secant(at, rows: np.ndarray, ok: np.ndarray, f_ok: np.ndarray, g_ok: np.ndarray, b: np.ndarray,
-                  f_b: np.ndarray):
-    """From ``ok`` (within reach, f <= 0) toward ``b`` (f > 0): the secant through the last two
-    points, aimed a little inside (at f = -REACH_TOL_M / 2), from b and a probe a share of the
-    way back; bisection of the bracket [ok, bad] where the secant leaves it.  (ok, f, g) there."""
-    ok, f_ok, g_ok = ok.copy(), f_ok.copy(), g_ok.copy()
+def _reach_secant(at, rows: np.ndarray, ok: np.ndarray, f_ok: np.ndarray, g_ok: np.ndarray, found: np.ndarray,
+                  b: np.ndarray, f_b: np.ndarray):
+    """From ``b`` (f > 0) toward ``ok`` (within reach, f <= 0, where ``found``; else not evaluated):
+    the secant through the last two points, aimed a little inside (at f = -REACH_TOL_M / 2),
+    from b and a probe a share of the way back; bisection of the bracket [ok, bad] where the
+    secant leaves it.  (ok, f, g, found) after."""
+    ok, f_ok, g_ok, found = ok.copy(), f_ok.copy(), g_ok.copy(), found.copy()
     aim = 0.5 * REACH_TOL_M
     bad, x_prev, f_prev = b.copy(), b.copy(), f_b.copy()
     x = b + REACH_PROBE * (ok - b)
-    searching = f_ok < -REACH_TOL_M
+    searching = ~found | (f_ok < -REACH_TOL_M)
     for _ in range(REACH_ITERATIONS):
         idx = np.nonzero(searching)[0]
         if not len(idx):
@@ -285,7 +291,7 @@ def _reach_secant(at, rows: np.ndarray, ok: np.ndarray, f_ok: np.ndarray, g_ok: 
         f_x, g_x = at(rows[idx], xi)
         within = f_x <= 0.0
         w, o = idx[within], idx[~within]
-        ok[w], f_ok[w], g_ok[w] = xi[within], f_x[within], g_x[within]
+        ok[w], f_ok[w], g_ok[w], found[w] = xi[within], f_x[within], g_x[within], True
         bad[o] = xi[~within]
         done = (within & (f_x >= -REACH_TOL_M)) | (np.abs(bad[idx] - ok[idx]) <= REACH_TOL_B)
         searching[idx[done]] = False
@@ -295,7 +301,7 @@ def _reach_secant(at, rows: np.ndarray, ok: np.ndarray, f_ok: np.ndarray, g_ok: 
         s = np.where((lo < s) & (s < hi), s, 0.5 * (ok[idx] + bad[idx]))
         x_prev[idx], f_prev[idx] = xi, f_x
         x[idx] = s
-    return ok, f_ok, g_ok
+    return ok, f_ok, g_ok, found
 
 
 def _reach_beside(at, rows: np.ndarray, lo: np.ndarray, g_lo: np.ndarray, hi: np.ndarray, g_hi: np.ndarray):

@@ -137,6 +137,7 @@ def first_fits(row_of, pitch, dx, dz, toe, hips, nominal, level, l1, l2, d_min, 
     g = dx.shape[1]
     c1 = (l1 * l1 + l2 * l2) / (2.0 * l1 * l2)
     c2 = 1.0 / (2.0 * l1 * l2)
+    cos_knee = math.cos(math.pi - knee_lo)          # knee >= knee_lo <=> cos gamma >= this
     for q in range(len(row_of)):
         r = row_of[q]
         hs, hz = hips[q, 0], hips[q, 1]
@@ -158,7 +159,10 @@ def first_fits(row_of, pitch, dx, dz, toe, hips, nominal, level, l1, l2, d_min, 
                     state = 0                                   # near atan2's cut: leave it to numpy
                 else:
                     d = min(max(d_raw, d_min + 1e-12), d_max)
-                    knee = math.pi - _acos(c1 - d * d * c2)
+                    cg = c1 - d * d * c2
+                    if level and cg < cos_knee - 1e-9:
+                        continue                    # knee surely < knee_lo (acos decreasing)
+                    knee = math.pi - _acos(cg)
                     hip = _atan2(ds, dzz) + _acos((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
                     state = min(state, _side(ankle_lim, pitch[r, j] - (hip - knee)))
                     if level:

@@ -86,9 +86,8 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     ``levels_of(stance, land)``: the level weights (m,) (gait_keys_pushoff.level_weight)."""
     k = StepKeys()
     k.i, k.side, k.lift, k.stance, k.land = idx, side, lift, stance, land
-    # (concatenated, not stacked: np.stack's per-array expand costs ~0.3 us a step)
-    k.ctrl = np.concatenate([np.asarray(steps[i].swing_control_points_sz).reshape(4, 2)
-                             for i in idx.tolist()]).astype(np.float64).reshape(-1, 4, 2)
+    # (one np.array, not np.stack: its per-array expand costs ~0.3 us a step)
+    k.ctrl = np.array([steps[i].swing_control_points_sz for i in idx.tolist()], dtype=np.float64).reshape(-1, 4, 2)
     k.dur, k.rise = durations[idx], np.array([float(steps[i].rise_m) for i in idx.tolist()])
     d_hs, d_load = _reach(params.knee_heel_strike_rad, body), _reach(params.knee_loading_rad, body)
     d_max = body.leg_m - params.reach_margin_m

@@ -6,8 +6,8 @@ toe-off cost and first fits of the level and Table-1 heel-strike tests, each rol
 two-link IK (two ``arccos`` and an ``arctan2``).  The table must keep its bits, and numpy's
 ``arccos``/``arctan2`` (SVML on this machine) differ from libm's in the last bit, so the exact
 values stay numpy's; these kernels only rule rolls OUT, by algebra (square roots, no
-trigonometric call) or a 13th-order arctangent (error < 2e-10 rad), with margins of 1e-6 rad,
-orders above every rounding difference.  A roll that is not ruled out is evaluated by numpy
+trigonometric call) or a 13th-order arctangent (error < 2e-10 rad), with margins of 1e-6 rad
+(1e-4 for the toe-off's cosine test), orders above every rounding difference.  A roll that is not ruled out is evaluated by numpy
 exactly as before; so the searches' answers are the full grid's, bit for bit
 (tests/core/test_gait_keys.py, tests/core/test_gait_tables_many.py).
 
@@ -41,35 +41,35 @@ def toe_off_mask(row_of, dx, dz, cos_psi, sin_psi, toe, pelvis, reach, limit, l1
     row_of (m,): each step's row of the roll tables dx, dz, cos_psi, sin_psi (u, g) (the roll's
     ankle offset from the toe tip; cos and sin of pitch - target ankle angle); toe, pelvis (m, 2)."""
     r2 = reach * reach
-    cos_lim = math.cos(limit + _MARGIN)
+    # (1e-4 rad, not _MARGIN: near a small limit cos is flat, so its test needs the wider margin
+    # to stay above the ~1e-8 an almost straight leg's sqrt loses)
+    cos_lim = math.cos(limit + 1e-4)
     c0, c1 = l2 * l2 - l1 * l1, 1.0 / (2.0 * l2)
+    lo2, hi2 = d_lo * d_lo, d_hi * d_hi
     g = dx.shape[1]
     cap = keep.shape[1]
     flag = np.empty(g, dtype=np.bool_)
     for q in range(len(row_of)):
         r = row_of[q]
         ps, pz, ts, tz = pelvis[q, 0], pelvis[q, 1], toe[q, 0], toe[q, 1]
-        for j in range(g):
-            a_s = ts - dx[r, j]
-            a_z = tz - dz[r, j]
-            ds0 = min(abs(a_s - ps), reach)
-            z = min(pz, a_z + math.sqrt(r2 - ds0 * ds0))
-            if 5.0 * (pz - z) > limit + 1e-9:          # cost >= its lowering term
-                flag[j] = False
-                continue
+        dxr, dzr, cpr, spr = dx[r], dz[r], cos_psi[r], sin_psi[r]
+        for j in range(g):                    # (no branch, no division: vectorised, ~2 ns a roll)
+            a_s = ts - dxr[j]
+            a_z = tz - dzr[j]
             ds = a_s - ps
+            ds0 = min(abs(ds), reach)
+            z = min(pz, a_z + math.sqrt(r2 - ds0 * ds0))
             dzz = z - a_z
-            d_raw = math.sqrt(ds * ds + dzz * dzz)
-            inv = 1.0 / d_raw
-            d = min(max(d_raw, d_lo), d_hi)
-            inv_d = inv if d == d_raw else 1.0 / d
-            ca = min(1.0, max(-1.0, (c0 + d * d) * inv_d * c1))
-            sa = math.sqrt(max(0.0, 1.0 - ca * ca))
-            sp, cp = ds * inv, dzz * inv
-            sx, cx = sp * ca - cp * sa, cp * ca + sp * sa          # the shank angle x = phi - alpha
-            # cos(x - psi) < cos(limit): |ankle angle - target| > limit (mod 2 pi: a wrapped
+            d2 = ds * ds + dzz * dzz
+            # cos(x - psi) d^2 = E A + (d sin alpha) B, with d cos alpha = E (the law of cosines),
+            # A = d cos(phi - psi), B = d sin(phi - psi); x = phi - alpha the shank's angle
+            e = (c0 + d2) * c1
+            sad = math.sqrt(max(0.0, d2 - e * e))
+            far = (e * (dzz * cpr[j] + ds * spr[j]) + sad * (ds * cpr[j] - dzz * spr[j]) < cos_lim * d2
+                   and d2 <= hi2 and d2 >= lo2)       # (a clipped leg is kept: numpy decides)
+            # cost >= its lowering term; |ankle angle - target| > limit (mod 2 pi: a wrapped
             # angle only ever looks nearer); NaN is kept
-            flag[j] = not (cx * cos_psi[r, j] + sx * sin_psi[r, j] < cos_lim)
+            flag[j] = not (5.0 * (pz - z) > limit + 1e-9 or far)
         n = 0
         for j in range(g):
             if flag[j]:

@@ -156,29 +156,29 @@ class PlacedFeet:
     Placement.ankle_sz), seat_lift, toe (m, 2), toe_ground (m,); ``moved``: {k: the Placement
     that _settle or _seat made}; ``at(k)`` the Placement itself (equal to place_feet's)."""
 
-    def __init__(self, steps: list, side: np.ndarray, seg: np.ndarray, profiles: list, paths: list,
-                 left: list, right: list, z0: list, body: Body, params) -> None:
+    def __init__(self, fields: np.ndarray, initial: np.ndarray, side: np.ndarray, seg: np.ndarray, profiles: list,
+                 paths: list, left: list, right: list, z0: list, body: Body, params) -> None:
+        """``fields`` (steps, 3): each step's s, z, pitch (Footstep.s_m, z_m, pitch_rad) in walking
+        order; ``initial`` (m,): the placements that are a walk's two initial feet; ``side`` (m,);
+        walk w's placements are ``seg[w]:seg[w + 1]``."""
         from footfall.core.gait_table_jit import placement_yaws
 
-        walks = len(steps)
-        counts = np.diff(seg)
-        walk_of = np.repeat(np.arange(walks), counts)
-        flat = [st for walk in steps for st in walk]
-        first = np.zeros(len(walk_of), dtype=bool)
-        first[seg[:-1]] = first[seg[:-1] + 1] = True
+        walks = len(seg) - 1
+        walk_of = np.repeat(np.arange(walks), np.diff(seg))
+        first = initial
         s = np.empty(len(walk_of))
         s[seg[:-1]], s[seg[:-1] + 1] = left, right
-        s[~first] = [float(st.s_m) for st in flat]
+        s[~first] = fields[:, 0]
         ground_z = np.empty(len(s))
         ground_z[first] = np.repeat(np.asarray(z0, dtype=np.float64), 2)
-        ground_z[~first] = [float(st.z_m) for st in flat]
+        ground_z[~first] = fields[:, 1]
         # The initial feet's pitch (gait_keys_place._slope, all at once).
         s0 = s[first]
         h = _grouped(profiles, np.repeat(np.arange(walks), 2),
                      lambda g, x: g.height_at(np.stack([x - 0.01, x + 0.01], axis=-1)), s0)
         pitch = np.empty(len(s))
         pitch[first] = np.arctan2(h[:, 1] - h[:, 0], 0.02)
-        pitch[~first] = [float(st.pitch_rad) for st in flat]
+        pitch[~first] = fields[:, 2]
         target = _grouped(paths, walk_of, lambda q, x: q.heading_at(x), s)
         yaw = np.empty(len(s))
         placement_yaws(target, np.ascontiguousarray(side, dtype=np.int64), np.asarray(seg, dtype=np.int64),

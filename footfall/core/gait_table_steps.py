@@ -79,16 +79,20 @@ class StepKeys:
 
 
 def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land: np.ndarray, side: np.ndarray,
-              pl: Places, durations: np.ndarray, body: Body, params, levels_of) -> StepKeys:
+              pl: Places, durations: np.ndarray, body: Body, params, levels_of, *, ctrl: np.ndarray | None = None,
+              rise: np.ndarray | None = None) -> StepKeys:
     """K2, K3 and the push-offs of the steps ``idx`` (placement indices ``lift``, ``stance``,
     ``land`` and ``side`` per step), as ``gait_keys._keys_ahead`` and the per-step pass make them.
 
     ``levels_of(stance, land)``: the level weights (m,) (gait_keys_pushoff.level_weight)."""
     k = StepKeys()
     k.i, k.side, k.lift, k.stance, k.land = idx, side, lift, stance, land
-    # (one np.array, not np.stack: its per-array expand costs ~0.3 us a step)
-    k.ctrl = np.array([steps[i].swing_control_points_sz for i in idx.tolist()], dtype=np.float64).reshape(-1, 4, 2)
-    k.dur, k.rise = durations[idx], np.array([float(steps[i].rise_m) for i in idx.tolist()])
+    # (one np.array, not np.stack: its per-array expand costs ~0.3 us a step; ``ctrl`` (m, 4, 2)
+    # and ``rise`` (m,): the same, gathered by the caller)
+    k.ctrl = ctrl if ctrl is not None else np.array([steps[i].swing_control_points_sz for i in idx.tolist()],
+                                                    dtype=np.float64).reshape(-1, 4, 2)
+    k.dur = durations[idx]
+    k.rise = rise if rise is not None else np.array([float(steps[i].rise_m) for i in idx.tolist()])
     d_hs, d_load = _reach(params.knee_heel_strike_rad, body), _reach(params.knee_loading_rad, body)
     d_max = body.leg_m - params.reach_margin_m
     a_st, b_land = pl.ankle[stance], pl.ankle[land]

@@ -24,6 +24,7 @@ rows (and reuses the placements), which gives the same table.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 
 import numpy as np
@@ -40,6 +41,7 @@ from footfall.core.profile import GroundProfile
 __all__ = ["build_tables"]
 
 _INT_COLUMNS = {"ease": np.int64, "mode": np.int64, "phase": np.int8, "step": np.int64}
+_FIELDS = operator.attrgetter("s_m", "z_m", "pitch_rad", "rise_m")
 
 
 def build_tables(steps: Sequence[Sequence], *, profiles: Sequence[GroundProfile], paths: Sequence[Path2D],
@@ -83,12 +85,20 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     n = int(n_steps.sum())
     walk_of = np.repeat(np.arange(len(steps)), n_steps)
     local = np.arange(n) - starts[walk_of]                      # the step's index in its walk
-    sides = [[1, -1] + [1 if x.foot == "left" else -1 for x in st] for st in steps]
+    # Every step's fields in one pass (the values build_table reads, as float64).
+    flat_steps = [x for st in steps for x in st]
+    fields = np.array([_FIELDS(x) for x in flat_steps], dtype=np.float64).reshape(-1, 4)   # s, z, pitch, rise
+    ctrl = np.array([x.swing_control_points_sz for x in flat_steps], dtype=np.float64).reshape(-1, 4, 2)
+    side = np.where(np.array([x.foot for x in flat_steps]) == "left", 1, -1).astype(np.int64)
     seg = np.concatenate([[0], np.cumsum(n_steps + 2)])         # each walk's placements
-    feet = PlacedFeet(steps, np.array([sd for w in sides for sd in w], dtype=np.int64), seg, profiles, paths,
-                      left, right, z0, body, params)
+    initial = np.zeros(int(seg[-1]), dtype=bool)
+    initial[seg[:-1]] = initial[seg[:-1] + 1] = True
+    side_all = np.empty(len(initial), dtype=np.int64)
+    side_all[initial] = np.tile([1, -1], len(steps))
+    side_all[~initial] = side
+    sides = [side_all[a:b].tolist() for a, b in zip(seg[:-1].tolist(), seg[1:].tolist())]
+    feet = PlacedFeet(fields[:, :3], initial, side_all, seg, profiles, paths, left, right, z0, body, params)
     base = seg[:-1][walk_of]                                    # the step's walk's first placement
-    side = np.array([sd for w in sides for sd in w[2:]], dtype=np.int64)
     land = base + 2 + local
     # The placement each foot stands on before each step: the latest of its side so far, or its
     # initial one (index 0 left, 1 right), as middle_rows' bookkeeping (walks never mix: a
@@ -106,12 +116,11 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         start = _start_row(rows, {1: first[0], -1: first[1]}, sides[w], st, body, params,
                            _standing(first[0], first[1], body, d_stand), d_stand)
         walks.append((st, sides[w], rows, start))
-    flat_steps = [x for w in walks for x in w[0]]
-    durations = params.timing.phase_durations_s([float(x.rise_m) for x in flat_steps])
+    durations = params.timing.phase_durations_s(fields[:, 3])
     pl = Places.from_arrays(feet.s, feet.pitch, feet.xy, feet.yaw, feet.ankle, feet.toe, feet.toe_ground,
                             feet.seat_lift)
     keys = step_keys(flat_steps, np.arange(n), lift, stance, land, side, pl, durations, body, params,
-                     levels_of(pl, params))
+                     levels_of(pl, params), ctrl=ctrl, rise=fields[:, 3])
     keys.i = local
     first = [w[3] for w in walks]                               # (t, K3, yaw, roll pitch, ankle, angle)
     # All tables in one set of columns: per walk its start row, its steps' T3, T1, T2 rows (the

@@ -482,7 +482,9 @@ def fixed_foot(R, r, o, u, kc):
     u0 = R[r, o + F_ROLL_U0]
     local = min(max((u - u0) / max(1.0 - u0, 1e-9), 0.0), 1.0)
     e = R[r, o + F_ROLL_EXP]
-    progress = local if e == 1.0 else local ** e         # pow(x, 1) is x exactly
+    # pow(x, 1) is x exactly; pow(x, 2) is x * x to the last bit or two (glibc's pow is within
+    # 0.52 ulp), and e = 2 is a common roll exponent: half the pow calls of a walk.
+    progress = local if e == 1.0 else (local * local if e == 2.0 else local ** e)
     p0 = R[r, o + F_PITCH0]
     ax, ay, az, p, c, s = _fixed_pose(R, r, o, p0 + progress * (R[r, o + F_PITCH1] - p0), kc)
     return ax, ay, az, R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN], p, c, s

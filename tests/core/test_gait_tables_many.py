@@ -193,3 +193,37 @@ def test_the_compiled_heading_loop_equals_placement_yaws_rad():
         assert np.array_equal(want.view(np.int64), got.view(np.int64))
         checked += np.ptp(want) > math.radians(45.0)
     assert checked >= 10                                         # real turns among them
+
+
+def test_all_walks_placed_at_once_equal_each_walks_own_placements():
+    """PlacedFeet (every walk's placements in one pass) against place_feet walk by walk: every
+    field of every Placement, settled feet (a toe over a break) and seated ones (yawed on a turn)
+    among them."""
+    from footfall.core.gait_keys_place import PlacedFeet, place_feet
+
+    walks = [(plan, spec.profile, spec.path) for spec, plan, _ in map(scenario, scenario_names())]
+    walks += _random_walks(7, 2) + [_flat(1), _flat(5, offset_m=0.21)]
+    sides = [[1, -1] + [1 if st.foot == "left" else -1 for st in p.steps] for p, _, _ in walks]
+    seg = np.concatenate([[0], np.cumsum([len(sd) for sd in sides])])
+    initial = np.zeros(seg[-1], dtype=bool)
+    initial[seg[:-1]] = initial[seg[:-1] + 1] = True
+    fields = np.array([(st.s_m, st.z_m, st.pitch_rad) for p, _, _ in walks for st in p.steps], dtype=np.float64)
+    feet = PlacedFeet(fields, initial, np.array([x for sd in sides for x in sd]), seg, [w[1] for w in walks],
+                      [w[2] for w in walks], [p.initial_left_s_m for p, _, _ in walks],
+                      [p.initial_right_s_m for p, _, _ in walks], [p.initial_z_m for p, _, _ in walks], BODY, PARAMS)
+    settled = seated = 0
+    for w, (plan, profile, path) in enumerate(walks):
+        s_all = [plan.initial_left_s_m, plan.initial_right_s_m] + [float(st.s_m) for st in plan.steps]
+        want = place_feet(plan.steps, s_all, sides[w], [], profile=profile, path=path, body=BODY, params=PARAMS,
+                          initial_z_m=plan.initial_z_m)
+        for k, p in enumerate(want):
+            q = feet.at(int(seg[w]) + k)
+            for name in ("side", "s", "ground_z", "pitch", "yaw", "seat_lift", "toe_ground_z"):
+                assert getattr(p, name) == getattr(q, name), (w, k, name)
+            for name in ("xy", "toe"):
+                assert np.array_equal(getattr(p, name), getattr(q, name)), (w, k, name)
+            assert (p.ankle is None) == (q.ankle is None) and np.array_equal(p.ankle_sz(BODY), q.ankle_sz(BODY))
+            assert np.array_equal(feet.ankle[seg[w] + k], p.ankle_sz(BODY)), (w, k)
+            settled += p.ankle is not None and p.seat_lift == 0.0
+            seated += p.seat_lift > 0.0
+    assert settled > 0 and seated > 0

@@ -56,7 +56,7 @@ def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray
 
 class _SwingRows:
     """The phase-table columns of the swing at rows ``r`` of one leg, gathered once (the reach
-    limit's bisection evaluates the same rows many times)."""
+    limit's root finder evaluates the same rows many times)."""
 
     __slots__ = ("c", "unroll_b", "land_b", "land_den", "off0", "off1", "lift", "pl", "lift_s", "span", "ok",
                  "span_safe", "yl", "lift_xy", "dxy")
@@ -122,7 +122,7 @@ def _swing_pose_rows(g: _SwingRows, b: np.ndarray, params):
 
 def _swing_ankle_rows(g: _SwingRows, b: np.ndarray, params):
     """``_swing_pose_rows``' world ankle (k, 3) and foot yaw (k,) only, by the same operations
-    (bit for bit): the reach bisection evaluates it 16 times per call."""
+    (bit for bit): the reach limit's root finder evaluates it several times per call."""
     c = g.c
     v = 1.0 - b
     bez = ((v**3)[:, None] * c[:, 0] + (3 * v * v * b)[:, None] * c[:, 1]
@@ -160,12 +160,12 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b:
     a3, fy, _, _ = _swing_pose_rows(rows_all, b, params)
     dist = np.linalg.norm(a3 - hips, axis=1)
     # Only where the foot is ahead of the hip in T1 (behind it in T3): there the distance grows
-    # monotonically along the curve, which the bisection needs.
+    # monotonically along the curve past the point beside the hip (see _reach_root).
     ahead = (a3[:, 0] - hips[:, 0]) * np.cos(fy) + (a3[:, 1] - hips[:, 1]) * np.sin(fy)
     out = b.copy()
     soft = params.reach_soft_m
     # The T1 and T3 rows are disjoint and every step below is per row, so both are searched in
-    # one bisection (``late`` per row): half the passes of searching them one after the other.
+    # one search (``late`` per row): half the passes of searching them one after the other.
     picked, targets, edges, lates = [], [], [], []
     for phase, late, reach in ((1, True, reach_t1), (3, False, reach_t3)):
         # The limit engages softly: the distance kept is R - w log(1 + exp((R - d) / w)), a smooth
@@ -364,7 +364,7 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
         if len(swing):
             swings.append((swing, np.full(len(swing), leg)))
     if swings:
-        # Both legs' swings in one pass (every step is per frame and leg; the reach bisection's
+        # Both legs' swings in one pass (every step is per frame and leg; the reach search's
         # many small passes cost per call, not per frame).
         swing, legs = (np.concatenate(x) for x in zip(*swings))
         r = seg[swing]

@@ -30,6 +30,7 @@ __all__ = ["RollRows", "toe_off_choice", "first_fit"]
 TOE_OFF_LIMIT_RAD = 0.02     # rolls whose toe-off cost surely exceeds this are not evaluated
 _CAP = 6                     # uncertain rolls kept per step by the fit filter before the full grid
 _TOE_OFF_CAP = 32            # rolls kept per step by the toe-off filter before the full grid
+_FEW = 24                    # fewer steps than this: the whole grid costs less than filtering (a stream's rebuild)
 
 
 class RollRows:
@@ -69,6 +70,8 @@ def toe_off_choice(rolls: RollRows, toe: np.ndarray, pelvis: np.ndarray, reach: 
     m = len(toe)
     if not m:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+    if m < _FEW:
+        return _full_toe_off(rolls, np.arange(m), toe, pelvis, reach, body, params)
     toe, pelvis = np.ascontiguousarray(toe), np.ascontiguousarray(pelvis)
     psi = rolls.pitch - params.toe_off_ankle_rad
     keep, count = np.empty((m, _TOE_OFF_CAP), dtype=np.int64), np.empty(m, dtype=np.int64)
@@ -124,6 +127,9 @@ def first_fit(rolls: RollRows, q: np.ndarray, toe: np.ndarray, hips: np.ndarray,
         return found, out
     toe, hips = np.ascontiguousarray(toe), np.ascontiguousarray(hips)
     nominal = np.zeros(c) if nominal is None else np.ascontiguousarray(nominal, dtype=np.float64)
+    if c < _FEW:
+        good = _fits(rolls, q, None, toe, hips, level, nominal, body, params)
+        return good.any(axis=1), np.argmax(good, axis=1)
     maybe = np.zeros((c, _CAP), dtype=np.int64)
     count, complete = np.zeros(c, dtype=np.int64), np.zeros(c, dtype=np.bool_)
     l1, l2 = body.thigh_m, body.shank_m

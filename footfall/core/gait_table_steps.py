@@ -26,6 +26,10 @@ __all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "
 
 
 
+# Each leg column's default as fill_legs' one-row source (1, P).
+_DEFAULT_SOURCES = {name: np.asarray(d, dtype=np.float64).reshape(1, -1) for name, d in _LEG_DEFAULTS.items()}
+
+
 class Places:
     """The placements of a walk as arrays over placement index k (footfall.core.gait_table.Placement)."""
 
@@ -256,14 +260,13 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
         cols[name] = _placed(v, rows_at)
     dst, total = rows_at if rows_at is not None else (3 * np.arange(n)[:, None] + np.arange(3), 3 * n)
     left = k.side == 1
-    for name, d in _LEG_DEFAULTS.items():
-        shape = np.shape(d)
-        size = int(np.prod(shape))
+    for name, default in _DEFAULT_SOURCES.items():
+        size = default.shape[1]
         out = (np.empty if rows_at is None else np.zeros)((total, 2, size))    # (spare rows: defined)
-        sources = [np.ascontiguousarray(leg.get(name, d), dtype=np.float64).reshape(-1, size)
+        sources = [default if name not in leg else np.ascontiguousarray(leg[name], dtype=np.float64).reshape(n, size)
                    for pair in legs for leg in pair]
         fill_legs(out, dst, left, *sources)
-        cols[name] = out.reshape((total, 2) + shape)
+        cols[name] = out.reshape((total, 2) + np.shape(_LEG_DEFAULTS[name]))
     out = {"start": start, "k1_s": k1_s, "final_s": final_s, "end": end,
            "yaw_k2": yaw_k2, "later": later, "k1": k1, "st_t1_u0": st_t1["roll_u0"]}
     return cols, out

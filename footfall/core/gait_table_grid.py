@@ -27,7 +27,7 @@ from footfall.core.ik import leg_ik
 
 __all__ = ["RollRows", "toe_off_choice", "first_fit"]
 
-TOE_OFF_LIMIT_RAD = 0.02     # rolls whose toe-off cost surely exceeds this are not evaluated
+TOE_OFF_LIMIT_RAD = 0.01     # rolls whose toe-off cost surely exceeds this are not evaluated
 _CAP = 6                     # uncertain rolls kept per step by the fit filter before the full grid
 _TOE_OFF_CAP = 32            # rolls kept per step by the toe-off filter before the full grid
 _FEW = 24                    # fewer steps than this: the whole grid costs less than filtering (a stream's rebuild)

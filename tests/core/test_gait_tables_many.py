@@ -13,7 +13,7 @@ from footfall.core import gait_keys, turning
 from footfall.core.gait import Frames, GaitParams, generate_frames, generate_frames_batch
 from footfall.core.gait_keys_pushoff import toe_off_cost
 from footfall.core.gait_table import PhaseTable
-from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
+from footfall.core.gait_table_grid import TOE_OFF_LIMIT_RAD, RollRows, first_fit, toe_off_choice
 from footfall.core.gait_table_jit import placement_yaws
 from footfall.core.gait_tables_many import build_tables
 from footfall.core.ik import leg_ik
@@ -161,7 +161,7 @@ def test_the_roll_filters_give_the_full_grids_answers_on_random_feet():
     q = np.arange(m)
     want = np.argmin(cost, axis=1)
     best = cost[q, want]
-    assert 0.2 < (best < 0.02).mean() < 0.8                      # steps decided by the filter, and not
+    assert 0.2 < (best < TOE_OFF_LIMIT_RAD).mean() < 0.8         # steps decided by the filter, and not
     assert np.array_equal(j, want) and np.array_equal(z_j, z[q, want]) and np.array_equal(angle_j, angle[q, want])
     hip, knee, ok = leg_ik(np.broadcast_to(pelvis[:, None, :], ankle.shape), ankle, thigh_m=BODY.thigh_m,
                            shank_m=BODY.shank_m)

@@ -262,7 +262,7 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     left = k.side == 1
     for name, default in _DEFAULT_SOURCES.items():
         size = default.shape[1]
-        out = (np.empty if rows_at is None else np.zeros)((total, 2, size))    # (spare rows: defined)
+        out = np.empty((total, 2, size))         # (rows that are no step's: the caller's)
         sources = [default if name not in leg else np.ascontiguousarray(leg[name], dtype=np.float64).reshape(n, size)
                    for pair in legs for leg in pair]
         fill_legs(out, dst, left, *sources)
@@ -277,7 +277,7 @@ def _placed(block: np.ndarray, rows_at) -> np.ndarray:
     if rows_at is None:
         return block.reshape((-1,) + block.shape[2:])
     dst, total = rows_at
-    out = np.zeros((total,) + block.shape[2:])              # (spare rows: defined)
+    out = np.empty((total,) + block.shape[2:])              # (rows that are no step's: the caller's)
     out[dst.reshape(-1)] = block.reshape((-1,) + block.shape[2:])
     return out
 

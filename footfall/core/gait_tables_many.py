@@ -176,10 +176,14 @@ def _assemble(walks: list, cols: dict, row_lo: np.ndarray, n_block: np.ndarray, 
     dict_dst = np.concatenate([[lo] + list(range(lo + b, lo + b + d - 1))
                                for lo, b, d in zip(row_lo.tolist(), n_block.tolist(), n_dict)])
     dicts = _gather(dict_rows)
+    # Rows no table covers (room for a second end row that a walk did not need) are set to 0.
+    spare = np.array([lo + b + 1 for lo, b, d in zip(row_lo.tolist(), n_block.tolist(), n_dict) if d == 2],
+                     dtype=np.int64)
     big = {}
     for name in PhaseTable.COLUMNS:
         column = cols[name]
         column[dict_dst] = dicts[name]
+        column[spare] = 0.0
         big[name] = column.astype(_INT_COLUMNS[name]) if name in _INT_COLUMNS else column
     big["t_end"] = big["t0"] + big["dur"]
     big["end_deficit"] = np.zeros(len(big["t0"]))

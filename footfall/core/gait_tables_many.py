@@ -63,8 +63,7 @@ def build_tables(steps: Sequence[Sequence], *, profiles: Sequence[GroundProfile]
     out: list[PhaseTable | None] = [None] * len(steps)
     arrays = params.heel_rise_t1 >= 1.0 and params.level_push_off.heel_rise_t1 >= 1.0
     many = [a for a in range(len(steps)) if steps[a] and arrays]
-    for a in range(len(steps)):
-        if a not in many:                # no steps (one standing row), or the per-step pass
+    for a in sorted(set(range(len(steps))) - set(many)):   # no steps (one standing row), or the per-step pass
             out[a] = build_table(steps[a], profile=profiles[a], path=paths[a], body=body, params=params,
                                  initial_left_s_m=left[a], initial_right_s_m=right[a], initial_z_m=z0[a],
                                  complete=True)
@@ -104,17 +103,17 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     # initial one (index 0 left, 1 right), as middle_rows' bookkeeping (walks never mix: a
     # walk's indices are above every earlier walk's).
     before = []
-    for foot, initial in ((1, 0), (-1, 1)):
+    for foot, own in ((1, 0), (-1, 1)):
         latest = np.maximum.accumulate(np.where(side == foot, land, -1))
-        before.append(np.maximum(np.concatenate([[-1], latest[:-1]]), base + initial))
+        before.append(np.maximum(np.concatenate([[-1], latest[:-1]]), base + own))
     lift = np.where(side == 1, before[0], before[1])
     stance = np.where(side == 1, before[1], before[0])
     walks = []
-    for w, st in enumerate(steps):
-        first = (feet.at(int(seg[w])), feet.at(int(seg[w]) + 1))
+    for w, st in enumerate(steps):                              # each walk's start row (S)
+        pair = (feet.at(int(seg[w])), feet.at(int(seg[w]) + 1))
         rows: list = []
-        start = _start_row(rows, {1: first[0], -1: first[1]}, sides[w], st, body, params,
-                           _standing(first[0], first[1], body, d_stand), d_stand)
+        start = _start_row(rows, {1: pair[0], -1: pair[1]}, sides[w], st, body, params,
+                           _standing(pair[0], pair[1], body, d_stand), d_stand)
         walks.append((st, sides[w], rows, start))
     durations = params.timing.phase_durations_s(fields[:, 3])
     pl = Places.from_arrays(feet.s, feet.pitch, feet.xy, feet.yaw, feet.ankle, feet.toe, feet.toe_ground,
@@ -137,11 +136,11 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     # The last steps' keys (gait_keys._keys_ahead), their level K2 searches in one call.
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     ahead, level = [], []
-    for w, (st, side_all, rows, start) in enumerate(walks):
+    for w, (st, walk_sides, rows, start) in enumerate(walks):
         q = int(last[w])
         current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
         places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
-        found = _keys_ahead(st, len(st) - 1, current, side_all, places, body, params, d_hs, d_load,
+        found = _keys_ahead(st, len(st) - 1, current, walk_sides, places, body, params, d_hs, d_load,
                             body.leg_m - params.reach_margin_m, level_keys=False)
         ahead.append((current, places, found))
         level += [((w, i), *rest) for i, *rest in found[3]]
@@ -149,7 +148,7 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     for (w, i), value in _level_keys(level, body, params.level_push_off).items():
         levels[w][i] = value
     tables_times = []
-    for w, (st, side_all, rows, start) in enumerate(walks):
+    for w, (st, walk_sides, rows, start) in enumerate(walks):   # each walk's last step and end
         q = int(last[w])
         lo, hi = int(starts[w]), q + 1
         if q > lo:                       # the step before the last: where the last starts
@@ -161,7 +160,7 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         found = found[:3] + (levels[w],)
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
-        end = _last_steps(st, len(st) - 1, current, side_all, places, durations[lo:hi], rows, lift_off_s, k1_s,
+        end = _last_steps(st, len(st) - 1, current, walk_sides, places, durations[lo:hi], rows, lift_off_s, k1_s,
                           final_start_s, [], float(times["final_s"][q]), state[0], state[1], state[2], cols,
                           int(dst[q, 1]), 0, True, body, params, found)
         tables_times.append((end, lift_off_s, k1_s, final_start_s))

@@ -111,4 +111,10 @@ def run(args: argparse.Namespace) -> int:
           f"{stats.clocks} clock ticks, {stats.passes} pass(es) in {stats.elapsed_s:.2f} s; "
           f"worst lateness {stats.late_max_s * 1e3:.1f} ms ({stats.late_over_5ms} over 5 ms)",
           file=sys.stderr)
+    # Done: a stop request from now on (a launcher's orderly stop racing this exit) has nothing
+    # left to stop.  Python puts the default handlers back while it shuts down, so a SIGTERM
+    # in that window would end the process by the signal instead of code 0; an ignored signal
+    # stays ignored.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
     return 0

@@ -171,3 +171,26 @@ def test_recorder_stops_cleanly_when_the_broker_is_gone(tmp_path, procs):
     assert code == 0, err
     assert "did not answer the final probe" in err
     assert read_info(out).closed_cleanly
+
+
+def test_a_stop_signal_after_the_replay_is_done_does_not_change_its_exit_code(tmp_path, broker):
+    # A launcher's orderly stop can reach a replay that has finished and is exiting; Python's
+    # shutdown restores the default handlers, which would end it by SIGTERM instead of code 0.
+    src = tmp_path / "one.mcap"
+    with BagWriter(src) as writer:
+        writer.write("one/topic", b"x", log_time_ns=1_000_000_000, publish_time_ns=0)
+    # After main returns, the script does what CPython's shutdown does (_PySignal_Fini: a signal
+    # with a Python function as handler goes back to SIG_DFL; SIG_IGN stays), then signals itself.
+    script = ("import os, signal, sys\n"
+              "from footfall.cli.main import main\n"
+              "rc = main(sys.argv[1:])\n"
+              "for s in (signal.SIGTERM, signal.SIGINT):\n"
+              "    if callable(signal.getsignal(s)):\n"
+              "        signal.signal(s, signal.SIG_DFL)\n"
+              "os.kill(os.getpid(), signal.SIGTERM)\n"
+              "os.kill(os.getpid(), signal.SIGINT)\n"
+              "sys.exit(rc)\n")
+    proc = subprocess.run([sys.executable, "-c", script, "replay", str(src), "--fast", *bus_args(broker)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "footfall replay: 1 messages" in proc.stderr

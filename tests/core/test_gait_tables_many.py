@@ -49,16 +49,22 @@ def assert_same_table(ref: PhaseTable, got: PhaseTable, label) -> None:
 
 
 def _random_walks(seed: int, count: int):
-    from footfall.core.walk import plan_walk
+    """Seeded random terrains, every other one along a path with two random corners."""
+    from footfall.core.walk import place_on_path, plan_walk
     from footfall.terrain.pieces import random_terrain
 
     rng = np.random.default_rng(seed)
     walks = []
-    for _ in range(count):
+    for k in range(count):
         profile = GroundProfile(random_terrain(rng, length_m=6.0))
-        path = Path2D.straight(profile.s_max_m + 1.0)
-        walks.append((plan_walk(profile, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=profile.s_max_m - 0.5),
-                      profile, path))
+        length = profile.s_max_m + 1.0
+        path = Path2D.straight(length)
+        if k % 2:
+            heading = np.cumsum([0.0, *rng.uniform(-1.6, 1.6, 2)])
+            legs = (length / 3 + 0.5) * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+            path = Path2D(np.concatenate([np.zeros((1, 2)), np.cumsum(legs, axis=0)]))
+        plan = plan_walk(profile, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=profile.s_max_m - 0.5)
+        walks.append((place_on_path(plan, path, hip_width_m=BODY.hip_width_m), profile, path))
     return walks
 
 

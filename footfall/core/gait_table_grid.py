@@ -25,7 +25,7 @@ from footfall.core.gait_table import _ROLL_GRID, rotate_sz
 from footfall.core.gait_table_jit import first_fits, segment_argmin, toe_off_mask
 from footfall.core.ik import leg_ik
 
-__all__ = ["RollRows", "toe_off_choice", "first_fit"]
+__all__ = ["RollRows", "toe_off_choice", "first_fit", "warm_kernels"]
 
 TOE_OFF_LIMIT_RAD = 0.01     # rolls whose toe-off cost surely exceeds this are not evaluated
 _CAP = 6                     # uncertain rolls kept per step by the fit filter before the full grid
@@ -151,3 +151,16 @@ def first_fit(rolls: RollRows, q: np.ndarray, toe: np.ndarray, hips: np.ndarray,
         good = _fits(rolls, q[full], None, toe[full], hips[full], level, nominal[full], body, params)
         found[full], out[full] = good.any(axis=1), np.argmax(good, axis=1)
     return found, out
+
+
+def warm_kernels(body: Body, params) -> None:
+    """Compile (or load) the roll filters now: walks of fewer than ``_FEW`` steps never call them,
+    so a short warm-up walk would leave them to compile in the first long batch."""
+    m = _FEW
+    rolls = RollRows(np.zeros(m), body)
+    toe = np.stack([np.linspace(0.0, 1.0, m), np.zeros(m)], axis=-1)
+    pelvis = toe + np.array([0.3, 0.85])
+    j, _, _ = toe_off_choice(rolls, toe, pelvis, body.leg_m - params.reach_margin_m, body, params)
+    for level in (True, False):
+        first_fit(rolls, np.arange(m), toe, pelvis, level=level, nominal=None if level else rolls.pitch[0, j],
+                  body=body, params=params)

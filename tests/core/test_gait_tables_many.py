@@ -233,3 +233,14 @@ def test_all_walks_placed_at_once_equal_each_walks_own_placements():
             settled += p.ankle is not None and p.seat_lift == 0.0
             seated += p.seat_lift > 0.0
     assert settled > 0 and seated > 0
+
+
+def test_warm_kernels_reaches_every_roll_filter():
+    """footfall warm's walks are too short for the filters (fewer than 24 steps use the whole
+    grid): warm_kernels compiles or loads them, so a first long batch does not."""
+    from footfall.core import gait_table_jit
+    from footfall.core.gait_table_grid import warm_kernels
+
+    warm_kernels(BODY, PARAMS)
+    for kernel in (gait_table_jit.toe_off_mask, gait_table_jit.first_fits, gait_table_jit.segment_argmin):
+        assert kernel.signatures, kernel

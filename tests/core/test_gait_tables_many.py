@@ -237,10 +237,18 @@ def test_all_walks_placed_at_once_equal_each_walks_own_placements():
 
 def test_warm_kernels_reaches_every_roll_filter():
     """footfall warm's walks are too short for the filters (fewer than 24 steps use the whole
-    grid): warm_kernels compiles or loads them, so a first long batch does not."""
-    from footfall.core import gait_table_jit
-    from footfall.core.gait_table_grid import warm_kernels
+    grid): warm_kernels compiles or loads them, so a first long batch does not (a fresh process:
+    this one may have run them already)."""
+    import subprocess
+    import sys
 
-    warm_kernels(BODY, PARAMS)
-    for kernel in (gait_table_jit.toe_off_mask, gait_table_jit.first_fits, gait_table_jit.segment_argmin):
-        assert kernel.signatures, kernel
+    code = ("from footfall.core import gait_table_jit as j\n"
+            "from footfall.core.body import Body\n"
+            "from footfall.core.gait import GaitParams\n"
+            "from footfall.core.gait_table_grid import warm_kernels\n"
+            "kernels = (j.toe_off_mask, j.first_fits, j.segment_argmin)\n"
+            "before = [len(k.signatures) for k in kernels]\n"
+            "warm_kernels(Body(), GaitParams())\n"
+            "print(before, [len(k.signatures) for k in kernels])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    assert out.stdout.split("\n")[0] == "[0, 0, 0] [1, 1, 1]", out.stdout + out.stderr

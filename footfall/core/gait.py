@@ -170,13 +170,17 @@ def generate_frames(plan: WalkPlan, profile: GroundProfile, path: Path2D, body: 
 
 def generate_frames_batch(plans: Sequence[WalkPlan], profiles: Sequence[GroundProfile],
                           paths: Sequence[Path2D], body: Body, *,
-                          params: GaitParams = GaitParams()) -> list[Frames]:
+                          params: GaitParams = GaitParams(),
+                          out: Sequence[np.ndarray] | None = None) -> list[Frames]:
     """``generate_frames`` for many agents (one list entry each, equal to it bit for bit).
 
     One phase table per agent, all built at once (gait_tables_many.build_tables: the array work
     over all agents' steps together, each table equal to its own build_table); the lowering pass
-    and the frames of all agents are then computed in one compiled call over the concatenated
-    tables (gait_eval.evaluate_many).  The returned frames are views of arrays shared by the batch."""
+    and the frames of all agents are then computed in one compiled call that reads the tables'
+    shared columns in place (gait_eval.evaluate_many).  The returned frames are views of arrays
+    shared by the batch: new ones, or ``out`` (``gait_eval.frame_buffers(m)`` with m at least the
+    batch's frame count, reused call after call: fresh arrays cost their page faults, 40-120 ns
+    a frame here; the frames returned are valid until the next call that reuses them)."""
     from footfall.core.gait_tables_many import build_tables
 
     plans, profiles, paths = list(plans), list(profiles), list(paths)
@@ -188,7 +192,7 @@ def generate_frames_batch(plans: Sequence[WalkPlan], profiles: Sequence[GroundPr
                           initial_z_m=[p.initial_z_m for p in plans], body=body, params=params)
     counts = [int(math.floor(t.end_s * params.fps + 1e-9)) + 1 for t in tables]
     return gait_eval.evaluate_many(tables, [np.arange(n) for n in counts], profiles=profiles, paths=paths,
-                                   body=body, params=params)
+                                   body=body, params=params, out=out)
 
 
 class GaitStream:

@@ -150,35 +150,80 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
 def prepare_many(tables: Sequence[PhaseTable], profiles: Sequence[GroundProfile], paths: Sequence[Path2D],
                  body: Body, params) -> None:
     """``prepare`` for many agents in one kernel call."""
+    if len(tables):
+        _prepare_many(tables, profiles, paths, body, params, _layout(tables))
+
+
+def _layout(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray, bool]:
+    """The kernels' view of the tables: the columns, each table's first row in them, and whether
+    they are a copy (then what prepare writes must be copied back into the tables).
+
+    One table: its own columns.  Tables whose columns are row ranges of the same arrays (as
+    gait_tables_many.build_tables makes them): those arrays, read and written in place; copying
+    100 agents' columns together was ~50 MB and a quarter of a batch's time.  Otherwise the
+    columns concatenated."""
     if len(tables) == 1:
-        _prepare_many(tables, profiles, paths, body, params)
-    elif len(tables):
-        _prepare_many(tables, profiles, paths, body, params, _concatenated(tables))
-
-
-def _concatenated(tables: Sequence[PhaseTable]) -> dict:
+        one = _normalised(tables[0])
+        return {n: getattr(one, n) for n in _COLUMNS}, np.zeros(1, dtype=np.int64), False
+    shared = _shared(tables)
+    if shared is not None:
+        return shared[0], shared[1], False
     for t in tables:
         _normalised(t)
-    return {n: np.concatenate([getattr(t, n) for t in tables]) for n in _COLUMNS}
+    lengths = np.array([len(t) for t in tables], dtype=np.int64)
+    return ({n: np.concatenate([getattr(t, n) for t in tables]) for n in _COLUMNS}, np.cumsum(lengths) - lengths,
+            True)
 
 
-def _prepare_many(tables: Sequence[PhaseTable], profiles, paths, body: Body, params, cat: dict | None = None,
+def _shared(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:
+    """The arrays every table's columns are row ranges of, and each table's first row there;
+    None unless every column of every table is such a view (C-contiguous, the kernels' dtype)."""
+    cat, starts = {}, None
+    for name in _COLUMNS:
+        first = getattr(tables[0], name)
+        base = first.base
+        if (not isinstance(base, np.ndarray) or base.dtype != _INT.get(name, np.float64)
+                or not base.flags.c_contiguous or base.ndim == 0):
+            return None
+        row = first.shape[1:]
+        if base.size % max(int(np.prod(row)), 1):
+            return None
+        base = base.reshape((-1, *row))                 # (a contiguous array: a view, rows as the tables')
+        origin, stride = base.__array_interface__["data"][0], base.strides[0]
+        if stride <= 0:
+            return None
+        offsets = []
+        for t in tables:
+            arr = getattr(t, name)
+            if arr.base is not first.base or arr.shape[1:] != row or not arr.flags.c_contiguous:
+                return None
+            offset, rest = divmod(arr.__array_interface__["data"][0] - origin, stride)
+            if rest:
+                return None
+            offsets.append(offset)
+        offsets = np.array(offsets, dtype=np.int64)
+        if starts is None:
+            starts = offsets
+        elif not np.array_equal(starts, offsets):
+            return None
+        cat[name] = base
+    return cat, starts
+
+
+def _prepare_many(tables: Sequence[PhaseTable], profiles, paths, body: Body, params, layout: tuple | None = None,
                   world: tuple | None = None) -> None:
     if all(t.prepared_rows >= len(t) for t in tables):
         return
+    cat, row_lo, copied = _layout(tables) if layout is None else layout
     lengths = np.array([len(t) for t in tables], dtype=np.int64)
-    row_hi = np.cumsum(lengths)
-    row_lo = row_hi - lengths
+    row_hi = row_lo + lengths
     row_m0 = row_lo + np.array([t.prepared_rows for t in tables], dtype=np.int64)
     prof, prof_lo, prof_hi, pth, path_lo, path_n = _world(profiles, paths) if world is None else world
-    if cat is None:
-        one = _normalised(tables[0])
-        cat = {n: getattr(one, n) for n in _COLUMNS}
     pv, fx, sw = _groups(cat)
     prepare_agents(pv, fx, sw, prof, pth, constants(body, params), _samples_u(params.lowering_samples), row_lo,
                    row_m0, row_hi, prof_lo, prof_hi, path_lo, path_n, cat["end_deficit"])
     for i, t in enumerate(tables):
-        if len(tables) > 1:
+        if copied:
             for name in _WRITTEN:
                 getattr(t, name)[:] = cat[name][row_lo[i]:row_hi[i]]
         t.prepared_rows = len(t)
@@ -217,25 +262,21 @@ def evaluate_many(tables: Sequence[PhaseTable], frame_indices: Sequence[np.ndarr
 
     if not len(tables):
         return []
-    if len(tables) == 1:
-        one = _normalised(tables[0])
-        cat = {n: getattr(one, n) for n in _COLUMNS}
-    else:
-        cat = _concatenated(tables)
+    layout = _layout(tables)
+    cat, row_lo, _ = layout
     world = _world(profiles, paths)
-    _prepare_many(tables, profiles, paths, body, params, cat, world)
+    _prepare_many(tables, profiles, paths, body, params, layout, world)
     ts = [np.asarray(f, dtype=np.float64) / params.fps for f in frame_indices]
     counts = np.array([len(t) for t in ts], dtype=np.int64)
     frame_hi = np.cumsum(counts)
     frame_lo = frame_hi - counts
     t = ts[0] if len(ts) == 1 else np.concatenate(ts)
     n = len(t)
-    lengths = np.array([len(x) for x in tables], dtype=np.int64)
-    row_hi = np.cumsum(lengths)
+    row_hi = row_lo + np.array([len(x) for x in tables], dtype=np.int64)
     prof, prof_lo, prof_hi, pth, path_lo, path_n = world
     out = frame_buffers(n) if out is None else _checked_out(out, n)
     pv, fx, sw = _groups(cat)
-    evaluate_agents(pv, fx, sw, prof, pth, constants(body, params), t, frame_lo, frame_hi, row_hi - lengths, row_hi,
+    evaluate_agents(pv, fx, sw, prof, pth, constants(body, params), t, frame_lo, frame_hi, row_lo, row_hi,
                     prof_lo, prof_hi, path_lo, path_n, *out)
     return [Frames(t[a:b], *(x[a:b] for x in out)) for a, b in zip(frame_lo.tolist(), frame_hi.tolist())]
 

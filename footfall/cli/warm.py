@@ -88,6 +88,12 @@ def run(args: argparse.Namespace) -> int:
         gait.add_steps(placed.steps[2:], complete=True)
         while not gait.finished:
             gait.next_frames(600)
+        # The phase tables' roll filters serve walks of 24 steps or more only (shorter ones search
+        # the whole roll grid), so the short walk above never reaches them.
+        from footfall.core.gait import GaitParams
+        from footfall.core.gait_table_grid import warm_kernels
+
+        warm_kernels(body, GaitParams())
 
     for name, work in zip(STAGES, (bfp, exact, whole, frames, stream)):
         stage(name, work)

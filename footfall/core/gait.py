@@ -75,12 +75,12 @@ class GaitParams:
     land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose
     swing_toe_down_rad: float = math.radians(15.0)     # swing foot at most this far toe-down from its landing pitch
     swing_clearance_m: float = 0.0           # the per-frame lift keeps a swing sole this far off the ground
-    lift_jump_m: float = 0.01                # a per-frame sole lift jumping more than this between samples is smoothed
+    lift_jump_m: float = 0.01                # a step of the sole's need at an edge from half this to this is lifted smoothly
     knee_swing_min_rad: float = math.radians(30.0)     # T1: the swing foot waits on its curve to keep this
     reach_soft_m: float = 0.01                # the swing's reach limit engages over about this distance
     knee_lift_min_rad: float = math.radians(11.0)      # a lifting leg is hurried along its curve to keep this
     reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
-    lowering_samples: int = 24               # samples per phase for the pelvis lowering (§4)
+    lowering_samples: int = 16               # samples per phase for the pelvis lowering and swing lift (§4)
     level_push_off: LevelPushOff = LevelPushOff()     # level-ground push-off (docs/gait.md "Key poses")
 
     def __post_init__(self) -> None:

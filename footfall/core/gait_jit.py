@@ -20,8 +20,8 @@ from footfall.core.gait_jit_parts import (
     F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP, K_HEEL, K_LEN2,
     K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S,
     P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0, Q_B1, SWING, ease,
-    fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, reach_limited, search_right,
-    shank_angle, sole_lift, sole_offsets, swing_pitch)
+    _search_s, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, reach_limited, search_right,
+    shank_angle, smooth, sole_lift, sole_offsets, swing_pitch)
 
 __all__ = ["prepare_agents", "evaluate_agents"]
 
@@ -29,6 +29,13 @@ __all__ = ["prepare_agents", "evaluate_agents"]
 # swing Bezier parameter, swing sagittal ankle s, z, a planted foot's pitch cos, sin
 W_HIP, W_ANKLE, W_YAW, W_COS, W_SIN, W_PITCH, W_PLANTED, W_B, W_SAG, W_CP, W_SP = 0, 3, 6, 7, 8, 9, 10, 11, 12, 14, 15
 N_W = 16
+
+# gait_ref.LIFT_* (the same values; a test compares them): an edge's two sides (m either side
+# of the vertex), the swing lift's ramps (need in m, sin(pi b)).
+LIFT_EDGE_M = 1e-9
+LIFT_B_JUMP_LO, LIFT_B_JUMP_HI = 0.06, 0.09
+LIFT_NEED_LO_M, LIFT_NEED_HI_M = 0.005, 0.01
+LIFT_SIN_LO, LIFT_SIN_HI = 0.2, 0.3
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -106,7 +113,7 @@ def _leg_shank(W, j, leg, kc):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit,
-                   bumps, W, deficit, need, level, swing_b, jump, per_row):
+                   bumps, W, deficit, need, level, swing_b, sole, jump, per_row):
     """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1); row r is R[r - rb].
 
     One pass over the samples (a sample's legs in W[0], its deficit and, per swinging leg, what
@@ -118,9 +125,6 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
     n = n_rows * k
     reach = kc[K_DEFICIT_REACH]
     h = kc[K_ANKLE_H]
-    for row in range(hi - lo):
-        jump[row, 0], jump[row, 1] = 0.0, 0.0
-    prev_key0, prev_key1, prev_need0, prev_need1 = -1, -1, 0.0, 0.0
     for j in range(n):
         r = m0 + j // k
         u = lin_u[j % k]
@@ -142,17 +146,10 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
             a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
             nd = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
             need[j, leg], swing_b[j, leg] = nd, b
+            sole[j, leg, 0], sole[j, leg, 1], sole[j, leg, 2], sole[j, leg, 3] = a_s + hx, a_z + hz, a_s + tx, a_z + tz
             # What the terrain adds over level ground at the higher end of the swing.
             top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
             level[j, leg] = max(top - min(a_z + hz, a_z + tz), 0.0)
-            key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
-            prev_key, prev_need = (prev_key0, prev_need0) if leg == 0 else (prev_key1, prev_need1)
-            if key == prev_key:
-                jump[key - lo, leg] = max(jump[key - lo, leg], abs(nd - prev_need))
-            if leg == 0:
-                prev_key0, prev_need0 = key, nd
-            else:
-                prev_key1, prev_need1 = key, nd
         deficit[j] = worst + 1e-4 if worst > 0.0 else 0.0
     # Per phase: the ends matched to the neighbouring phases, a sine bump inside.
     for i in range(n_rows):
@@ -169,30 +166,137 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
             lin = start * (1.0 - ue) + end * ue
             bump_k = max(bump_k, (deficit[base + j] - lin) / bumps[kind, j])
         lower[row, 0], lower[row, 1], lower[row, 2] = start, end, max(bump_k, 0.0)
-    _swing_lifts(R, rb, kc, lo, m0, hi, k, jump, need, level, swing_b, swing_lift, per_row)
+    _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, lin_u, jump, need, level, swing_b, sole, swing_lift,
+                 per_row)
     for i in range(n_rows):
         end_deficit[m0 + i] = deficit[i * k + k - 1]
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _swing_lifts(R, rb, kc, lo, m0, hi, k, jump, need, level, swing_b, swing_lift, per_row):
+def _lift_ratio(nd, lv, b, jump, half):
+    """gait_ref._lift_ratio for one sample."""
+    nd = nd - lv * (1.0 - smooth((jump - half) / half))
+    bump = math.sin(np.pi * b)
+    weight = smooth((nd - LIFT_NEED_LO_M) / (LIFT_NEED_HI_M - LIFT_NEED_LO_M)) * \
+        smooth((bump - LIFT_SIN_LO) / (LIFT_SIN_HI - LIFT_SIN_LO))
+    return weight * (nd + 0.002) / max(bump, LIFT_SIN_HI)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _key(R, rb, r):
+    return r - 1 if R[r - rb, P_PHASE] == 1.0 else r
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _t(R, rb, lin_u, m0, k, j):
+    """Sample j's time (s): its row's start plus u times its duration."""
+    r = m0 + j // k
+    return R[r - rb, P_T0] + lin_u[j % k] * R[r - rb, P_DUR]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, sole, jump, per_row, half):
+    """gait_ref._crossings and what _swing_lifts does with them: the virtual samples where the
+    heel or toe passes a profile vertex between samples i, i + 1 of one swing; with an empty
+    ``per_row`` the need's step there into ``jump``, else their ratios into ``per_row``."""
+    o = leg_base(leg)
+    h = kc[K_ANKLE_H]
+    for i in range(n - 1):
+        r, r1 = m0 + i // k, m0 + (i + 1) // k
+        if R[r - rb, o + F_MODE] != SWING or R[r1 - rb, o + F_MODE] != SWING:
+            continue
+        key = _key(R, rb, r)
+        if _key(R, rb, r1) != key:
+            continue
+        for which in range(2):
+            s0, s1 = sole[i, leg, 2 * which], sole[i + 1, leg, 2 * which]
+            v0 = _search_s(prof, p_lo, p_hi, min(s0, s1))
+            v1 = _search_s(prof, p_lo, p_hi, max(s0, s1))
+            for v in range(v0, v1):
+                f = (prof[v, 0] - s0) / (s1 - s0)
+                hs = sole[i, leg, 0] + f * (sole[i + 1, leg, 0] - sole[i, leg, 0])
+                hz = sole[i, leg, 1] + f * (sole[i + 1, leg, 1] - sole[i, leg, 1])
+                ts = sole[i, leg, 2] + f * (sole[i + 1, leg, 2] - sole[i, leg, 2])
+                tz = sole[i, leg, 3] + f * (sole[i + 1, leg, 3] - sole[i, leg, 3])
+                if which == 0:
+                    hs = prof[v, 0]
+                else:
+                    ts = prof[v, 0]
+                if per_row.shape[0] == 0:
+                    # the need's step at the vertex: its two sides, LIFT_EDGE_M before and after
+                    e_h = LIFT_EDGE_M if which == 0 else 0.0
+                    e_t = LIFT_EDGE_M if which == 1 else 0.0
+                    step = abs(sole_lift(prof, p_lo, p_hi, hs + e_h, hz, ts + e_t, tz)
+                               - sole_lift(prof, p_lo, p_hi, hs - e_h, hz, ts - e_t, tz))
+                    jump[key - lo, leg] = max(jump[key - lo, leg], step)
+                else:
+                    q = o + F_SWING
+                    top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
+                    lv = max(top - min(hz, tz), 0.0)
+                    b = swing_b[i, leg] + f * (swing_b[i + 1, leg] - swing_b[i, leg])
+                    nd = sole_lift(prof, p_lo, p_hi, hs, hz, ts, tz)
+                    per_row[r - lo] = max(per_row[r - lo], _lift_ratio(nd, lv, b, jump[key - lo, leg], half))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, lin_u, jump, need, level, swing_b, sole, swing_lift,
+                 per_row):
     """gait_ref._swing_lifts: per swing, the height of a sin(pi t) rise keeping the sole off the
-    ground at every sample (from the samples' need, level and b, and the per-swing jumps)."""
+    ground at every sample and virtual sample (from the samples' need, level, b and sole points,
+    and the per-swing jumps)."""
+    k = lin_u.shape[0]
     n = (hi - m0) * k
+    half = 0.5 * kc[K_LIFT_JUMP]
     for leg in range(2):
         o = leg_base(leg)
         for row in range(hi - lo):
             per_row[row] = 0.0
+            jump[row, leg] = 0.0
+        # The jumps: the need's steps where b jumps (gait_ref._timing_jumps) and at the vertices
+        # the heel or toe passes.
+        for i in range(n - 1):
+            r, r1 = m0 + i // k, m0 + (i + 1) // k
+            if R[r - rb, o + F_MODE] != SWING or R[r1 - rb, o + F_MODE] != SWING:
+                continue
+            key = _key(R, rb, r)
+            if _key(R, rb, r1) != key:
+                continue
+            t0, t1 = _t(R, rb, lin_u, m0, k, i), _t(R, rb, lin_u, m0, k, i + 1)
+            if not t1 > t0:
+                continue
+            dt, db = t1 - t0, swing_b[i + 1, leg] - swing_b[i, leg]
+            left = right = False
+            if i >= 1:
+                rl = m0 + (i - 1) // k
+                tl = _t(R, rb, lin_u, m0, k, i - 1)
+                left = R[rl - rb, o + F_MODE] == SWING and _key(R, rb, rl) == key and t0 > tl
+            if i + 2 < n:
+                rr = m0 + (i + 2) // k
+                tr = _t(R, rb, lin_u, m0, k, i + 2)
+                right = R[rr - rb, o + F_MODE] == SWING and _key(R, rb, rr) == key and tr > t1
+            if left:
+                rate_l = (swing_b[i, leg] - swing_b[i - 1, leg]) / (t0 - tl)
+            if right:
+                rate_r = (swing_b[i + 2, leg] - swing_b[i + 1, leg]) / (tr - t1)
+            if left and right:
+                pred = dt * (0.5 * (rate_l + rate_r))
+            elif left:
+                pred = dt * rate_l
+            elif right:
+                pred = dt * rate_r
+            else:
+                continue
+            w = smooth((abs(db - pred) - LIFT_B_JUMP_LO) / (LIFT_B_JUMP_HI - LIFT_B_JUMP_LO))
+            jump[key - lo, leg] = max(jump[key - lo, leg], w * abs(need[i + 1, leg] - need[i, leg]))
+        _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, sole, jump, per_row[:0], half)
         for j in range(n):
             r = m0 + j // k
             if R[r - rb, o + F_MODE] != SWING:
                 continue
-            key = r - 1 if R[r - rb, P_PHASE] == 1.0 else r
-            nd = need[j, leg] if jump[key - lo, leg] > kc[K_LIFT_JUMP] else need[j, leg] - level[j, leg]
-            if nd > 0.01:                       # (the ratio is 0 otherwise: no sine needed)
-                bump = math.sin(np.pi * swing_b[j, leg])
-                ratio = (nd + 0.002) / max(bump, 0.3) if bump > 0.3 else 0.0
-                per_row[r - lo] = max(per_row[r - lo], ratio)
+            key = _key(R, rb, r)
+            per_row[r - lo] = max(per_row[r - lo], _lift_ratio(need[j, leg], level[j, leg], swing_b[j, leg],
+                                                               jump[key - lo, leg], half))
+        _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, sole, jump, per_row, half)
         # One value per swing: its T3 row and the T1 row after it share it.
         for row in range(m0, hi):
             if R[row - rb, o + F_MODE] != SWING:
@@ -226,6 +330,7 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
     W = np.zeros((1, 2, N_W))
     n = most * k
     deficit, need, level, swing_b = np.empty(n), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    sole = np.empty((n, 2, 4))
     rows = 1
     for a in range(row_lo.shape[0]):
         rows = max(rows, row_hi[a] - row_lo[a])
@@ -236,7 +341,7 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
             for r in range(rb, row_hi[a]):
                 pack_row(pv, fx, sw, R, r - rb, r, kc)
             _prepare_agent(R, rb, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
-                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit, bumps, W, deficit, need, level, swing_b, jump,
+                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit, bumps, W, deficit, need, level, swing_b, sole, jump,
                            per_row)
 
 

@@ -440,7 +440,8 @@ def prepare(table: PhaseTable, *, profile: GroundProfile, path: Path2D, body: Bo
     bump = np.sin(np.pi * ue[:, 1:-1])
     lower[:, 2] = np.maximum(((deficit[:, 1:-1] - lin[:, 1:-1]) / np.maximum(bump, 1e-3)).max(axis=1), 0.0)
     table.lower[m0:] = lower
-    _swing_lifts(table, seg, hips, (ankle, foot_yaw, sagittal, swing_b), profile=profile, body=body, params=params)
+    _swing_lifts(table, seg, u, hips, (ankle, foot_yaw, sagittal, swing_b), profile=profile, body=body,
+                 params=params)
     table.end_deficit[m0:] = deficit[:, -1]
     table.prepared_rows = m
 
@@ -464,8 +465,81 @@ def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shan
     return np.clip(p, shank + body.ankle_min_rad + margin, shank + body.ankle_max_rad - margin)
 
 
-def _swing_lifts(table: PhaseTable, seg: np.ndarray, hips: np.ndarray, feet: tuple, *, profile: GroundProfile,
-                 body: Body, params) -> None:
+# The swing lift's rule (``_swing_lifts``; the kernels take the same values): an edge's two
+# sides are the sole's passing point this far before and after the vertex (m), and the rule's
+# ramps (need in m, sin(pi b)).
+LIFT_EDGE_M = 1e-9
+LIFT_B_JUMP_LO, LIFT_B_JUMP_HI = 0.06, 0.09
+LIFT_NEED_LO_M, LIFT_NEED_HI_M = 0.005, 0.01
+LIFT_SIN_LO, LIFT_SIN_HI = 0.2, 0.3
+
+
+def _timing_jumps(need: np.ndarray, b: np.ndarray, t: np.ndarray, key: np.ndarray, rows: int) -> np.ndarray:
+    """Per swing (``key``: its T3 row; samples in order at times ``t``, s) the need's step where
+    the swing parameter b jumps (the reach limit letting a waiting foot go): between samples i,
+    i + 1 the change of b less what its rate in the neighbouring intervals predicts (smooth b:
+    -> 0 as the samples get closer; a jump: its size), ramped from LIFT_B_JUMP_LO to _HI, times
+    the need's change there.  Returns (rows,) in m."""
+    jump = np.zeros(rows)
+    n = len(need)
+    for i in range(n - 1):
+        if key[i + 1] != key[i] or not t[i + 1] > t[i]:
+            continue
+        dt, db = t[i + 1] - t[i], b[i + 1] - b[i]
+        left = i >= 1 and key[i - 1] == key[i] and t[i] > t[i - 1]
+        right = i + 2 < n and key[i + 2] == key[i] and t[i + 2] > t[i + 1]
+        if left and right:
+            pred = dt * (0.5 * ((b[i] - b[i - 1]) / (t[i] - t[i - 1]) + (b[i + 2] - b[i + 1]) / (t[i + 2] - t[i + 1])))
+        elif left or right:
+            pred = dt * ((b[i] - b[i - 1]) / (t[i] - t[i - 1]) if left else (b[i + 2] - b[i + 1]) / (t[i + 2] - t[i + 1]))
+        else:
+            continue
+        w = _smooth(np.float64((abs(db - pred) - LIFT_B_JUMP_LO) / (LIFT_B_JUMP_HI - LIFT_B_JUMP_LO)))
+        jump[key[i]] = max(jump[key[i]], float(w * abs(need[i + 1] - need[i])))
+    return jump
+
+
+def _crossings(heel: np.ndarray, toe: np.ndarray, b: np.ndarray, key: np.ndarray, sv: np.ndarray) -> tuple:
+    """Virtual samples where the heel or toe passes a profile vertex between consecutive samples
+    i, i + 1 of one swing (the need is discontinuous at a riser's edge and kinked at a corner,
+    so its peak is there; the samples alone would miss it by their spacing times its slope):
+    heel and toe linearly interpolated, the passing point at the vertex's s exactly.
+    ``heel``, ``toe``: (n, 2) s, z; ``sv``: the profile's vertex s.  Returns (i, heel, toe, b)
+    of each and the offsets (LIFT_EDGE_M along s on the passing point) to its edge's two sides,
+    shapes (p,), (p, 2), (p, 2), (p,), (p, 2), (p, 2)."""
+    same = np.nonzero(key[1:] == key[:-1])[0]
+    out = []
+    for which in (0, 1):
+        pt = heel if which == 0 else toe
+        s0, s1 = pt[same, 0], pt[same + 1, 0]
+        i0 = np.searchsorted(sv, np.minimum(s0, s1), side="right")
+        i1 = np.searchsorted(sv, np.maximum(s0, s1), side="right")
+        count = i1 - i0
+        i = np.repeat(same, count)
+        v = np.repeat(i0, count) + (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count))
+        f = (sv[v] - pt[i, 0]) / (pt[i + 1, 0] - pt[i, 0])
+        h = heel[i] + f[:, None] * (heel[i + 1] - heel[i])
+        t = toe[i] + f[:, None] * (toe[i + 1] - toe[i])
+        (h if which == 0 else t)[:, 0] = sv[v]
+        side = np.zeros_like(h)
+        side[:, 0] = LIFT_EDGE_M
+        out.append((i, h, t, b[i] + f * (b[i + 1] - b[i]), side if which == 0 else np.zeros_like(h),
+                    side if which == 1 else np.zeros_like(t)))
+    return tuple(np.concatenate([o[c] for o in out]) for c in range(6))
+
+
+def _lift_ratio(need, level, b, jump, lift_jump_m):
+    """Per sample the rise ``sin(pi b)`` needs (m), with the rule's smooth ramps (LIFT_*)."""
+    half = 0.5 * lift_jump_m
+    need = need - level * (1.0 - _smooth((jump - half) / half))
+    bump = np.sin(np.pi * b)
+    weight = _smooth((need - LIFT_NEED_LO_M) / (LIFT_NEED_HI_M - LIFT_NEED_LO_M)) * \
+        _smooth((bump - LIFT_SIN_LO) / (LIFT_SIN_HI - LIFT_SIN_LO))
+    return weight * (need + 0.002) / np.maximum(bump, LIFT_SIN_HI)
+
+
+def _swing_lifts(table: PhaseTable, seg: np.ndarray, u: np.ndarray, hips: np.ndarray, feet: tuple, *,
+                 profile: GroundProfile, body: Body, params) -> None:
     """Per swing (its T3 and T1 rows together) the height of a ``sin(pi t)`` rise of the ankle
     that keeps the sole (at its provisional pitch) off the ground at every sample, so that the
     per-frame clearance lift rarely has anything left to do (it would jump at a riser).
@@ -495,18 +569,24 @@ def _swing_lifts(table: PhaseTable, seg: np.ndarray, hips: np.ndarray, feet: tup
         ends = table.ctrl[r, leg][:, [0, 3], 1] - body.ankle_height_m
         level = np.maximum(ends.max(axis=1) - np.minimum(a_sz[:, 1] + hz, a_sz[:, 1] + tz), 0.0)
         # ... unless the per-frame lift would jump (the sole passing a riser's edge onto the
-        # higher level): then the whole need is covered by the smooth rise.
+        # higher level): then the whole need is covered by the smooth rise.  The jump is the
+        # need's step where the heel or toe passes a vertex (its two sides evaluated at virtual
+        # samples there), not a difference between samples, which grows with their spacing; and
+        # every threshold is a smooth ramp, so that the rise converges as samples are added
+        # (docs/gait.md, "Swing lift").  The virtual samples' need (at the vertex: the riser's
+        # top) is where a need's peak is: a sample would miss it by its spacing times its slope.
         key = np.where(table.phase[r] == 1, r - 1, r)
-        jump = np.zeros(len(table))
-        same = key[1:] == key[:-1]
-        np.maximum.at(jump, key[1:][same], np.abs(np.diff(need))[same])
-        need = np.where(jump[key] > params.lift_jump_m, need, need - level)
-        # Grazes under a centimetre are left to the per-frame lift (it is continuous there).
-        # Only the middle of the swing (the ends are the lift-off and landing, handled per frame).
-        bump = np.sin(np.pi * b)
-        ratio = np.where((need > 0.01) & (bump > 0.3), (need + 0.002) / np.maximum(bump, 0.3), 0.0)
+        heel, toe = np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1), np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1)
+        i, v_heel, v_toe, v_b, d_heel, d_toe = _crossings(heel, toe, b, key, profile.vertices_sz[:, 0])
+        v_need = _sole_lift_m(profile, v_heel, v_toe)
+        v_level = np.maximum(ends[i].max(axis=1) - np.minimum(v_heel[:, 1], v_toe[:, 1]), 0.0)
+        jump = _timing_jumps(need, b, table.t0[r] + u[sw] * table.dur[r], key, len(table))
+        np.maximum.at(jump, key[i], np.abs(_sole_lift_m(profile, v_heel + d_heel, v_toe + d_toe)
+                                           - _sole_lift_m(profile, v_heel - d_heel, v_toe - d_toe)))
+        ratio = np.concatenate([_lift_ratio(need, level, b, jump[key], params.lift_jump_m),
+                                _lift_ratio(v_need, v_level, v_b, jump[key[i]], params.lift_jump_m)])
         per_row = np.zeros(len(table))
-        np.maximum.at(per_row, r, ratio)
+        np.maximum.at(per_row, np.concatenate([r, r[i]]), ratio)
         # One value per swing: the T3 row and the T1 row that follows it share it.
         # (``r`` is sorted: the samples come in row order; this is np.unique without its sort.)
         swing_rows = r[np.concatenate([[True], r[1:] != r[:-1]])]

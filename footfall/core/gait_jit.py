@@ -113,7 +113,7 @@ def _leg_shank(W, j, leg, kc):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_n, lower, swing_lift, end_deficit,
-                   bumps, W, deficit, need, level, swing_b, sole, jump, per_row):
+                   bumps, W, deficit, need, level, swing_b, sole, vidx, times, jump, per_row):
     """gait_ref.prepare for rows m0..hi-1 of one agent (rows lo..hi-1); row r is R[r - rb].
 
     One pass over the samples (a sample's legs in W[0], its deficit and, per swinging leg, what
@@ -128,6 +128,7 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
     for j in range(n):
         r = m0 + j // k
         u = lin_u[j % k]
+        times[j] = R[r - rb, P_T0] + u * R[r - rb, P_DUR]
         _sample(R, pth, kc, r - rb, u, False, a_lo, a_n, W, 0)
         worst = -np.inf
         for leg in range(2):
@@ -147,6 +148,10 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
             nd = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
             need[j, leg], swing_b[j, leg] = nd, b
             sole[j, leg, 0], sole[j, leg, 1], sole[j, leg, 2], sole[j, leg, 3] = a_s + hx, a_z + hz, a_s + tx, a_z + tz
+            # the profile vertices before the heel and toe (searchsorted right): a crossing between
+            # samples is where these differ
+            vidx[j, leg, 0] = _search_s(prof, p_lo, p_hi, a_s + hx)
+            vidx[j, leg, 1] = _search_s(prof, p_lo, p_hi, a_s + tx)
             # What the terrain adds over level ground at the higher end of the swing.
             top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
             level[j, leg] = max(top - min(a_z + hz, a_z + tz), 0.0)
@@ -166,8 +171,8 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
             lin = start * (1.0 - ue) + end * ue
             bump_k = max(bump_k, (deficit[base + j] - lin) / bumps[kind, j])
         lower[row, 0], lower[row, 1], lower[row, 2] = start, end, max(bump_k, 0.0)
-    _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, lin_u, jump, need, level, swing_b, sole, swing_lift,
-                 per_row)
+    _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, k, jump, need, level, swing_b, sole, vidx, times,
+                 swing_lift, per_row)
     for i in range(n_rows):
         end_deficit[m0 + i] = deficit[i * k + k - 1]
 
@@ -176,6 +181,8 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
 def _lift_ratio(nd, lv, b, jump, half):
     """gait_ref._lift_ratio for one sample."""
     nd = nd - lv * (1.0 - smooth((jump - half) / half))
+    if not nd > LIFT_NEED_LO_M:          # (the ramp is 0 there: no sine needed)
+        return 0.0
     bump = math.sin(np.pi * b)
     weight = smooth((nd - LIFT_NEED_LO_M) / (LIFT_NEED_HI_M - LIFT_NEED_LO_M)) * \
         smooth((bump - LIFT_SIN_LO) / (LIFT_SIN_HI - LIFT_SIN_LO))
@@ -188,31 +195,21 @@ def _key(R, rb, r):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _t(R, rb, lin_u, m0, k, j):
-    """Sample j's time (s): its row's start plus u times its duration."""
-    r = m0 + j // k
-    return R[r - rb, P_T0] + lin_u[j % k] * R[r - rb, P_DUR]
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, sole, jump, per_row, half):
-    """gait_ref._crossings and what _swing_lifts does with them: the virtual samples where the
-    heel or toe passes a profile vertex between samples i, i + 1 of one swing; with an empty
-    ``per_row`` the need's step there into ``jump``, else their ratios into ``per_row``."""
-    o = leg_base(leg)
+def _crossings(R, rb, kc, prof, p_lo, p_hi, lo, i0, i1, leg, r_of, key, need, swing_b, sole, vidx, jump, per_row, half):
+    """gait_ref._crossings and what _swing_lifts does with them, over one swing's samples i0..i1:
+    the virtual samples where the heel or toe passes a profile vertex between samples i, i + 1;
+    with an empty ``per_row`` the need's step there into ``jump``, else their ratios into
+    ``per_row`` (``r_of``: the first row and samples per row, for a sample's row)."""
+    q = leg_base(leg) + F_SWING
     h = kc[K_ANKLE_H]
-    for i in range(n - 1):
-        r, r1 = m0 + i // k, m0 + (i + 1) // k
-        if R[r - rb, o + F_MODE] != SWING or R[r1 - rb, o + F_MODE] != SWING:
-            continue
-        key = _key(R, rb, r)
-        if _key(R, rb, r1) != key:
-            continue
+    m0, k = r_of
+    for i in range(i0, i1):
         for which in range(2):
+            a, c = vidx[i, leg, which], vidx[i + 1, leg, which]
+            if a == c:
+                continue
             s0, s1 = sole[i, leg, 2 * which], sole[i + 1, leg, 2 * which]
-            v0 = _search_s(prof, p_lo, p_hi, min(s0, s1))
-            v1 = _search_s(prof, p_lo, p_hi, max(s0, s1))
-            for v in range(v0, v1):
+            for v in range(min(a, c), max(a, c)):
                 f = (prof[v, 0] - s0) / (s1 - s0)
                 hs = sole[i, leg, 0] + f * (sole[i + 1, leg, 0] - sole[i, leg, 0])
                 hz = sole[i, leg, 1] + f * (sole[i + 1, leg, 1] - sole[i, leg, 1])
@@ -230,7 +227,7 @@ def _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, so
                                - sole_lift(prof, p_lo, p_hi, hs - e_h, hz, ts - e_t, tz))
                     jump[key - lo, leg] = max(jump[key - lo, leg], step)
                 else:
-                    q = o + F_SWING
+                    r = m0 + i // k
                     top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
                     lv = max(top - min(hz, tz), 0.0)
                     b = swing_b[i, leg] + f * (swing_b[i + 1, leg] - swing_b[i, leg])
@@ -239,12 +236,34 @@ def _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, so
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, lin_u, jump, need, level, swing_b, sole, swing_lift,
-                 per_row):
+def _timing_jumps(lo, i0, i1, leg, key, need, swing_b, times, jump):
+    """gait_ref._timing_jumps over one swing's samples i0..i1 (inclusive)."""
+    for i in range(i0, i1):
+        t0, t1 = times[i], times[i + 1]
+        if not t1 > t0:
+            continue
+        dt, db = t1 - t0, swing_b[i + 1, leg] - swing_b[i, leg]
+        left = i > i0 and t0 > times[i - 1]
+        right = i + 1 < i1 and times[i + 2] > t1
+        if left and right:
+            pred = dt * (0.5 * ((swing_b[i, leg] - swing_b[i - 1, leg]) / (t0 - times[i - 1])
+                                + (swing_b[i + 2, leg] - swing_b[i + 1, leg]) / (times[i + 2] - t1)))
+        elif left:
+            pred = dt * ((swing_b[i, leg] - swing_b[i - 1, leg]) / (t0 - times[i - 1]))
+        elif right:
+            pred = dt * ((swing_b[i + 2, leg] - swing_b[i + 1, leg]) / (times[i + 2] - t1))
+        else:
+            continue
+        w = smooth((abs(db - pred) - LIFT_B_JUMP_LO) / (LIFT_B_JUMP_HI - LIFT_B_JUMP_LO))
+        jump[key - lo, leg] = max(jump[key - lo, leg], w * abs(need[i + 1, leg] - need[i, leg]))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, k, jump, need, level, swing_b, sole, vidx, times,
+                 swing_lift, per_row):
     """gait_ref._swing_lifts: per swing, the height of a sin(pi t) rise keeping the sole off the
-    ground at every sample and virtual sample (from the samples' need, level, b and sole points,
-    and the per-swing jumps)."""
-    k = lin_u.shape[0]
+    ground at every sample and virtual sample (from the samples' need, level, b and sole points).
+    A swing's samples (its T3 and T1 rows, or the part of them in m0..hi) are consecutive."""
     n = (hi - m0) * k
     half = 0.5 * kc[K_LIFT_JUMP]
     for leg in range(2):
@@ -252,51 +271,27 @@ def _swing_lifts(R, rb, kc, prof, p_lo, p_hi, lo, m0, hi, lin_u, jump, need, lev
         for row in range(hi - lo):
             per_row[row] = 0.0
             jump[row, leg] = 0.0
-        # The jumps: the need's steps where b jumps (gait_ref._timing_jumps) and at the vertices
-        # the heel or toe passes.
-        for i in range(n - 1):
-            r, r1 = m0 + i // k, m0 + (i + 1) // k
-            if R[r - rb, o + F_MODE] != SWING or R[r1 - rb, o + F_MODE] != SWING:
-                continue
-            key = _key(R, rb, r)
-            if _key(R, rb, r1) != key:
-                continue
-            t0, t1 = _t(R, rb, lin_u, m0, k, i), _t(R, rb, lin_u, m0, k, i + 1)
-            if not t1 > t0:
-                continue
-            dt, db = t1 - t0, swing_b[i + 1, leg] - swing_b[i, leg]
-            left = right = False
-            if i >= 1:
-                rl = m0 + (i - 1) // k
-                tl = _t(R, rb, lin_u, m0, k, i - 1)
-                left = R[rl - rb, o + F_MODE] == SWING and _key(R, rb, rl) == key and t0 > tl
-            if i + 2 < n:
-                rr = m0 + (i + 2) // k
-                tr = _t(R, rb, lin_u, m0, k, i + 2)
-                right = R[rr - rb, o + F_MODE] == SWING and _key(R, rb, rr) == key and tr > t1
-            if left:
-                rate_l = (swing_b[i, leg] - swing_b[i - 1, leg]) / (t0 - tl)
-            if right:
-                rate_r = (swing_b[i + 2, leg] - swing_b[i + 1, leg]) / (tr - t1)
-            if left and right:
-                pred = dt * (0.5 * (rate_l + rate_r))
-            elif left:
-                pred = dt * rate_l
-            elif right:
-                pred = dt * rate_r
-            else:
-                continue
-            w = smooth((abs(db - pred) - LIFT_B_JUMP_LO) / (LIFT_B_JUMP_HI - LIFT_B_JUMP_LO))
-            jump[key - lo, leg] = max(jump[key - lo, leg], w * abs(need[i + 1, leg] - need[i, leg]))
-        _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, sole, jump, per_row[:0], half)
-        for j in range(n):
-            r = m0 + j // k
+        i0 = 0
+        while i0 < n:
+            r = m0 + i0 // k
             if R[r - rb, o + F_MODE] != SWING:
+                i0 += k                 # (a row's samples start at a multiple of k)
                 continue
             key = _key(R, rb, r)
-            per_row[r - lo] = max(per_row[r - lo], _lift_ratio(need[j, leg], level[j, leg], swing_b[j, leg],
-                                                               jump[key - lo, leg], half))
-        _crossings(R, rb, kc, prof, p_lo, p_hi, lo, m0, k, n, leg, need, swing_b, sole, jump, per_row, half)
+            i1 = i0 + k - 1             # the swing's last sample: to the end of the next row if it shares it
+            if i1 + 1 < n and R[r + 1 - rb, o + F_MODE] == SWING and _key(R, rb, r + 1) == key:
+                i1 += k
+            # The jumps: the need's steps where b jumps and at the vertices the heel or toe passes.
+            _timing_jumps(lo, i0, i1, leg, key, need, swing_b, times, jump)
+            _crossings(R, rb, kc, prof, p_lo, p_hi, lo, i0, i1, leg, (m0, k), key, need, swing_b, sole, vidx, jump,
+                       per_row[:0], half)
+            for j in range(i0, i1 + 1):
+                rj = m0 + j // k
+                per_row[rj - lo] = max(per_row[rj - lo], _lift_ratio(need[j, leg], level[j, leg], swing_b[j, leg],
+                                                                     jump[key - lo, leg], half))
+            _crossings(R, rb, kc, prof, p_lo, p_hi, lo, i0, i1, leg, (m0, k), key, need, swing_b, sole, vidx, jump,
+                       per_row, half)
+            i0 = i1 + 1
         # One value per swing: its T3 row and the T1 row after it share it.
         for row in range(m0, hi):
             if R[row - rb, o + F_MODE] != SWING:
@@ -330,7 +325,7 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
     W = np.zeros((1, 2, N_W))
     n = most * k
     deficit, need, level, swing_b = np.empty(n), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
-    sole = np.empty((n, 2, 4))
+    sole, vidx, times = np.empty((n, 2, 4)), np.empty((n, 2, 2), dtype=np.int64), np.empty(n)
     rows = 1
     for a in range(row_lo.shape[0]):
         rows = max(rows, row_hi[a] - row_lo[a])
@@ -341,8 +336,8 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
             for r in range(rb, row_hi[a]):
                 pack_row(pv, fx, sw, R, r - rb, r, kc)
             _prepare_agent(R, rb, pth, prof, kc, lin_u, row_lo[a], row_m0[a], row_hi[a], prof_lo[a], prof_hi[a],
-                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit, bumps, W, deficit, need, level, swing_b, sole, jump,
-                           per_row)
+                           path_lo[a], path_n[a], pv[9], sw[5], end_deficit, bumps, W, deficit, need, level, swing_b,
+                           sole, vidx, times, jump, per_row)
 
 
 @njit(cache=True, error_model="numpy")

@@ -20,8 +20,8 @@ from footfall.core.gait_jit_parts import (
     F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP, K_HEEL, K_LEN2,
     K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S,
     P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0, Q_B1, SWING, ease,
-    _search_s, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, reach_limited, search_right,
-    shank_angle, smooth, sole_lift, sole_offsets, swing_pitch)
+    fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, reach_limited, search_right,
+    shank_angle, smooth, sole_lift, sole_lift_at, sole_offsets, swing_pitch)
 
 __all__ = ["prepare_agents", "evaluate_agents"]
 
@@ -145,13 +145,12 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
             p = swing_pitch(R, r - rb, q, b, _leg_shank(W, 0, leg, kc), kc)
             hx, hz, tx, tz = sole_offsets(math.cos(p), math.sin(p), kc)
             a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
-            nd = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx, a_z + tz)
+            # (with the profile vertices before the heel and toe, searchsorted right: a crossing
+            # between samples is where these differ)
+            nd, vidx[j, leg, 0], vidx[j, leg, 1] = sole_lift_at(prof, p_lo, p_hi, a_s + hx, a_z + hz, a_s + tx,
+                                                                a_z + tz)
             need[j, leg], swing_b[j, leg] = nd, b
             sole[j, leg, 0], sole[j, leg, 1], sole[j, leg, 2], sole[j, leg, 3] = a_s + hx, a_z + hz, a_s + tx, a_z + tz
-            # the profile vertices before the heel and toe (searchsorted right): a crossing between
-            # samples is where these differ
-            vidx[j, leg, 0] = _search_s(prof, p_lo, p_hi, a_s + hx)
-            vidx[j, leg, 1] = _search_s(prof, p_lo, p_hi, a_s + tx)
             # What the terrain adds over level ground at the higher end of the swing.
             top = max(R[r - rb, q + 1] - h, R[r - rb, q + 7] - h)
             level[j, leg] = max(top - min(a_z + hz, a_z + tz), 0.0)

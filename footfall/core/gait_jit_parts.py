@@ -210,6 +210,13 @@ def height_max_at(prof, lo, hi, s):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def sole_lift(prof, lo, hi, hs, hz, ts, tz):
     """gait_ref._sole_lift_m for one sole (heel (hs, hz), toe (ts, tz))."""
+    return sole_lift_at(prof, lo, hi, hs, hz, ts, tz)[0]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def sole_lift_at(prof, lo, hi, hs, hz, ts, tz):
+    """``sole_lift`` and the profile's search indices (searchsorted right) of the heel's and the
+    toe's s."""
     ds = ts - hs
     slope = (tz - hz) / (ds if abs(ds) > 1e-12 else 1.0)
     h_heel, i_heel = height_max_at(prof, lo, hi, hs)
@@ -224,7 +231,7 @@ def sole_lift(prof, lo, hi, hs, hz, ts, tz):
         i0 -= 1
     for j in range(i0, i1):
         lift = max(lift, prof[j, 1] - (hz + (prof[j, 0] - hs) * slope))
-    return max(lift, 0.0)
+    return max(lift, 0.0), i_heel + 1, i_toe + 1
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

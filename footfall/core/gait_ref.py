@@ -491,7 +491,8 @@ def _timing_jumps(need: np.ndarray, b: np.ndarray, t: np.ndarray, key: np.ndarra
         if left and right:
             pred = dt * (0.5 * ((b[i] - b[i - 1]) / (t[i] - t[i - 1]) + (b[i + 2] - b[i + 1]) / (t[i + 2] - t[i + 1])))
         elif left or right:
-            pred = dt * ((b[i] - b[i - 1]) / (t[i] - t[i - 1]) if left else (b[i + 2] - b[i + 1]) / (t[i + 2] - t[i + 1]))
+            rate = (b[i] - b[i - 1]) / (t[i] - t[i - 1]) if left else (b[i + 2] - b[i + 1]) / (t[i + 2] - t[i + 1])
+            pred = dt * rate
         else:
             continue
         w = _smooth(np.float64((abs(db - pred) - LIFT_B_JUMP_LO) / (LIFT_B_JUMP_HI - LIFT_B_JUMP_LO)))
@@ -576,7 +577,8 @@ def _swing_lifts(table: PhaseTable, seg: np.ndarray, u: np.ndarray, hips: np.nda
         # (docs/gait.md, "Swing lift").  The virtual samples' need (at the vertex: the riser's
         # top) is where a need's peak is: a sample would miss it by its spacing times its slope.
         key = np.where(table.phase[r] == 1, r - 1, r)
-        heel, toe = np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1), np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1)
+        heel = np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1)
+        toe = np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1)
         i, v_heel, v_toe, v_b, d_heel, d_toe = _crossings(heel, toe, b, key, profile.vertices_sz[:, 0])
         v_need = _sole_lift_m(profile, v_heel, v_toe)
         v_level = np.maximum(ends[i].max(axis=1) - np.minimum(v_heel[:, 1], v_toe[:, 1]), 0.0)

@@ -562,23 +562,23 @@ def _swing_lifts(table: PhaseTable, seg: np.ndarray, u: np.ndarray, hips: np.nda
         p = _swing_pitch(table, r, leg, b, hip_rad - knee_rad, body, params)
         hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
         tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
-        need = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1),
-                            np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1))
+        heel = np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1)
+        toe = np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1)
+        need = _sole_lift_m(profile, heel, toe)
         # What the terrain adds over level ground at the higher end of the swing: a toe that
         # merely brushes a level floor is left to the per-frame lift (continuous there); a riser
         # or a bump in the way is not.
         ends = table.ctrl[r, leg][:, [0, 3], 1] - body.ankle_height_m
         level = np.maximum(ends.max(axis=1) - np.minimum(a_sz[:, 1] + hz, a_sz[:, 1] + tz), 0.0)
-        # ... unless the per-frame lift would jump (the sole passing a riser's edge onto the
-        # higher level): then the whole need is covered by the smooth rise.  The jump is the
-        # need's step where the heel or toe passes a vertex (its two sides evaluated at virtual
-        # samples there), not a difference between samples, which grows with their spacing; and
-        # every threshold is a smooth ramp, so that the rise converges as samples are added
-        # (docs/gait.md, "Swing lift").  The virtual samples' need (at the vertex: the riser's
-        # top) is where a need's peak is: a sample would miss it by its spacing times its slope.
+        # ... unless the per-frame lift would jump (the sole passing a riser's edge, or the reach
+        # limit letting a waiting foot go): then the whole need is covered by the smooth rise.
+        # The jump is the need's step where the heel or toe passes a vertex (its two sides
+        # evaluated at virtual samples there) or where b jumps, not a difference between samples,
+        # which grows with their spacing; and every threshold is a smooth ramp, so that the rise
+        # converges as samples are added (docs/gait.md, "Swing lift and sampling").  The virtual
+        # samples' need (at the vertex: a riser's top) is where a need's peak is: a sample would
+        # miss it by its spacing times its slope.
         key = np.where(table.phase[r] == 1, r - 1, r)
-        heel = np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1)
-        toe = np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1)
         i, v_heel, v_toe, v_b, d_heel, d_toe = _crossings(heel, toe, b, key, profile.vertices_sz[:, 0])
         v_need = _sole_lift_m(profile, v_heel, v_toe)
         v_level = np.maximum(ends[i].max(axis=1) - np.minimum(v_heel[:, 1], v_toe[:, 1]), 0.0)

@@ -165,7 +165,9 @@ def _layout(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray, bool]:
     if len(tables) == 1:
         one = _normalised(tables[0])
         return {n: getattr(one, n) for n in _COLUMNS}, np.zeros(1, dtype=np.int64), False
-    shared = _shared(tables)
+    shared = _blocked(tables)
+    if shared is None:
+        shared = _shared(tables)
     if shared is not None:
         return shared[0], shared[1], False
     for t in tables:
@@ -173,6 +175,35 @@ def _layout(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray, bool]:
     lengths = np.array([len(t) for t in tables], dtype=np.int64)
     return ({n: np.concatenate([getattr(t, n) for t in tables]) for n in _COLUMNS}, np.cumsum(lengths) - lengths,
             True)
+
+
+def _blocked(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:
+    """The block every table says its columns are rows of (PhaseTable.from_columns ``block``),
+    checked cheaply (each column still a view of that block's storage, each table's first
+    row where it says): ``_shared`` finds the same by address arithmetic at ~10x the cost."""
+    block = getattr(tables[0], "block", None)
+    if block is None:
+        return None
+    big = block[0]
+    owners = {}
+    for name in _COLUMNS:
+        arr = big.get(name)
+        if not isinstance(arr, np.ndarray) or arr.dtype != _INT.get(name, np.float64) or not arr.flags.c_contiguous:
+            return None
+        owners[name] = arr if arr.base is None else arr.base
+    starts = np.empty(len(tables), dtype=np.int64)
+    t0 = big["t0"]
+    for i, t in enumerate(tables):
+        b = getattr(t, "block", None)
+        if b is None or b[0] is not big or not 0 <= b[1] <= len(t0) - len(t):
+            return None
+        for name in _COLUMNS:
+            if getattr(t, name).base is not owners[name]:
+                return None
+        if len(t) and not (np.shares_memory(t.t0[:1], t0[b[1]:b[1] + 1]) and t.t0.shape[0] + b[1] <= len(t0)):
+            return None
+        starts[i] = b[1]
+    return big, starts
 
 
 def _shared(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:

@@ -136,16 +136,21 @@ class PhaseTable:
         self._final_start_s = final_start_s
         self._k1_s = k1_s
         self.t_end = self.t0 + self.dur
+        self.block = None                     # its own columns (see from_columns)
 
     @classmethod
     def from_columns(cls, columns: dict, *, horizon_s: float, end_s: float, lift_off_s: list[float],
-                     final_start_s: list[float], k1_s: list[float]) -> "PhaseTable":
+                     final_start_s: list[float], k1_s: list[float], block: tuple | None = None) -> "PhaseTable":
         """A table whose columns are given whole (each C-contiguous, the integer columns typed, plus
         ``t_end`` and ``end_deficit``; views of arrays shared by many tables are fine): what
-        ``__init__`` makes of its rows, without gathering them (footfall/core/gait_tables_many.py)."""
+        ``__init__`` makes of its rows, without gathering them (footfall/core/gait_tables_many.py).
+
+        ``block = (arrays, first row)``: the columns are rows ``first row ..`` of ``arrays`` (a dict
+        by column name), shared with other tables; the kernels then read them in place."""
         table = cls.__new__(cls)
         for name in cls.COLUMNS + ("t_end", "end_deficit"):
             setattr(table, name, columns[name])
+        table.block = block
         table.snapshots = []
         table.prepared_rows = 0
         table.horizon_s, table.end_s = horizon_s, end_s

@@ -190,6 +190,7 @@ def _assemble(walks: list, cols: dict, row_lo: np.ndarray, n_block: np.ndarray, 
     for w, (lo, length) in enumerate(zip(row_lo.tolist(), (n_block + np.array(n_dict) - 1).tolist())):
         end, lift_off_s, k1_s, final_start_s = times[w]
         table = PhaseTable.from_columns({name: v[lo:lo + length] for name, v in big.items()}, horizon_s=end,
-                                        end_s=end, lift_off_s=lift_off_s, final_start_s=final_start_s, k1_s=k1_s)
+                                        end_s=end, lift_off_s=lift_off_s, final_start_s=final_start_s, k1_s=k1_s,
+                                        block=(big, lo))
         tables.append(table)
     return tables

@@ -201,10 +201,22 @@ def height_max_at(prof, lo, hi, s):
     """GroundProfile.height_max_at (the higher of the left and right limits) and the search
     index of ``s`` (searchsorted right - 1, unclipped)."""
     i_raw = _search_s(prof, lo, hi, s) - 1
-    left = np.nextafter(s, -np.inf)
+    z = _segment_height(prof, lo, hi, i_raw, s)
     # The left limit lies on the same segment unless s is exactly a vertex (one search saved).
-    j_raw = i_raw if (i_raw < lo or prof[i_raw, 0] < s) else _search_s(prof, lo, hi, left) - 1
-    return max(_segment_height(prof, lo, hi, i_raw, s), _segment_height(prof, lo, hi, j_raw, left)), i_raw
+    if i_raw < lo or prof[i_raw, 0] < s:
+        i = min(max(i_raw, lo), hi - 2)
+        if prof[i + 1, 1] >= prof[i, 1]:
+            # A level or rising segment: the height there is z0 + clip((s - s0) / w) * (z1 - z0),
+            # each operation monotone in s after rounding, so the left limit is not higher and the
+            # max is z, bit for bit (before the first vertex both are its height).  Skips the
+            # nextafter and the second height: most soles over most ground.
+            return z, i_raw
+        j_raw = i_raw
+        left = np.nextafter(s, -np.inf)
+    else:
+        left = np.nextafter(s, -np.inf)
+        j_raw = _search_s(prof, lo, hi, left) - 1
+    return max(z, _segment_height(prof, lo, hi, j_raw, left)), i_raw
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

@@ -68,13 +68,16 @@ def _profile(rng: np.random.Generator) -> GroundProfile:
 
 def test_profile_look_ups_equal_ground_profile_with_points_on_vertices_and_risers():
     rng = np.random.default_rng(5)
-    for _ in range(6):
+    for _ in range(12):
         profile = _profile(rng)
         other = _profile(rng)                                  # a second agent's profile before it
         v = np.concatenate([other.vertices_sz, profile.vertices_sz])
         lo, hi = len(other.vertices_sz), len(v)
-        s = np.concatenate([rng.uniform(profile.s_min_m - 1, profile.s_max_m + 1, 300), profile.vertices_sz[:, 0],
-                            np.nextafter(profile.vertices_sz[:, 0], np.inf)])
+        # (the compiled max of the two limits skips the left one on level and rising segments:
+        # points just either side of every vertex and dense ones along the slopes check that)
+        s = np.concatenate([rng.uniform(profile.s_min_m - 1, profile.s_max_m + 1, 3000), profile.vertices_sz[:, 0],
+                            np.nextafter(profile.vertices_sz[:, 0], np.inf),
+                            np.nextafter(profile.vertices_sz[:, 0], -np.inf)])
         got = _heights(v, lo, hi, s)
         assert np.array_equal(got[:, 0], profile.height_at(s))
         assert np.array_equal(got[:, 1], profile.height_max_at(s))

@@ -3,9 +3,9 @@
 Each function here is the scalar form of a vectorised function of the numpy reference
 (footfall/core/gait_ref.py), written with the same operations in the same order, so that the
 compiled path agrees with it to rounding (tests/core/test_gait_eval_jit.py compares them):
-the ground profile look-ups (footfall/core/profile.py), the path (footfall/core/path.py),
-two-link IK (footfall/core/ik.py), the swing ankle on its Bezier and its reach limit
-(paper §5.1, §5.2), a planted or rolling foot, and the swing foot's pitch.
+two-link IK (footfall/core/ik.py), the swing ankle on its Bezier (paper §5.1, §5.2), a planted
+or rolling foot, and the swing foot's pitch.  The ground and path look-ups are in
+gait_jit_ground.py (re-exported here), the swing's reach limit in gait_jit_reach.py.
 
 The phase table travels as one float array ``R`` (m, N_ROW) per call, a row per phase with the
 pelvis fields (P_*) and per leg (at offset ``leg_base(leg)``) the planted-foot fields (F_*) and
@@ -14,8 +14,8 @@ profile as ``prof`` (n, 2) [s, z], the path as ``pth`` (n, 5) [cum s, cos, sin o
 heading, waypoint x, y]; constants in ``kc`` (K_*).  Few arrays per call keep numba's
 reference counting (an atomic operation per array argument and view) out of the hot loops.
 
-numba caches each function with the machine code of what it calls, keyed on its own file only:
-after editing this file, touch gait_jit.py (or clear __pycache__) so its kernels recompile.
+numba caches each function with the machine code of what it calls, keyed on its own file only;
+footfall/numba_cache.py therefore names the cache by a hash of every kernel module.
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit
 
+from footfall.core.gait_jit_ground import (height_at, height_max_at, path_xy, search_right,  # noqa: F401
+                                           sole_lift, sole_lift_at)
 from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING
 
 # kc: indices of the constants (lengths m, angles rad), filled by gait_eval.constants
@@ -152,116 +154,6 @@ def pack_row(pv, fx, sw, R, i, r, kc):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def search_right(a, lo, hi, x):
-    """np.searchsorted(a[lo:hi], x, side="right") + lo."""
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if a[mid] <= x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _search_s(prof, lo, hi, x):
-    """search_right over the profile's s column."""
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if prof[mid, 0] <= x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _segment_height(prof, lo, hi, i_raw, s):
-    """GroundProfile.height_at at ``s`` given i_raw = searchsorted(s column, s, "right") - 1."""
-    i = min(max(i_raw, lo), hi - 2)
-    s0, s1, z0, z1 = prof[i, 0], prof[i + 1, 0], prof[i, 1], prof[i + 1, 1]
-    width = s1 - s0
-    t = (s - s0) / width if width > 0.0 else 1.0
-    z = z0 + min(max(t, 0.0), 1.0) * (z1 - z0)
-    if s < prof[lo, 0]:
-        z = prof[lo, 1]
-    if s >= prof[hi - 1, 0]:
-        z = prof[hi - 1, 1]
-    return z
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def height_at(prof, lo, hi, s):
-    """GroundProfile.height_at of the profile at vertices lo..hi-1 of ``prof``."""
-    return _segment_height(prof, lo, hi, _search_s(prof, lo, hi, s) - 1, s)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def height_max_at(prof, lo, hi, s):
-    """GroundProfile.height_max_at (the higher of the left and right limits) and the search
-    index of ``s`` (searchsorted right - 1, unclipped)."""
-    i_raw = _search_s(prof, lo, hi, s) - 1
-    z = _segment_height(prof, lo, hi, i_raw, s)
-    # The left limit lies on the same segment unless s is exactly a vertex (one search saved).
-    if i_raw < lo or prof[i_raw, 0] < s:
-        i = min(max(i_raw, lo), hi - 2)
-        if prof[i + 1, 1] >= prof[i, 1]:
-            # A level or rising segment: the height there is z0 + clip((s - s0) / w) * (z1 - z0),
-            # each operation monotone in s after rounding, so the left limit is not higher and the
-            # max is z, bit for bit (before the first vertex both are its height).  Skips the
-            # nextafter and the second height: most soles over most ground.
-            return z, i_raw
-        j_raw = i_raw
-        left = np.nextafter(s, -np.inf)
-    else:
-        left = np.nextafter(s, -np.inf)
-        j_raw = _search_s(prof, lo, hi, left) - 1
-    return max(z, _segment_height(prof, lo, hi, j_raw, left)), i_raw
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def sole_lift(prof, lo, hi, hs, hz, ts, tz):
-    """gait_ref._sole_lift_m for one sole (heel (hs, hz), toe (ts, tz))."""
-    return sole_lift_at(prof, lo, hi, hs, hz, ts, tz)[0]
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def sole_lift_at(prof, lo, hi, hs, hz, ts, tz):
-    """``sole_lift`` and the profile's search indices (searchsorted right) of the heel's and the
-    toe's s."""
-    ds = ts - hs
-    slope = (tz - hz) / (ds if abs(ds) > 1e-12 else 1.0)
-    h_heel, i_heel = height_max_at(prof, lo, hi, hs)
-    h_toe, i_toe = height_max_at(prof, lo, hi, ts)
-    lift = max(h_heel - hz, h_toe - tz)
-    # The vertices with s_lo <= s <= s_hi (searchsorted left of s_lo, right of s_hi).
-    if hs <= ts:
-        s_lo, i0, i1 = hs, i_heel + 1, i_toe + 1
-    else:
-        s_lo, i0, i1 = ts, i_toe + 1, i_heel + 1
-    while i0 > lo and prof[i0 - 1, 0] == s_lo:
-        i0 -= 1
-    for j in range(i0, i1):
-        lift = max(lift, prof[j, 1] - (hz + (prof[j, 0] - hs) * slope))
-    return max(lift, 0.0), i_heel + 1, i_toe + 1
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def path_xy(pth, lo, n_legs, s):
-    """Path2D.point_at: the path's legs at rows lo..lo+n_legs-1 of ``pth`` (n_legs + 1 rows)."""
-    a, b = lo, lo + n_legs + 1
-    while a < b:
-        mid = (a + b) >> 1
-        if pth[mid, 0] <= s:
-            a = mid + 1
-        else:
-            b = mid
-    i = min(max(a - 1, lo), lo + n_legs - 1)
-    d = s - pth[i, 0]
-    return pth[i, 3] + pth[i, 1] * d, pth[i, 4] + pth[i, 2] * d
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
 def leg_ik0(d_u, d_n, kc):
     """ik.leg_ik from a hip at (0, 0) to an ankle at (d_u, -d_n): (hip_rad, knee_rad)."""
     l1, l2 = kc[K_THIGH], kc[K_SHANK]
@@ -341,143 +233,6 @@ def swing_point(R, r, q, b, fade):
 def provisional_pitch(R, r, q, b):
     pl0, pl1 = R[r, q + Q_PL0], R[r, q + Q_PL1]
     return pl1 + (pl0 - pl1) * (1.0 - smooth(b / R[r, q + Q_UNROLL]))
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def reach_limited(R, r, q, b, tau, hx, hy, hz, kc):
-    """gait_ref._reach_limited for one swing sample: the Bezier parameter kept within reach
-    (T1: the foot waits for the hip; T3: it hurries ahead of it), by the same root finder.
-    Returns it and ``swing_point`` there (computed once when the swing is not re-timed)."""
-    fade = kc[K_FADE]
-    here = swing_point(R, r, q, b, fade)
-    phase = R[r, P_PHASE]
-    if phase != 1.0 and phase != 3.0:
-        return b, here
-    late = phase == 1.0
-    ax, ay, az, fy, cf, sf, _, _ = here
-    dx, dy, dz = ax - hx, ay - hy, az - hz
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    ahead = dx * cf + dy * sf
-    if late:
-        reach, near, side = kc[K_REACH_T1], dist > kc[K_NEAR_T1], ahead > 0.0
-    else:
-        reach, near, side = kc[K_REACH_T3], dist > kc[K_NEAR_T3], ahead < 0.0
-    if not (near and tau < 1.0 and side):
-        return b, here
-    b0, b1 = R[r, q + Q_B0], R[r, q + Q_B1]
-    soft = kc[K_SOFT]
-    u = (tau - b0) / max(b1 - b0, 1e-9)
-    if late:
-        limit = reach + (kc[K_REACH_LAND] - reach) * smooth((u - 0.5) / 0.5)
-    else:
-        start = max(R[r, q + Q_REACH_START], reach)
-        limit = reach + (start - reach) * (1.0 - smooth(u / 0.6))
-    target = limit - soft * logaddexp0((limit - dist) / soft)
-    if not late:
-        shift = R[r, q + Q_REACH_SHIFT] * soft * kc[K_LOG2]
-        if shift > 0.0:
-            target = min(limit, target + shift)
-    f_b = dist - target
-    if f_b <= 0.0:                              # within the target at b already (a T3 shift)
-        return b, here
-    # gait_ref._reach_root for one row: from b toward the edge (the swing's parameter at the
-    # phase boundary on the hip's side), the crossing nearest b.
-    edge = b0 if late else b1
-    sign = 1.0 if late else -1.0                # the foot's forward offset times this > 0: past the hip
-    e = edge * edge * (3.0 - 2.0 * edge)
-    x, f_x, g_x, p_x, found = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, e, np.inf, 0.0, here, False,
-                                            b, f_b)
-    if found and g_x > 0.0:
-        return x, p_x
-    if not found:
-        # Nothing within reach from b back to the edge: the edge, if past the hip already.
-        x, p_x = e, swing_point(R, r, q, e, fade)
-        f_x, g_x = _reach_fg(p_x, hx, hy, hz, target, sign)
-        if f_x > 0.0 and g_x > 0.0:
-            return x, p_x
-        if f_x <= 0.0 and g_x > 0.0:
-            x, f_x, g_x, p_x, found = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x,
-                                                    True, b, f_b)
-            return x, p_x
-    # The crossing is behind the hip (or none): from the point of the curve beside the hip, where
-    # the foot waits if it is out of reach there.
-    x, f_x, g_x, p_x = _reach_beside(R, r, q, hx, hy, hz, fade, target, sign, x, g_x, p_x, b, sign * ahead)
-    if f_x > 0.0:
-        return x, p_x
-    x, f_x, g_x, p_x, found = _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, x, f_x, g_x, p_x, True, b,
-                                            f_b)
-    return x, p_x
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _reach_fg(point, hx, hy, hz, target, sign):
-    """At a swing point: its distance from the hip less the target, and its forward offset from
-    the hip times ``sign`` (> 0: past the hip)."""
-    ax, ay, az, _, cf, sf, _, _ = point
-    dx, dy, dz = ax - hx, ay - hy, az - hz
-    return math.sqrt(dx * dx + dy * dy + dz * dz) - target, sign * (dx * cf + dy * sf)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _reach_secant(R, r, q, hx, hy, hz, fade, target, sign, ok, f_ok, g_ok, p_ok, found, b, f_b):
-    """gait_ref._reach_secant for one row: from b (f > 0) toward ``ok`` (f <= 0 where ``found``,
-    else not evaluated).  Returns ok, f, g, the swing point there, and whether it was found."""
-    if found and not f_ok < -REACH_TOL_M:
-        return ok, f_ok, g_ok, p_ok, found
-    aim = 0.5 * REACH_TOL_M
-    bad, x_prev, f_prev = b, b, f_b
-    x = b + REACH_PROBE * (ok - b)
-    for _ in range(REACH_ITERATIONS):
-        here = swing_point(R, r, q, x, fade)
-        f_x, g_x = _reach_fg(here, hx, hy, hz, target, sign)
-        if f_x <= 0.0:
-            ok, f_ok, g_ok, p_ok, found = x, f_x, g_x, here, True
-            if f_x >= -REACH_TOL_M:
-                break
-        else:
-            bad = x
-        if abs(bad - ok) <= REACH_TOL_B:
-            break
-        s = x - (f_x + aim) * (x - x_prev) / (f_x - f_prev)
-        if not (min(ok, bad) < s < max(ok, bad)):
-            s = 0.5 * (ok + bad)
-        x_prev, f_prev, x = x, f_x, s
-    return ok, f_ok, g_ok, p_ok, found
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _reach_beside(R, r, q, hx, hy, hz, fade, target, sign, lo, g_lo, p_lo, hi, g_hi):
-    """gait_ref._reach_beside for one row: the point beside the hip on [lo (g <= 0), hi (g > 0)],
-    from the side behind the hip: x, f, g and the swing point there."""
-    w_lo, w_hi, kept = g_lo, g_hi, 0           # the values the false position uses (Illinois)
-    for _ in range(REACH_ITERATIONS):
-        if abs(hi - lo) <= REACH_TOL_B or g_lo >= -REACH_TOL_M:
-            break
-        x = _false_position(lo, w_lo, hi, w_hi)
-        here = swing_point(R, r, q, x, fade)
-        _, g_x = _reach_fg(here, hx, hy, hz, target, sign)
-        if g_x > 0.0:
-            hi, w_hi = x, g_x
-            if kept == 1:
-                w_lo *= 0.5
-            kept = 1
-        else:
-            lo, g_lo, w_lo, p_lo = x, g_x, g_x, here
-            if kept == -1:
-                w_hi *= 0.5
-            kept = -1
-    f_lo, g_lo = _reach_fg(p_lo, hx, hy, hz, target, sign)
-    return lo, f_lo, g_lo, p_lo
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _false_position(a, fa, c, fc):
-    """The root of the line through (a, fa), (c, fc) (signs opposite), or the midpoint where
-    rounding puts it outside the open bracket."""
-    x = (a * fc - c * fa) / (fc - fa)
-    if not (min(a, c) < x < max(a, c)):
-        x = 0.5 * (a + c)
-    return x
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)

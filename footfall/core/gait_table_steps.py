@@ -260,9 +260,14 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
         cols[name] = _placed(v, rows_at)
     dst, total = rows_at if rows_at is not None else (3 * np.arange(n)[:, None] + np.arange(3), 3 * n)
     left = k.side == 1
+    # All leg columns in one allocation (views of it): one large block is faulted in by the
+    # kernel as huge pages where it can (numpy madvises arrays >= 4 MiB), 25 small ones by 4 KiB.
+    store = np.empty(total * 2 * sum(d.shape[1] for d in _DEFAULT_SOURCES.values()))
+    at = 0
     for name, default in _DEFAULT_SOURCES.items():
         size = default.shape[1]
-        out = np.empty((total, 2, size))         # (rows that are no step's: the caller's)
+        out = store[at:at + total * 2 * size].reshape(total, 2, size)     # (rows no step's: the caller's)
+        at += total * 2 * size
         sources = [default if name not in leg else np.ascontiguousarray(leg[name], dtype=np.float64).reshape(n, size)
                    for pair in legs for leg in pair]
         fill_legs(out, dst, left, *sources)

@@ -166,8 +166,6 @@ def _layout(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray, bool]:
         one = _normalised(tables[0])
         return {n: getattr(one, n) for n in _COLUMNS}, np.zeros(1, dtype=np.int64), False
     shared = _blocked(tables)
-    if shared is None:
-        shared = _shared(tables)
     if shared is not None:
         return shared[0], shared[1], False
     for t in tables:
@@ -180,7 +178,7 @@ def _layout(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray, bool]:
 def _blocked(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:
     """The block every table says its columns are rows of (PhaseTable.from_columns ``block``),
     checked cheaply (each column still a view of that block's storage, each table's first
-    row where it says): ``_shared`` finds the same by address arithmetic at ~10x the cost."""
+    row where it says); None for tables built one at a time."""
     block = getattr(tables[0], "block", None)
     if block is None:
         return None
@@ -204,41 +202,6 @@ def _blocked(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:
             return None
         starts[i] = b[1]
     return big, starts
-
-
-def _shared(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:
-    """The arrays every table's columns are row ranges of, and each table's first row there;
-    None unless every column of every table is such a view (C-contiguous, the kernels' dtype)."""
-    cat, starts = {}, None
-    for name in _COLUMNS:
-        first = getattr(tables[0], name)
-        base = first.base
-        if (not isinstance(base, np.ndarray) or base.dtype != _INT.get(name, np.float64)
-                or not base.flags.c_contiguous or base.ndim == 0):
-            return None
-        row = first.shape[1:]
-        if base.size % max(int(np.prod(row)), 1):
-            return None
-        base = base.reshape((-1, *row))                 # (a contiguous array: a view, rows as the tables')
-        origin, stride = base.__array_interface__["data"][0], base.strides[0]
-        if stride <= 0:
-            return None
-        offsets = []
-        for t in tables:
-            arr = getattr(t, name)
-            if arr.base is not first.base or arr.shape[1:] != row or not arr.flags.c_contiguous:
-                return None
-            offset, rest = divmod(arr.__array_interface__["data"][0] - origin, stride)
-            if rest:
-                return None
-            offsets.append(offset)
-        offsets = np.array(offsets, dtype=np.int64)
-        if starts is None:
-            starts = offsets
-        elif not np.array_equal(starts, offsets):
-            return None
-        cat[name] = base
-    return cat, starts
 
 
 def _prepare_many(tables: Sequence[PhaseTable], profiles, paths, body: Body, params, layout: tuple | None = None,

@@ -48,12 +48,16 @@ def test_build_tables_are_read_in_place_and_other_tables_are_copied():
     for t, lo in zip(shared, row_lo.tolist()):
         assert np.shares_memory(t.t0, cat["t0"]) and cat["t0"][lo] == t.t0[0]
         assert np.array_equal(cat["ctrl"][lo:lo + len(t)], t.ctrl)
-    # the block the tables name, and the same found by address arithmetic alone
-    (by_block, starts), (by_address, offsets) = gait_eval._blocked(shared), gait_eval._shared(shared)
-    assert starts.tolist() == offsets.tolist()
-    for name in gait_eval._COLUMNS:
-        assert np.shares_memory(by_block[name], by_address[name]) and by_block[name].shape == by_address[name].shape
+    # the block the tables name: each table's columns are its rows there
+    by_block, starts = gait_eval._blocked(shared)
+    for t, lo in zip(shared, starts.tolist()):
+        for name in gait_eval._COLUMNS:
+            assert np.array_equal(by_block[name][lo:lo + len(t)], getattr(t, name)), name
     assert gait_eval._blocked(_own_tables(walks)) is None
+    # a table whose column was replaced (no longer a view of the block) is not read in place
+    stale = _shared_tables(walks)
+    stale[1].ctrl = stale[1].ctrl.copy()
+    assert gait_eval._blocked(stale) is None and gait_eval._layout(stale)[2]
     _, row_lo, copied = gait_eval._layout(_own_tables(walks))
     assert copied and row_lo.tolist() == np.cumsum([0] + [len(t) for t in _own_tables(walks)][:-1]).tolist()
 

@@ -138,7 +138,7 @@ def main() -> None:
 
     plans = [level_walk(steps, step_m=0.55 + 0.1 * (k % 3) / 2, body=body, offset_m=0.01 * k) for k in range(agents)]
     profiles, paths = [profile] * agents, [path] * agents
-    batch_repeat = 1 if args.quick else 3
+    batch_repeat = 1 if args.quick else 5
     batch = generate_frames_batch(plans, profiles, paths, body, params=params)
     counts = [len(f) for f in batch]
     n_batch = sum(counts)
@@ -215,7 +215,7 @@ Where the time goes (CPU ms), measured side by side (the batch's evaluation into
 |---|---|---|---|
 | phase tables (batch: gait_tables_many.build_tables, all agents at once) | {ms(one_tab)} | (same) | {ms(b_tab)} |
 | phase tables one at a time (gait_keys.build_table per agent), same run | (same) | (same) | {ms(tab_loop)} |
-| lowering pass (24 samples per phase, swing reach bisection, swing lifts) | {ms(one_low)} | {ms(ref_low)} | {ms(b_low)} |
+| lowering pass ({params.lowering_samples} samples per phase: reach limit, swing lifts) | {ms(one_low)} | {ms(ref_low)} | {ms(b_low)} |
 | frame evaluation | {ms(one_eval)} | {ms(ref_eval)} | {ms(b_eval)} |
 
 Lowering and evaluation are compiled with numba (footfall/core/gait_jit.py), a sample or frame at a time, all agents' tables in one call; they are {(ref_low + ref_eval) / (one_low + one_eval):.1f}x faster than the numpy reference here. The phase table is {one_tab / (one_tab + one_low + one_eval):.0%} of one walk's time and {b_tab / (b_tab + b_low + b_eval):.0%} of the batch's. Phase tables of the batch: {tab_many / agents * 1e3:.2f} ms per agent built together, {tab_loop / agents * 1e3:.2f} ms one at a time ({tab_loop / tab_many:.1f}x; medians of {batch_repeat} alternated runs; load average {os.getloadavg()[0]:.1f}).

@@ -85,16 +85,21 @@ def _sample(R, pth, kc, r, u, lowered, a_lo, a_n, W, j):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _leg_plane(W, j, leg, kc):
-    """The leg in the plane of hip, ankle and the foot's forward axis: the ankle's forward,
-    lateral and vertical offsets d_u, d_l, dz, the in-plane drop d_n = hypot(d_l, dz), hip and
-    knee (rad) and the hip's sine and cosine."""
+def _leg_offsets(W, j, leg):
+    """The ankle from the hip along the foot's forward axis, across it and up: d_u, d_l, dz."""
     dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
     dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
     dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
     c, s = W[j, leg, W_COS], W[j, leg, W_SIN]
-    d_u = dx * c + dy * s
-    d_l = -dx * s + dy * c
+    return dx * c + dy * s, -dx * s + dy * c, dz
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _leg_plane(W, j, leg, kc):
+    """The leg in the plane of hip, ankle and the foot's forward axis: the ankle's forward,
+    lateral and vertical offsets d_u, d_l, dz, the in-plane drop d_n = hypot(d_l, dz), hip and
+    knee (rad) and the hip's sine and cosine."""
+    d_u, d_l, dz = _leg_offsets(W, j, leg)
     d_n = math.sqrt(d_l * d_l + dz * dz)
     hip, knee, sh, ch = leg_ik_trig(d_u, d_n, kc)
     return d_u, d_l, dz, d_n, hip, knee, sh, ch
@@ -103,12 +108,7 @@ def _leg_plane(W, j, leg, kc):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _leg_shank(W, j, leg, kc):
     """``_leg_plane``'s hip - knee only (the shank's angle: the lowering's swing pitch needs no more)."""
-    dx = W[j, leg, W_ANKLE] - W[j, leg, W_HIP]
-    dy = W[j, leg, W_ANKLE + 1] - W[j, leg, W_HIP + 1]
-    dz = W[j, leg, W_ANKLE + 2] - W[j, leg, W_HIP + 2]
-    c, s = W[j, leg, W_COS], W[j, leg, W_SIN]
-    d_u = dx * c + dy * s
-    d_l = -dx * s + dy * c
+    d_u, d_l, dz = _leg_offsets(W, j, leg)
     return shank_angle(d_u, math.sqrt(d_l * d_l + dz * dz), kc)
 
 

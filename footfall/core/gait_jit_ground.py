@@ -27,7 +27,7 @@ def search_right(a, lo, hi, x):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _search_s(prof, lo, hi, x):
-    """search_right over the profile's s column."""
+    """search_right over column 0 (the profile's s, the path's cumulative s)."""
     while lo < hi:
         mid = (lo + hi) >> 1
         if prof[mid, 0] <= x:
@@ -111,13 +111,6 @@ def sole_lift_at(prof, lo, hi, hs, hz, ts, tz):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def path_xy(pth, lo, n_legs, s):
     """Path2D.point_at: the path's legs at rows lo..lo+n_legs-1 of ``pth`` (n_legs + 1 rows)."""
-    a, b = lo, lo + n_legs + 1
-    while a < b:
-        mid = (a + b) >> 1
-        if pth[mid, 0] <= s:
-            a = mid + 1
-        else:
-            b = mid
-    i = min(max(a - 1, lo), lo + n_legs - 1)
+    i = min(max(_search_s(pth, lo, lo + n_legs + 1, s) - 1, lo), lo + n_legs - 1)   # (cum s column)
     d = s - pth[i, 0]
     return pth[i, 3] + pth[i, 1] * d, pth[i, 4] + pth[i, 2] * d

@@ -18,8 +18,8 @@ a hundred times.  Here the array work is done once over all walks' steps concate
 Every value comes from the same operations on the same inputs as in ``build_table`` (numpy's
 element-wise functions give the same bits at any position of any array; the times are added up
 in the same order), so each table equals its own build (tests/core/test_gait_tables_many.py).
-The tables carry their placements but no snapshots: a stream resumed from one rebuilds its
-rows (and reuses the placements), which gives the same table.
+The tables carry neither placements nor snapshots: a stream resumed from one rebuilds its rows,
+which gives the same table (tested).
 """
 
 from __future__ import annotations
@@ -64,9 +64,9 @@ def build_tables(steps: Sequence[Sequence], *, profiles: Sequence[GroundProfile]
     arrays = params.heel_rise_t1 >= 1.0 and params.level_push_off.heel_rise_t1 >= 1.0
     many = [a for a in range(len(steps)) if steps[a] and arrays]
     for a in sorted(set(range(len(steps))) - set(many)):   # no steps (one standing row), or the per-step pass
-            out[a] = build_table(steps[a], profile=profiles[a], path=paths[a], body=body, params=params,
-                                 initial_left_s_m=left[a], initial_right_s_m=right[a], initial_z_m=z0[a],
-                                 complete=True)
+        out[a] = build_table(steps[a], profile=profiles[a], path=paths[a], body=body, params=params,
+                             initial_left_s_m=left[a], initial_right_s_m=right[a], initial_z_m=z0[a],
+                             complete=True)
     if many:
         for a, table in zip(many, _many([steps[a] for a in many], [profiles[a] for a in many],
                                         [paths[a] for a in many], [left[a] for a in many],

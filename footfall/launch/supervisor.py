@@ -301,10 +301,13 @@ class Supervisor:
         self._read_output(m, final=True)
         self._close_fd(m, "out_fd")
         self._close_fd(m, "ready_fd")
+        how = f"signal {-code}" if code < 0 else f"code {code}"
         if self._stop_reason is not None:
+            # It ended by itself between the stop request and its turn in the ordered shutdown
+            # (which skips it then): said here, or its end would go unreported.
+            self._say(f"{m.spec.name} exited ({how})")
             return
         uptime = time.monotonic() - m.started_at
-        how = f"signal {-code}" if code < 0 else f"code {code}"
         if m.spec.kind == "broker":
             self.request_stop(f"the broker exited ({how})", 1)
         elif m.spec.respawn.enabled:

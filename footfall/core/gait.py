@@ -179,7 +179,7 @@ def generate_frames_batch(plans: Sequence[WalkPlan], profiles: Sequence[GroundPr
     and the frames of all agents are then computed in one compiled call that reads the tables'
     shared columns in place (gait_eval.evaluate_many).  The returned frames are views of arrays
     shared by the batch: new ones, or ``out`` (``gait_eval.frame_buffers(m)`` with m at least the
-    batch's frame count, reused call after call: fresh arrays cost their page faults, 40-120 ns
+    batch's frame count, reused call after call: fresh arrays cost their page faults, 120-420 ns
     a frame here; the frames returned are valid until the next call that reuses them)."""
     from footfall.core.gait_tables_many import build_tables
 

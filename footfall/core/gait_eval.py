@@ -198,7 +198,7 @@ def _blocked(tables: Sequence[PhaseTable]) -> tuple[dict, np.ndarray] | None:
         for name in _COLUMNS:
             if getattr(t, name).base is not owners[name]:
                 return None
-        if len(t) and not (np.shares_memory(t.t0[:1], t0[b[1]:b[1] + 1]) and t.t0.shape[0] + b[1] <= len(t0)):
+        if len(t) and not np.shares_memory(t.t0[:1], t0[b[1]:b[1] + 1]):
             return None
         starts[i] = b[1]
     return big, starts

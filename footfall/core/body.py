@@ -6,7 +6,8 @@ the ankle 0.045 m from the heel, hip joints 0.19 m apart.
 
 Angle conventions (sagittal plane, s forward along the path, z up; see docs/conventions.md):
 hip flexion is the thigh's angle from the downward vertical, + forward; knee flexion >= 0,
-0 = straight; ankle angle = foot pitch - shank angle, + dorsiflexion (toe up).
+0 = straight; ankle angle = foot pitch - shank angle, + dorsiflexion (toe up); toe angle = the
+toes' pitch - the foot's pitch, + toes bent up (the push-off rolls the foot about its ball).
 """
 
 from __future__ import annotations
@@ -22,7 +23,10 @@ JOINT_NAMES: tuple[str, ...] = (
     "sacroiliac", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle",
 )
 
-_LENGTH_FIELDS = ("thigh_m", "shank_m", "ankle_height_m", "heel_m", "toe_m", "hip_width_m")
+_LENGTH_FIELDS = ("thigh_m", "shank_m", "ankle_height_m", "heel_m", "ball_m", "toe_m", "hip_width_m")
+
+# The toe joint of each foot (H-Anim 2.0 adds it to LOA 1; the gait publishes it beside JOINT_NAMES).
+TOE_JOINT_NAMES: tuple[str, ...] = ("l_metatarsophalangeal", "r_metatarsophalangeal")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -34,6 +38,7 @@ class Body:
     shank_m: float = 0.43
     ankle_height_m: float = 0.07
     heel_m: float = 0.045          # ankle to heel, horizontal, along the sole
+    ball_m: float = 0.15           # ankle to the ball of the foot (the toe joint), along the sole
     toe_m: float = 0.22            # ankle to toe tip, horizontal, along the sole
     hip_width_m: float = 0.19      # distance between the two hip joint centres
     thigh_mass_fraction: float = 0.100
@@ -45,6 +50,8 @@ class Body:
     knee_max_rad: float = math.radians(120.0)
     ankle_min_rad: float = math.radians(-40.0)
     ankle_max_rad: float = math.radians(25.0)
+    toe_min_rad: float = math.radians(-30.0)
+    toe_max_rad: float = math.radians(70.0)   # toes bent up (extension) as the heel rises
     joint_speed_max_rad_s: float = 15.0
 
     def __post_init__(self) -> None:
@@ -55,7 +62,9 @@ class Body:
         for name in (*_LENGTH_FIELDS, "height_m", "joint_speed_max_rad_s"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"body.{name} must be > 0, got {getattr(self, name)!r}")
-        for joint in ("hip", "knee", "ankle"):
+        if not self.ball_m < self.toe_m:
+            raise ValueError(f"body.ball_m ({self.ball_m!r}) must be < body.toe_m ({self.toe_m!r})")
+        for joint in ("hip", "knee", "ankle", "toe"):
             lo, hi = getattr(self, f"{joint}_min_rad"), getattr(self, f"{joint}_max_rad")
             if not lo < hi:
                 raise ValueError(f"body.{joint}_min_rad must be < {joint}_max_rad")

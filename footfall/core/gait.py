@@ -117,7 +117,9 @@ class Frames:
     ``body.JOINT_NAMES`` order; pelvis_pose (n, 7) = pelvis xyz + yaw quaternion wxyz;
     hip_rotation_rad, hip_adduction_rad (n, 2) left/right (see footfall/core/skeleton.py);
     support (n,) int8 codes into ``SUPPORT_NAMES`` (the feet planted: flat and not moving);
-    step_index (n,) int64 (the step whose foot swings or has just landed); phase (n,) int8 1..3.
+    step_index (n,) int64 (the step whose foot swings or has just landed); phase (n,) int8 1..3;
+    toe_angles_rad (n, 2) left/right, the toe joints (``body.TOE_JOINT_NAMES``: toes' pitch - foot
+    pitch, + bent up; they bend while the heel rises in push-off and straighten in the swing).
     """
 
     t_s: np.ndarray
@@ -129,6 +131,7 @@ class Frames:
     support: np.ndarray
     step_index: np.ndarray
     phase: np.ndarray
+    toe_angles_rad: np.ndarray
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -137,7 +140,7 @@ class Frames:
     def empty(cls) -> "Frames":
         return cls(np.zeros(0), np.zeros((0, 11, 3)), np.zeros((0, 7)), np.zeros((0, 7)),
                    np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int8), np.zeros(0, np.int64),
-                   np.zeros(0, np.int8))
+                   np.zeros(0, np.int8), np.zeros((0, 2)))
 
     @classmethod
     def concatenate(cls, blocks: Sequence["Frames"]) -> "Frames":

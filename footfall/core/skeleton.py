@@ -10,8 +10,10 @@ Leg geometry (docs/conventions.md, extended in docs/gait.md): the leg plane has 
 ``f = (cos psi, sin psi, 0)`` (psi = the foot heading) and up axis ``w = -sin(a) l + cos(a) z``
 (``l`` the foot's left axis, a the adduction).  A sagittal point (u forward, v up) of the leg
 is ``hip + u f + v w``; the thigh points at ``hip`` angle from -w, + toward f, the shank at
-``hip - knee``.  The foot is rigid and level sideways: heading psi, pitch ``ankle + shank``
-(+ toe up); heel and toe are the sole's ends, ``ankle_height_m`` below the ankle joint.
+``hip - knee``.  The rear foot is rigid and level sideways: heading psi, pitch ``ankle + shank``
+(+ toe up); heel and ball are on its sole, ``ankle_height_m`` below the ankle joint.  The toes
+turn about the ball (``body.ball_m`` ahead of the ankle) by the toe joint's angle (+ bent up,
+``body.TOE_JOINT_NAMES``); the toe tip ends them.
 """
 
 from __future__ import annotations
@@ -64,18 +66,33 @@ def leg_axes(yaw_rad: np.ndarray, adduction_rad: np.ndarray):
     return f, w
 
 
-def foot_points(ankle_m: np.ndarray, yaw_rad: np.ndarray, pitch_rad: np.ndarray, *, body: Body):
-    """Heel and toe (..., 3) of a rigid foot: ankle (..., 3), heading and pitch (...)."""
+def foot_points(ankle_m: np.ndarray, yaw_rad: np.ndarray, pitch_rad: np.ndarray, *, body: Body,
+                toe_rad: object = 0.0):
+    """Heel and toe tip (..., 3) of a foot: ankle (..., 3), heading and pitch (...) of the rear
+    foot, and the toe joint's angle ``toe_rad`` (...; + toes bent up): the toes turn about the
+    ball of the foot, ``body.ball_m`` ahead of the ankle on the sole."""
+    heel, ball, toe = foot_sole_points(ankle_m, yaw_rad, pitch_rad, body=body, toe_rad=toe_rad)
+    return heel, toe
+
+
+def foot_sole_points(ankle_m: np.ndarray, yaw_rad: np.ndarray, pitch_rad: np.ndarray, *, body: Body,
+                     toe_rad: object = 0.0):
+    """Heel, ball and toe tip (..., 3) of a foot (see ``foot_points``)."""
     cp, sp = np.cos(pitch_rad), np.sin(pitch_rad)
     f = np.stack([np.cos(yaw_rad), np.sin(yaw_rad), np.zeros_like(cp)], axis=-1)
     h = body.ankle_height_m
+    up_axis = np.array([0.0, 0.0, 1.0])
 
     def at(x: float) -> np.ndarray:
         along = x * cp + h * sp                          # rotate (x, -h) by the pitch
         up = x * sp - h * cp
-        return ankle_m + along[..., None] * f + up[..., None] * np.array([0.0, 0.0, 1.0])
+        return ankle_m + along[..., None] * f + up[..., None] * up_axis
 
-    return at(-body.heel_m), at(body.toe_m)
+    ball = at(body.ball_m)
+    q = np.asarray(pitch_rad, dtype=np.float64) + np.asarray(toe_rad, dtype=np.float64)
+    seg = body.toe_m - body.ball_m
+    toe = ball + (seg * np.cos(q))[..., None] * f + (seg * np.sin(q))[..., None] * up_axis
+    return at(-body.heel_m), ball, toe
 
 
 def hip_positions(pelvis_pose: np.ndarray, *, body: Body) -> tuple[np.ndarray, np.ndarray]:
@@ -88,13 +105,14 @@ def hip_positions(pelvis_pose: np.ndarray, *, body: Body) -> tuple[np.ndarray, n
 
 
 def forward_kinematics(pelvis_pose: object, angles_rad: object, hip_rotation_rad: object,
-                       hip_adduction_rad: object, *, body: Body) -> np.ndarray:
+                       hip_adduction_rad: object, *, body: Body, toe_angles_rad: object) -> np.ndarray:
     """The 11 points of ``POINTS`` (n, 11, 3), metres, world frame.
 
     ``pelvis_pose`` (n, 7); ``angles_rad`` (n, 7) in ``JOINT_NAMES`` order (the sacroiliac is
-    kept upright by the gait, so it does not move the hips here); ``hip_rotation_rad`` and
-    ``hip_adduction_rad`` (n, 2) left, right.
+    kept upright by the gait, so it does not move the hips here); ``hip_rotation_rad``,
+    ``hip_adduction_rad`` and ``toe_angles_rad`` (``TOE_JOINT_NAMES``) (n, 2) left, right.
     """
+    toe_ang = np.asarray(toe_angles_rad, dtype=np.float64)
     pose = np.asarray(pelvis_pose, dtype=np.float64)
     ang = np.asarray(angles_rad, dtype=np.float64)
     rot = np.asarray(hip_rotation_rad, dtype=np.float64)
@@ -111,7 +129,7 @@ def forward_kinematics(pelvis_pose: object, angles_rad: object, hip_rotation_rad
         hip = hips[leg]
         knee = hip + body.thigh_m * (np.sin(hip_rad)[:, None] * f - np.cos(hip_rad)[:, None] * w)
         ankle = knee + body.shank_m * (np.sin(shank)[:, None] * f - np.cos(shank)[:, None] * w)
-        heel, toe = foot_points(ankle, yaw, ankle_rad + shank, body=body)
+        heel, toe = foot_points(ankle, yaw, ankle_rad + shank, body=body, toe_rad=toe_ang[:, leg])
         base = 1 + 5 * leg
         out[:, base], out[:, base + 1], out[:, base + 2] = hip, knee, ankle
         out[:, base + 3], out[:, base + 4] = heel, toe

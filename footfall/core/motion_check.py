@@ -2,15 +2,18 @@
 
 ``check_motion`` returns the violations found (an empty list = every invariant holds):
 
-* ``penetration``: a heel, toe, ankle or shank point more than ``tol_m`` inside the ground
+* ``penetration``: a heel, ball, toe, ankle or shank point more than ``tol_m`` inside the ground
   (points are mapped onto the profile by their nearest point on the path);
-* ``segment_length``: thigh, shank, foot (ankle-heel, ankle-toe) or hip spacing off by > tol;
-* ``planted_moved``: a foot the frame calls planted (in contact, not sliding: flat, or pivoting
-  on its toe tip in push-off) moved > tol since the previous frame (its toe; heel and ankle too
-  while the heel is down), or its sole does not touch the ground;
+* ``segment_length``: thigh, shank, foot (ankle-heel, ankle-ball, ball-toe) or hip spacing off
+  by > tol (the ball of the foot, the toe joint, is not published: it is placed from the
+  published ankle and angles, so ball-toe tests the toe tip against the toe joint's angle);
+* ``planted_moved``: a foot the frame calls planted (in contact, not sliding: flat, or rolling
+  about its ball on bent toes in push-off) moved > tol since the previous frame (its toe tip;
+  its ball too while the toes are bent up; heel and ankle too while the heel is down), or its
+  sole (heel-ball, ball-toe) does not touch the ground;
 * ``no_support``: a frame with no planted foot;
-* ``joint_limit`` / ``joint_speed``: angles outside the Body's range, or changing faster than
-  ``joint_speed_max_rad_s`` between consecutive frames;
+* ``joint_limit`` / ``joint_speed``: angles (the toe joints' included) outside the Body's range,
+  or changing faster than ``joint_speed_max_rad_s`` between consecutive frames;
 * ``fk_mismatch``: forward kinematics of the published angles misses a published point by > tol;
 * ``not_finite``: NaN or inf anywhere.
 """
@@ -24,9 +27,12 @@ import numpy as np
 from footfall.core.body import Body
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
-from footfall.core.skeleton import forward_kinematics
+from footfall.core.skeleton import foot_sole_points, forward_kinematics, quaternion_yaw_rad
 
 _SHANK_SAMPLES = np.linspace(0.0, 1.0, 5)
+# Toes bent up by more than this (rad) roll the foot about its ball, which must then stay put;
+# below it a straight foot's ball is within 0.07 mm (toe segment x angle) of a bent one's.
+_TOES_BENT_RAD = 1e-3
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -97,33 +103,44 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     n = len(pos)
     if n == 0:
         return out
-    arrays = (pos, ang, frames.pelvis_pose, frames.hip_rotation_rad, frames.hip_adduction_rad, frames.t_s)
+    toe_ang = np.asarray(frames.toe_angles_rad, dtype=np.float64)
+    arrays = (pos, ang, frames.pelvis_pose, frames.hip_rotation_rad, frames.hip_adduction_rad, frames.t_s, toe_ang)
     finite = np.all([np.isfinite(np.asarray(a, dtype=np.float64)).reshape(n, -1).all(axis=1) for a in arrays], axis=0)
     if not finite.all():
         _report(out, "not_finite", ~finite, np.ones(n), "NaN or inf in the frame data")
         return out
 
-    # Ground: heel, toe, ankle and points along each shank (knee -> ankle).
+    # The ball of each foot (n, 2, 3): from the published ankle, foot heading and pitch.
+    yaw = quaternion_yaw_rad(np.asarray(frames.pelvis_pose, dtype=np.float64)[:, 3:7])
+    rot = np.asarray(frames.hip_rotation_rad, dtype=np.float64)
+    ball = np.stack([foot_sole_points(pos[:, base + 2], yaw + rot[:, leg],
+                                      ang[:, 3 + 3 * leg] + ang[:, 1 + 3 * leg] - ang[:, 2 + 3 * leg],
+                                      body=body, toe_rad=toe_ang[:, leg])[1]
+                     for leg, base in ((0, 1), (1, 6))], axis=1)
+
+    # Ground: heel, ball, toe, ankle and points along each shank (knee -> ankle).
     probes = []
-    for base in (1, 6):
+    for leg, base in ((0, 1), (1, 6)):
         knee, ankle = pos[:, base + 1], pos[:, base + 2]
-        probes += [pos[:, base + 3], pos[:, base + 4], ankle]
+        probes += [pos[:, base + 3], ball[:, leg], pos[:, base + 4], ankle]
         probes += [knee + f * (ankle - knee) for f in _SHANK_SAMPLES[:-1]]
     pts = np.stack(probes, axis=1)                                  # (n, k, 3)
     s = path_s_m(path, pts[..., :2])
     depth = profile.penetration_m(np.stack([s, pts[..., 2]], axis=-1))
     _report(out, "penetration", depth > tol_m, depth, f"a foot or shank point is more than {tol_m} m inside the ground")
 
-    # Segment lengths.
+    # Segment lengths (point pairs; the balls, not published, are columns 11 and 12 here).
+    pts_b = np.concatenate([pos, ball], axis=1)
     lengths = {
         "thigh": (body.thigh_m, [(1, 2), (6, 7)]),
         "shank": (body.shank_m, [(2, 3), (7, 8)]),
         "heel": (float(np.hypot(body.heel_m, body.ankle_height_m)), [(3, 4), (8, 9)]),
-        "toe": (float(np.hypot(body.toe_m, body.ankle_height_m)), [(3, 5), (8, 10)]),
+        "ball": (float(np.hypot(body.ball_m, body.ankle_height_m)), [(3, 11), (8, 12)]),
+        "toes": (body.toe_m - body.ball_m, [(11, 5), (12, 10)]),
         "hips": (body.hip_width_m, [(1, 6)]),
     }
     for name, (want, pairs) in lengths.items():
-        err = np.stack([np.abs(np.linalg.norm(pos[:, a] - pos[:, b], axis=1) - want) for a, b in pairs], axis=1)
+        err = np.stack([np.abs(np.linalg.norm(pts_b[:, a] - pts_b[:, b], axis=1) - want) for a, b in pairs], axis=1)
         _report(out, "segment_length", err > tol_m, err, f"{name} length differs from {want:.4f} m")
 
     # Support: the planted feet must be on the ground and must not move.
@@ -131,44 +148,53 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     planted = np.stack([(support == 0) | (support == 1), (support == 0) | (support == 2)], axis=1)
     _report(out, "no_support", ~planted.any(axis=1), np.ones(n), "no foot is planted")
     for leg, base in ((0, 1), (1, 6)):
-        # Planted = in contact without sliding: the sole touches the ground (a flat foot may rest
-        # on a convex vertex, a pushing-off foot on its toe tip) and the toe tip stays put; while
-        # the heel is down too (a flat foot), heel and ankle stay put as well.
+        # Planted = in contact without sliding: the sole (heel-ball, ball-toe) touches the ground
+        # (a flat foot may rest on a convex vertex, a pushing-off foot on its ball and toes) and
+        # the toe tip stays put; while the toes are bent up (the heel rising, the foot rolling
+        # about its ball) the ball stays put too; while the heel is down (a flat foot), heel and
+        # ankle as well.
         name = "left" if leg == 0 else "right"
-        heel, toe = pos[:, base + 3], pos[:, base + 4]
-        sole_gap = _sole_clearance_m(profile, path, heel, toe)
+        heel, toe, ball_leg = pos[:, base + 3], pos[:, base + 4], ball[:, leg]
+        sole_gap = np.minimum(_sole_clearance_m(profile, path, heel, ball_leg),
+                              _sole_clearance_m(profile, path, ball_leg, toe))
         _report(out, "planted_moved", planted[:, leg] & (sole_gap > tol_m), sole_gap,
                 f"{name} foot called planted but its sole is off the ground")
         if n > 1:
             heel_gap = heel[:, 2] - profile.height_max_at(path_s_m(path, heel[:, :2]))
             heel_down = np.abs(heel_gap) <= tol_m
             move_toe = np.linalg.norm(toe[1:] - toe[:-1], axis=1)
+            move_ball = np.linalg.norm(ball_leg[1:] - ball_leg[:-1], axis=1)
             move_rest = np.linalg.norm(pos[1:, base + 2: base + 4] - pos[:-1, base + 2: base + 4], axis=2).max(axis=1)
             flat = heel_down[1:] & heel_down[:-1]
-            move = np.where(flat, np.maximum(move_toe, move_rest), move_toe)
+            bent = (toe_ang[1:, leg] > _TOES_BENT_RAD) & (toe_ang[:-1, leg] > _TOES_BENT_RAD)
+            move = np.where(bent | flat, np.maximum(move_toe, move_ball), move_toe)
+            move = np.where(flat, np.maximum(move, move_rest), move)
             both = planted[1:, leg] & planted[:-1, leg]
             bad = np.concatenate([[False], both & (move > tol_m)])
             _report(out, "planted_moved", bad, np.concatenate([[0.0], move]), f"{name} planted foot moved")
 
     # Joint limits and speeds.
+    # Columns: the seven of JOINT_NAMES, then the toe joints (7 left, 8 right).
+    joints = np.concatenate([ang, toe_ang], axis=1)
     limits = [(0, -np.pi / 2, np.pi / 2)]
     for leg in (0, 1):
         limits += [(1 + 3 * leg, body.hip_min_rad, body.hip_max_rad), (2 + 3 * leg, body.knee_min_rad, body.knee_max_rad),
-                   (3 + 3 * leg, body.ankle_min_rad, body.ankle_max_rad)]
-    over = np.zeros((n, 7))
+                   (3 + 3 * leg, body.ankle_min_rad, body.ankle_max_rad), (7 + leg, body.toe_min_rad, body.toe_max_rad)]
+    over = np.zeros((n, joints.shape[1]))
     for j, lo, hi in limits:
-        over[:, j] = np.maximum(lo - ang[:, j], ang[:, j] - hi)
+        over[:, j] = np.maximum(lo - joints[:, j], joints[:, j] - hi)
     _report(out, "joint_limit", over > angle_tol_rad, over, "a joint angle is outside the body's limits")
     if n > 1:
         dt = np.diff(np.asarray(frames.t_s, dtype=np.float64))
-        extra = np.concatenate([ang, frames.hip_rotation_rad, frames.hip_adduction_rad], axis=1)
+        extra = np.concatenate([joints, frames.hip_rotation_rad, frames.hip_adduction_rad], axis=1)
         speed = np.abs(np.diff(extra, axis=0)) / np.maximum(dt, 1e-9)[:, None]
         bad = np.concatenate([np.zeros((1, extra.shape[1]), bool), speed > body.joint_speed_max_rad_s])
         _report(out, "joint_speed", bad, np.concatenate([np.zeros((1, extra.shape[1])), speed]),
                 f"a joint turns faster than {body.joint_speed_max_rad_s} rad/s")
 
     # Forward kinematics of what was published reproduces the published points.
-    fk = forward_kinematics(frames.pelvis_pose, ang, frames.hip_rotation_rad, frames.hip_adduction_rad, body=body)
+    fk = forward_kinematics(frames.pelvis_pose, ang, frames.hip_rotation_rad, frames.hip_adduction_rad, body=body,
+                            toe_angles_rad=toe_ang)
     miss = np.linalg.norm(fk - pos, axis=2)
     _report(out, "fk_mismatch", miss > tol_m, miss, "forward kinematics of the angles misses a published point")
     return out

@@ -28,15 +28,21 @@ POINTS: tuple[str, ...] = (
 )
 
 # H-Anim LOA 1, lower body: (joint, parent joint, segment).  HumanoidRoot carries the pelvis pose.
+# The toe joint is H-Anim 2.0's (it adds l_metatarsophalangeal to LOA 1); its segment keeps the
+# 1.1 name of the toes, l_forefoot (1.1's l_metatarsal : l_forefoot, whose end is the feature point
+# l_forefoot_tip), like the 1.1 joint names here; 2.0's LOA 1 table says l_middistal, a name its
+# own review marks inconsistent (1.1 uses it for the midfoot, behind the toes).
 HIERARCHY: tuple[tuple[str, str | None, str], ...] = (
     ("HumanoidRoot", None, "sacrum"),
     ("sacroiliac", "HumanoidRoot", "pelvis"),
     ("l_hip", "sacroiliac", "l_thigh"),
     ("l_knee", "l_hip", "l_calf"),
     ("l_ankle", "l_knee", "l_hindfoot"),
+    ("l_metatarsophalangeal", "l_ankle", "l_forefoot"),
     ("r_hip", "sacroiliac", "r_thigh"),
     ("r_knee", "r_hip", "r_calf"),
     ("r_ankle", "r_knee", "r_hindfoot"),
+    ("r_metatarsophalangeal", "r_ankle", "r_forefoot"),
 )
 
 SIDES = (("l", 1.0, 0), ("r", -1.0, 1))   # prefix, lateral sign, leg column
@@ -137,14 +143,23 @@ def forward_kinematics(pelvis_pose: object, angles_rad: object, hip_rotation_rad
 
 
 def rest_offsets_m(body: Body) -> dict[str, np.ndarray]:
-    """Each joint's offset from its parent in the standing rest pose (z up, x forward), metres."""
+    """Each joint's offset from its parent in the standing rest pose (z up, x forward), metres.
+
+    The toe joint sits at the ball of the foot, on the sole: ``(ball_m, 0, -ankle_height_m)``
+    from the ankle."""
     half = 0.5 * body.hip_width_m
     offsets = {"HumanoidRoot": np.zeros(3), "sacroiliac": np.zeros(3)}
     for prefix, sign, _ in SIDES:
         offsets[f"{prefix}_hip"] = np.array([0.0, sign * half, 0.0])
         offsets[f"{prefix}_knee"] = np.array([0.0, 0.0, -body.thigh_m])
         offsets[f"{prefix}_ankle"] = np.array([0.0, 0.0, -body.shank_m])
+        offsets[f"{prefix}_metatarsophalangeal"] = np.array([body.ball_m, 0.0, -body.ankle_height_m])
     return offsets
+
+
+def toe_tip_offset_m(body: Body) -> np.ndarray:
+    """The toe tip's offset (3,) from the toe joint at rest (the End Site / tip node of exporters)."""
+    return np.array([body.toe_m - body.ball_m, 0.0, 0.0])
 
 
 def _rot_z(a: np.ndarray) -> np.ndarray:
@@ -163,13 +178,15 @@ def _rot_y(a: np.ndarray) -> np.ndarray:
 
 
 def local_rotations(pelvis_pose: object, angles_rad: object, hip_rotation_rad: object,
-                    hip_adduction_rad: object) -> dict[str, np.ndarray]:
+                    hip_adduction_rad: object, *, toe_angles_rad: object) -> dict[str, np.ndarray]:
     """Each joint's rotation relative to its parent, (n, 3, 3), for the exporters.
 
-    With the rest pose of ``rest_offsets_m`` these reproduce ``forward_kinematics``: hip =
-    Rz(rotation) Rx(adduction) Ry(-hip); knee = Ry(knee); ankle = Ry(shank) Rx(-adduction)
-    Ry(-foot pitch) (the foot kept level sideways).
+    With the rest pose of ``rest_offsets_m`` (and ``toe_tip_offset_m``) these reproduce
+    ``forward_kinematics``: hip = Rz(rotation) Rx(adduction) Ry(-hip); knee = Ry(knee); ankle =
+    Ry(shank) Rx(-adduction) Ry(-foot pitch) (the foot kept level sideways); toe joint =
+    Ry(-toe angle) (``toe_angles_rad`` (n, 2) left, right; + bent up, as a + pitch is toe up).
     """
+    toe = np.asarray(toe_angles_rad, dtype=np.float64)
     pose = np.asarray(pelvis_pose, dtype=np.float64)
     ang = np.asarray(angles_rad, dtype=np.float64)
     rot = np.asarray(hip_rotation_rad, dtype=np.float64)
@@ -181,4 +198,5 @@ def local_rotations(pelvis_pose: object, angles_rad: object, hip_rotation_rad: o
         out[f"{prefix}_hip"] = _rot_z(rot[:, leg]) @ _rot_x(add[:, leg]) @ _rot_y(-hip_rad)
         out[f"{prefix}_knee"] = _rot_y(knee_rad)
         out[f"{prefix}_ankle"] = _rot_y(shank) @ _rot_x(-add[:, leg]) @ _rot_y(-(ankle_rad + shank))
+        out[f"{prefix}_metatarsophalangeal"] = _rot_y(-toe[:, leg])
     return out

@@ -34,7 +34,7 @@ def test_a_good_walk_has_no_violation(good):
 
 def test_fk_of_the_published_angles_reproduces_the_positions(good):
     fk = forward_kinematics(good.pelvis_pose, good.angles_rad, good.hip_rotation_rad, good.hip_adduction_rad,
-                            body=BODY)
+                            body=BODY, toe_angles_rad=good.toe_angles_rad)
     assert np.abs(fk - good.positions_m).max() < 1e-9
 
 

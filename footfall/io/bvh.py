@@ -4,8 +4,9 @@ BVH is y-up; footfall's world is z-up with x forward, so every vector is mapped 
 ``BVH = (x, z, -y)`` (a rotation, handedness kept) and every joint rotation R by M R M^T.
 Units are metres.  The root (HumanoidRoot, at the hip joints' midpoint) carries position and
 rotation channels, every other joint ``Zrotation Xrotation Yrotation`` in degrees (R = Rz Rx Ry);
-each ankle ends in an End Site at the toe tip.  Blender imports it (File > Import > BVH, with
-"Forward: -Z, Up: Y" defaults) as an armature of 8 bones.
+each toe joint (l/r_metatarsophalangeal, at the ball of the foot under its ankle) ends in an End
+Site at the toe tip.  Blender imports it (File > Import > BVH, with "Forward: -Z, Up: Y" defaults)
+as an armature of 10 bones.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from footfall.core.body import Body
 from footfall.core.gait import Frames
-from footfall.core.skeleton import HIERARCHY, local_rotations, rest_offsets_m
+from footfall.core.skeleton import HIERARCHY, local_rotations, rest_offsets_m, toe_tip_offset_m
 
 TO_BVH = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -36,7 +37,7 @@ def bvh_text(frames: Frames, *, body: Body, fps: float) -> str:
     children: dict[str | None, list[str]] = {}
     for joint, parent, _ in HIERARCHY:
         children.setdefault(parent, []).append(joint)
-    toe = TO_BVH @ np.array([body.toe_m, 0.0, -body.ankle_height_m])
+    toe = TO_BVH @ toe_tip_offset_m(body)
     lines: list[str] = ["HIERARCHY"]
     order: list[str] = []
 
@@ -63,7 +64,8 @@ def bvh_text(frames: Frames, *, body: Body, fps: float) -> str:
         lines.append(f"{pad}}}")
 
     emit(children[None][0], 0)
-    rots = local_rotations(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad, frames.hip_adduction_rad)
+    rots = local_rotations(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad, frames.hip_adduction_rad,
+                           toe_angles_rad=frames.toe_angles_rad)
     columns = [(TO_BVH @ frames.pelvis_pose[:, :3].T).T]
     for joint in order:
         columns.append(zxy_degrees(TO_BVH @ rots[joint] @ TO_BVH.T))

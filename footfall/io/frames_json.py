@@ -11,10 +11,14 @@ Exactly the keys of issue 3, plus a few more (never fewer, never renamed)::
      "step_index": [n], "phase": [n] of "T1" | "T2" | "T3",
      # more: the pose the skeleton needs for forward kinematics
      "pelvis_pose": [n][7] (xyz + quaternion wxyz), "hip_rotation_rad": [n][2],
-     "hip_adduction_rad": [n][2], "body": {...}, "terrain": NAME}
+     "hip_adduction_rad": [n][2],
+     "toe_joints": ["l_metatarsophalangeal", "r_metatarsophalangeal"],   # body.TOE_JOINT_NAMES
+     "toe_angles_rad": [n][2],                             # + toes bent up (push-off)
+     "body": {...}, "terrain": NAME}
 
 Numbers are written with 9 significant decimals (well under the checker's 1 mm / 1e-6 rad).
-``read_frames_json`` validates every key and shape and names the file and the key on error.
+``read_frames_json`` validates every key and shape and names the file and the key on error.  A
+file written before the toe joint (no ``toe_joints``/``toe_angles_rad``) reads as straight toes.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from footfall.core.body import JOINT_NAMES, Body
+from footfall.core.body import JOINT_NAMES, TOE_JOINT_NAMES, Body
 from footfall.core.gait import PHASE_NAMES, SUPPORT_NAMES, Frames
 from footfall.core.skeleton import POINTS
 from footfall.errors import ConfigError
@@ -49,6 +53,7 @@ def frames_to_mapping(frames: Frames, *, fps: float, body: Body | None = None, t
         "pelvis_pose": _rounded(frames.pelvis_pose),
         "hip_rotation_rad": _rounded(frames.hip_rotation_rad),
         "hip_adduction_rad": _rounded(frames.hip_adduction_rad),
+        "toe_joints": list(TOE_JOINT_NAMES), "toe_angles_rad": _rounded(frames.toe_angles_rad),
     }
     if body is not None:
         out["body"] = body.as_dict()
@@ -99,6 +104,8 @@ def frames_from_mapping(doc: Any, *, where: str = "frames.json") -> tuple[Frames
         raise ConfigError(f"{where}: points: expected {list(POINTS)}")
     if doc.get("joints") != list(JOINT_NAMES):
         raise ConfigError(f"{where}: joints: expected {list(JOINT_NAMES)}")
+    if doc.get("toe_joints", list(TOE_JOINT_NAMES)) != list(TOE_JOINT_NAMES):
+        raise ConfigError(f"{where}: toe_joints: expected {list(TOE_JOINT_NAMES)}")
     t = _array(doc, "t_s", ("n",), where)
     n = len(t)
     positions = _array(doc, "positions_m", ("n", len(POINTS), 3), where)
@@ -106,6 +113,7 @@ def frames_from_mapping(doc: Any, *, where: str = "frames.json") -> tuple[Frames
     pose = _array(doc, "pelvis_pose", ("n", 7), where) if "pelvis_pose" in doc else np.zeros((n, 7))
     rot = _array(doc, "hip_rotation_rad", ("n", 2), where) if "hip_rotation_rad" in doc else np.zeros((n, 2))
     add = _array(doc, "hip_adduction_rad", ("n", 2), where) if "hip_adduction_rad" in doc else np.zeros((n, 2))
+    toes = _array(doc, "toe_angles_rad", ("n", 2), where) if "toe_angles_rad" in doc else np.zeros((n, 2))
     codes = {}
     for key, names in (("support", SUPPORT_NAMES[:3]), ("phase", PHASE_NAMES)):
         values = doc.get(key)
@@ -120,7 +128,7 @@ def frames_from_mapping(doc: Any, *, where: str = "frames.json") -> tuple[Frames
                                                                  for i in steps):
         raise ConfigError(f"{where}: step_index: expected a list of {n} integers")
     frames = Frames(t, positions, angles, pose, rot, add, codes["support"], np.array(steps, dtype=np.int64),
-                    (codes["phase"] + 1).astype(np.int8))
+                    (codes["phase"] + 1).astype(np.int8), toes)
     return frames, float(fps)
 
 

@@ -3,7 +3,8 @@ terrain as a mesh, in one file that three.js, Blender and game engines open.
 
 glTF is y-up; footfall's world (z up, x forward) maps by ``(x, y, z) -> (x, z, -y)``, the same
 rotation as the BVH export.  Nodes follow footfall.core.skeleton.HIERARCHY (HumanoidRoot ->
-sacroiliac -> hips -> knees -> ankles, plus a toe-tip node under each ankle); each joint node has
+sacroiliac -> hips -> knees -> ankles -> toe joints, plus a toe-tip node under each toe joint); each
+joint node has
 its rest offset as translation and an animated rotation (quaternion), the root also an animated
 translation.  pygltflib writes the container; the buffers are packed here.
 """
@@ -17,7 +18,7 @@ import pygltflib
 
 from footfall.core.body import Body
 from footfall.core.gait import Frames
-from footfall.core.skeleton import HIERARCHY, local_rotations, rest_offsets_m
+from footfall.core.skeleton import HIERARCHY, local_rotations, rest_offsets_m, toe_tip_offset_m
 
 TO_YUP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -89,7 +90,8 @@ def build_gltf(frames: Frames, *, body: Body, terrain_mesh=None) -> pygltflib.GL
     gltf.scene = 0
     pack = _Packer(gltf)
     offsets = rest_offsets_m(body)
-    rots = local_rotations(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad, frames.hip_adduction_rad)
+    rots = local_rotations(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad, frames.hip_adduction_rad,
+                           toe_angles_rad=frames.toe_angles_rad)
     index: dict[str, int] = {}
     for joint, parent, _ in HIERARCHY:
         node = pygltflib.Node(name=joint, translation=(TO_YUP @ offsets[joint]).tolist(), children=[])
@@ -99,10 +101,10 @@ def build_gltf(frames: Frames, *, body: Body, terrain_mesh=None) -> pygltflib.GL
             gltf.scenes[0].nodes.append(index[joint])
         else:
             gltf.nodes[index[parent]].children.append(index[joint])
-    toe = (TO_YUP @ np.array([body.toe_m, 0.0, -body.ankle_height_m])).tolist()
+    toe = (TO_YUP @ toe_tip_offset_m(body)).tolist()
     for side in ("l", "r"):
         gltf.nodes.append(pygltflib.Node(name=f"{side}_toe_tip", translation=toe))
-        gltf.nodes[index[f"{side}_ankle"]].children.append(len(gltf.nodes) - 1)
+        gltf.nodes[index[f"{side}_metatarsophalangeal"]].children.append(len(gltf.nodes) - 1)
 
     times = pack.add(np.asarray(frames.t_s, dtype=np.float64), "SCALAR", minmax=True)
     samplers, channels = [], []

@@ -3,7 +3,9 @@ LOA 1 lower body (footfall.core.skeleton.HIERARCHY) animated by one ``TimeSensor
 ``OrientationInterpolator`` per joint and a ``PositionInterpolator`` for HumanoidRoot.
 
 X3D is y-up; the world maps by ``(x, y, z) -> (x, z, -y)`` as in the BVH and glTF exports.
-Joint centres are absolute rest positions (H-Anim ``center``); rotations are axis-angle.
+Joint centres are absolute rest positions (H-Anim ``center``); rotations are axis-angle.  Each
+toe joint's segment (l/r_forefoot) holds an ``HAnimSite`` at the toe tip (l/r_forefoot_tip, the
+H-Anim feature point), placed at rest in the humanoid's coordinates like the centres.
 Written with xml.etree (no X3D library is needed for this much).
 """
 
@@ -16,7 +18,7 @@ import numpy as np
 
 from footfall.core.body import Body
 from footfall.core.gait import Frames
-from footfall.core.skeleton import HIERARCHY, local_rotations, rest_offsets_m
+from footfall.core.skeleton import HIERARCHY, local_rotations, rest_offsets_m, toe_tip_offset_m
 from footfall.io.gltf import TO_YUP, quaternions_xyzw
 
 
@@ -44,20 +46,28 @@ def x3d_tree(frames: Frames, *, body: Body, name: str = "walker") -> ET.ElementT
     offsets = rest_offsets_m(body)
     centres: dict[str, np.ndarray] = {}
     elements: dict[str, ET.Element] = {}
+    sites: list[str] = []
     for joint, parent, segment in HIERARCHY:
         centre = offsets[joint] + (centres[parent] if parent else np.zeros(3))
         centres[joint] = centre
         holder = elements[parent] if parent else humanoid
         el = ET.SubElement(holder, "HAnimJoint", DEF=f"{name}_{joint}", name=joint,
                            center=_fmt(TO_YUP @ centre), containerField="skeleton" if parent is None else "children")
-        ET.SubElement(el, "HAnimSegment", DEF=f"{name}_{segment}", name=segment)
+        seg = ET.SubElement(el, "HAnimSegment", DEF=f"{name}_{segment}", name=segment)
+        if joint.endswith("_metatarsophalangeal"):
+            ET.SubElement(seg, "HAnimSite", DEF=f"{name}_{segment}_tip", name=f"{segment}_tip",
+                          translation=_fmt(TO_YUP @ (centre + toe_tip_offset_m(body))))
+            sites.append(f"{name}_{segment}_tip")
         elements[joint] = el
     for joint, _, _ in HIERARCHY:
         ET.SubElement(humanoid, "HAnimJoint", USE=f"{name}_{joint}", containerField="joints")
+    for site in sites:
+        ET.SubElement(humanoid, "HAnimSite", USE=site, containerField="sites")
     duration = float(frames.t_s[-1] - frames.t_s[0]) if len(frames) > 1 else 1.0
     keys = (np.asarray(frames.t_s) - frames.t_s[0]) / max(duration, 1e-9)
     ET.SubElement(scene, "TimeSensor", DEF=f"{name}_clock", cycleInterval=f"{max(duration, 1e-3):.5f}", loop="true")
-    rots = local_rotations(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad, frames.hip_adduction_rad)
+    rots = local_rotations(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad, frames.hip_adduction_rad,
+                           toe_angles_rad=frames.toe_angles_rad)
     root_pos = (TO_YUP @ frames.pelvis_pose[:, :3].T).T
     ET.SubElement(scene, "PositionInterpolator", DEF=f"{name}_HumanoidRoot_move", key=_fmt(keys),
                   keyValue=_fmt(root_pos - TO_YUP @ centres["HumanoidRoot"]))

@@ -6,7 +6,7 @@
         walk = c.walk("npc7", [[0, 0], [6, 0]])           # a nav/path request
         plan = walk.plan(timeout_s=10)                    # FootstepPlanMsg, status complete/infeasible
         for frame in walk.frames(timeout_s=10):           # JointFrameMsg until the walk is streamed
-            print(frame.t_s, frame.joint_angles_rad)
+            print(frame.t_s, frame.joint_angles_rad, frame.toe_angles_rad)
 
 The broker address comes from the arguments, else ``FOOTFALL_BROKER_PUB`` / ``FOOTFALL_BROKER_SUB``
 (set by ``footfall launch`` for the programs it starts), else the defaults on loopback.  Every wait

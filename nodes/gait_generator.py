@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footfall.bus.node import Node
+from footfall.core.body import JOINT_NAMES, TOE_JOINT_NAMES
 from footfall.core.gait import Frames, GaitParams, GaitStream
 from footfall.core.path import Path2D
 from footfall.core.plan import Footstep
@@ -242,8 +243,10 @@ class GaitGeneratorNode(Node):
     # ------------------------------------------------------------------ outputs
     def _publish_body(self, agent: str) -> None:
         offsets = rest_offsets_m(self.body)
-        names = [j for j, _, _ in HIERARCHY if j != "HumanoidRoot"]
-        parents = [names.index(p) if p in names else -1 for j, p, _ in HIERARCHY if j != "HumanoidRoot"]
+        # JointFrame order: the seven joint angles, then the two toe joints (children of the ankles).
+        names = [*JOINT_NAMES, *TOE_JOINT_NAMES]
+        parent_of = {j: p for j, p, _ in HIERARCHY}
+        parents = [names.index(parent_of[j]) if parent_of[j] in names else -1 for j in names]
         self.publish("gait/skeleton", SkeletonMsg(joint_names=tuple(names), parents=tuple(parents),
                                                   offsets_m=np.array([offsets[n] for n in names], dtype="<f8")),
                      agent=agent, frame_id="world")
@@ -333,6 +336,7 @@ class GaitGeneratorNode(Node):
                 pelvis_position_m=block.pelvis_pose[i, :3].astype("<f8"),
                 pelvis_rpy_rad=np.array([0.0, 0.0, _yaw(block.pelvis_pose[i, 3:])]),
                 joint_angles_rad=block.angles_rad[i].astype("<f8"), points_m=pos[i].astype("<f8"),
+                toe_angles_rad=block.toe_angles_rad[i].astype("<f8"),
             )
             stamp = walk.t0_ns + int(block.t_s[i] * 1e9)
             self.publish("gait/frames", frame, agent=agent, stamp_ns=stamp, frame_id="world")
@@ -361,7 +365,8 @@ class GaitGeneratorNode(Node):
         if last is not None:
             stand = JointFrameMsg(t_s=last.t_s, step_index=last.step_index, phase="stand", support=last.support,
                                   pelvis_position_m=last.pelvis_position_m, pelvis_rpy_rad=last.pelvis_rpy_rad,
-                                  joint_angles_rad=last.joint_angles_rad, points_m=last.points_m)
+                                  joint_angles_rad=last.joint_angles_rad, points_m=last.points_m,
+                                  toe_angles_rad=last.toe_angles_rad)
             self.publish("gait/progress", stand, agent=agent, frame_id="world")
         if walk.violations:
             self._diagnose(agent, "error", INVARIANTS_FIELD, f"{walk.violations} motion invariant violations "

@@ -54,7 +54,8 @@ def _sample(cls: type, h: Header) -> Any:
             shank_mass_fraction=0.0465, foot_mass_fraction=0.0145,
             hip_min_rad=math.radians(-30), hip_max_rad=math.radians(100), knee_min_rad=0.0,
             knee_max_rad=math.radians(120), ankle_min_rad=math.radians(-40),
-            ankle_max_rad=math.radians(25), joint_speed_max_rad_s=15.0)
+            ankle_max_rad=math.radians(25), joint_speed_max_rad_s=15.0, ball_m=0.15,
+            toe_min_rad=math.radians(-30), toe_max_rad=math.radians(70))
     if cls is PathRequestMsg:
         return PathRequestMsg(header=h, waypoints_xy=np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 2.0]]),
                               terrain="stairs_up", start_s_m=0.0, goal_s_m=4.5, request_id=3)
@@ -75,16 +76,19 @@ def _sample(cls: type, h: Header) -> Any:
             planning_ms=np.array([0.4, 0.3, 0.35]), efficiency_m_kg_per_j=0.48, planner_kind="bfp",
             planner_horizon=4, planner_levels=13, plan_id=3, revision=0, first_index=0)
     if cls is SkeletonMsg:
-        names = ("sacroiliac", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle")
+        names = ("sacroiliac", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle",
+                 "l_metatarsophalangeal", "r_metatarsophalangeal")
         offsets = np.array([[0, 0, 0], [0, 0.095, -0.05], [0, 0, -0.43], [0, 0, -0.43],
-                            [0, -0.095, -0.05], [0, 0, -0.43], [0, 0, -0.43]], dtype=np.float64)
-        return SkeletonMsg(header=h, joint_names=names, parents=(-1, 0, 1, 2, 0, 4, 5), offsets_m=offsets)
+                            [0, -0.095, -0.05], [0, 0, -0.43], [0, 0, -0.43],
+                            [0.15, 0, -0.07], [0.15, 0, -0.07]], dtype=np.float64)
+        return SkeletonMsg(header=h, joint_names=names, parents=(-1, 0, 1, 2, 0, 4, 5, 3, 6), offsets_m=offsets)
     if cls is JointFrameMsg:
         pts = np.linspace(0.0, 1.0, POINT_COUNT * 3).reshape(POINT_COUNT, 3)
         return JointFrameMsg(
             header=h, t_s=0.25, step_index=1, phase="T2", support="double",
             pelvis_position_m=np.array([0.5, 0.0, 0.92]), pelvis_rpy_rad=np.array([0.0, 0.02, 0.0]),
-            joint_angles_rad=np.linspace(-0.2, 0.4, JOINT_COUNT), points_m=pts)
+            joint_angles_rad=np.linspace(-0.2, 0.4, JOINT_COUNT), points_m=pts,
+            toe_angles_rad=np.array([0.35, 0.0]))
     if cls is JointFramesMsg:
         n = 4
         return JointFramesMsg(
@@ -92,7 +96,8 @@ def _sample(cls: type, h: Header) -> Any:
             phase=np.array([1, 2, 3, 1], dtype=np.uint8), support=np.array([1, 0, 2, 2], dtype=np.uint8),
             pelvis_position_m=np.tile([0.5, 0.0, 0.92], (n, 1)), pelvis_rpy_rad=np.zeros((n, 3)),
             joint_angles_rad=np.tile(np.linspace(-0.2, 0.4, JOINT_COUNT), (n, 1)),
-            points_m=np.tile(np.linspace(0.0, 1.0, POINT_COUNT * 3).reshape(POINT_COUNT, 3), (n, 1, 1)))
+            points_m=np.tile(np.linspace(0.0, 1.0, POINT_COUNT * 3).reshape(POINT_COUNT, 3), (n, 1, 1)),
+            toe_angles_rad=np.array([[0.0, 0.1], [0.0, 0.3], [0.0, 0.0], [0.2, 0.0]]))
     if cls is DiagnosticMsg:
         return DiagnosticMsg(header=h, level="warning", node="footstep_planner", topic="terrain/profile",
                              field="vertices_sz", reason="dropped: element 3 is not finite", count=1)

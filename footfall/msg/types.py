@@ -12,6 +12,7 @@ change the meaning or type of an existing field.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -38,7 +39,11 @@ POINT_NAMES: tuple[str, ...] = (
     "l_knee", "r_knee", "l_hip", "r_hip", "pelvis",
 )
 JOINT_COUNT = 7   # footfall.core.body.JOINT_NAMES
+TOE_COUNT = 2     # footfall.core.body.TOE_JOINT_NAMES (left, right)
 POINT_COUNT = len(POINT_NAMES)
+# The default ankle-to-ball distance as a share of ankle-to-toe (0.15 / 0.22 m at 1.75 m): a
+# HumanoidModel of revision 1 has no ball_m.
+_BALL_SHARE_OF_TOE = 0.15 / 0.22
 
 
 @register_struct
@@ -71,7 +76,7 @@ class HumanoidModelMsg:
     """The body (footfall.core.body.Body): segment lengths (m), mass fractions, joint limits (rad)."""
 
     WIRE_NAME: ClassVar[str] = "HumanoidModel"
-    REVISION: ClassVar[int] = 1
+    REVISION: ClassVar[int] = 2
     header: Header = DEFAULT_HEADER
 
     name: str = text("body name (config file stem)", default="")
@@ -92,11 +97,17 @@ class HumanoidModelMsg:
     ankle_min_rad: float = f64(unit="rad")
     ankle_max_rad: float = f64(unit="rad")
     joint_speed_max_rad_s: float = f64(unit="rad/s", gt=0.0)
+    # Revision 2: the toe joint (footfall.core.body.TOE_JOINT_NAMES).
+    ball_m: float | None = f64("ankle to the ball of the foot (the toe joint) along the sole; "
+                               "nil = 0.15/0.22 of toe_m", unit="m", gt=0.0, nullable=True, default=None)
+    toe_min_rad: float = f64(unit="rad", default=math.radians(-30.0))
+    toe_max_rad: float = f64(unit="rad", default=math.radians(70.0))
 
     def check(self) -> None:
-        for joint in ("hip", "knee", "ankle"):
+        for joint in ("hip", "knee", "ankle", "toe"):
             lo, hi = getattr(self, f"{joint}_min_rad"), getattr(self, f"{joint}_max_rad")
             cross_check(lo < hi, f"{joint}_min_rad", "range", f"must be < {joint}_max_rad")
+        cross_check(self.ball_m is None or self.ball_m < self.toe_m, "ball_m", "range", "must be < toe_m")
 
     @classmethod
     def from_body(cls, body: object, *, name: str = "") -> "HumanoidModelMsg":
@@ -105,16 +116,19 @@ class HumanoidModelMsg:
         return cls(name=name, **fields)
 
     def to_body(self) -> object:
-        """As a ``footfall.core.body.Body``."""
+        """As a ``footfall.core.body.Body`` (a revision 1 model: ball_m from toe_m)."""
         from footfall.core.body import Body
-        return Body(**{k: getattr(self, k) for k in _BODY_FIELDS})
+        fields = {k: getattr(self, k) for k in _BODY_FIELDS}
+        if fields["ball_m"] is None:
+            fields["ball_m"] = _BALL_SHARE_OF_TOE * self.toe_m
+        return Body(**fields)
 
 
 _BODY_FIELDS = (
     "height_m", "thigh_m", "shank_m", "ankle_height_m", "heel_m", "toe_m", "hip_width_m",
     "thigh_mass_fraction", "shank_mass_fraction", "foot_mass_fraction", "hip_min_rad",
     "hip_max_rad", "knee_min_rad", "knee_max_rad", "ankle_min_rad", "ankle_max_rad",
-    "joint_speed_max_rad_s",
+    "joint_speed_max_rad_s", "ball_m", "toe_min_rad", "toe_max_rad",
 )
 
 
@@ -304,14 +318,18 @@ class FootstepPlanMsg:
 @register_struct
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SkeletonMsg:
-    """The joint hierarchy (gait/skeleton, latched): H-Anim LOA 1 lower body."""
+    """The joint hierarchy (gait/skeleton, latched): H-Anim LOA 1 lower body.
+
+    Revision 2: the toe joints (l/r_metatarsophalangeal, children of the ankles) follow the seven
+    joints of JointFrame.joint_angles_rad, in the order of JointFrame.toe_angles_rad.
+    """
 
     WIRE_NAME: ClassVar[str] = "Skeleton"
-    REVISION: ClassVar[int] = 1
+    REVISION: ClassVar[int] = 2
     header: Header = DEFAULT_HEADER
 
-    joint_names: tuple[str, ...] = items("str", "skeleton order of JointFrame.joint_angles_rad",
-                                         max_len=256)
+    joint_names: tuple[str, ...] = items("str", "skeleton order: JointFrame.joint_angles_rad, then "
+                                         "JointFrame.toe_angles_rad", max_len=256)
     parents: tuple[int, ...] = items("int", "index of each joint's parent, -1 = HumanoidRoot",
                                      max_len=256)
     offsets_m: np.ndarray = array("each joint's offset from its parent at rest", shape=(None, 3),
@@ -333,7 +351,7 @@ class JointFrameMsg:
     """One animation frame of one agent (gait/frames, stream)."""
 
     WIRE_NAME: ClassVar[str] = "JointFrame"
-    REVISION: ClassVar[int] = 1
+    REVISION: ClassVar[int] = 2
     header: Header = DEFAULT_HEADER
 
     t_s: float = f64("time since the walk started", unit="s")
@@ -346,6 +364,10 @@ class JointFrameMsg:
                                          shape=(JOINT_COUNT,), unit="rad")
     points_m: np.ndarray = array("world positions in POINT_NAMES order", shape=(POINT_COUNT, 3),
                                  unit="m")
+    # Revision 2: the toe joints; a revision 1 frame (no field) has straight toes.
+    toe_angles_rad: np.ndarray = array("toe joints left, right (TOE_JOINT_NAMES): toes' pitch - foot "
+                                       "pitch, + bent up", shape=(TOE_COUNT,), unit="rad",
+                                       default=frozen_array([0.0, 0.0]))
 
 
 @register_struct
@@ -354,11 +376,12 @@ class JointFramesMsg:
     """A block of n frames of one agent, column by column (gait/frames_batch, stream).
 
     For as-fast-as-possible mode: one message instead of n.  ``phase`` and ``support`` are
-    indices into PHASES and SUPPORTS.
+    indices into PHASES and SUPPORTS.  ``toe_angles_rad`` has n rows, or none (revision 1
+    writers): straight toes (``toe_angles()`` gives the n rows either way).
     """
 
     WIRE_NAME: ClassVar[str] = "JointFrames"
-    REVISION: ClassVar[int] = 1
+    REVISION: ClassVar[int] = 2
     header: Header = DEFAULT_HEADER
 
     t_s: np.ndarray = array(shape=(None,), unit="s")
@@ -369,18 +392,29 @@ class JointFramesMsg:
     pelvis_rpy_rad: np.ndarray = array(shape=(None, 3), unit="rad")
     joint_angles_rad: np.ndarray = array(shape=(None, JOINT_COUNT), unit="rad")
     points_m: np.ndarray = array(shape=(None, POINT_COUNT, 3), unit="m")
+    toe_angles_rad: np.ndarray = array("toe joints left, right; no rows = straight toes",
+                                       shape=(None, TOE_COUNT), unit="rad",
+                                       default=frozen_array(np.zeros((0, TOE_COUNT))))
 
     def check(self) -> None:
         n = len(self.t_s)
         for name in ("step_index", "phase", "support", "pelvis_position_m", "pelvis_rpy_rad",
                      "joint_angles_rad", "points_m"):
             cross_check(len(getattr(self, name)) == n, name, "shape", f"needs {n} rows like t_s")
+        cross_check(len(self.toe_angles_rad) in (0, n), "toe_angles_rad", "shape",
+                    f"needs {n} rows like t_s, or none (straight toes)")
         cross_check(bool((self.phase < len(PHASES)).all()), "phase", "range", "unknown phase index")
         cross_check(bool((self.support < len(SUPPORTS)).all()), "support", "range",
                     "unknown support index")
 
     def __len__(self) -> int:
         return len(self.t_s)
+
+    def toe_angles(self) -> np.ndarray:
+        """(n, 2) toe angles, zeros when the block carries none."""
+        if len(self.toe_angles_rad) == 0 and len(self.t_s):
+            return np.zeros((len(self.t_s), TOE_COUNT))
+        return np.asarray(self.toe_angles_rad)
 
     def frame(self, i: int) -> JointFrameMsg:
         """Frame ``i`` of the block as a single JointFrameMsg (same header)."""
@@ -389,4 +423,5 @@ class JointFramesMsg:
             phase=PHASES[int(self.phase[i])], support=SUPPORTS[int(self.support[i])],
             pelvis_position_m=self.pelvis_position_m[i], pelvis_rpy_rad=self.pelvis_rpy_rad[i],
             joint_angles_rad=self.joint_angles_rad[i], points_m=self.points_m[i],
+            toe_angles_rad=self.toe_angles()[i],
         )

@@ -94,7 +94,7 @@ def test_a_late_joiner_gets_terrain_profile_plan_model_and_skeleton(pipeline):
         assert run.wait() == 0
     assert got["planner/footsteps"].msg.status == "complete" and got["planner/footsteps"].raw.replay
     assert got["terrain/profile"].msg.header.agent == "a0"
-    assert len(got["gait/skeleton"].msg.joint_names) == 7
+    assert len(got["gait/skeleton"].msg.joint_names) == 9          # 7 joints and 2 toe joints
 
 
 def test_replanning_mid_walk_keeps_the_stream_continuous(pipeline):

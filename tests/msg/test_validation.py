@@ -176,7 +176,7 @@ def test_cross_field_checks():
     body["phase"] = {"dtype": "|u1", "shape": [4], "data": bytes([1, 2, 9, 1])}
     _bad(_pack([head, body]), JointFramesMsg, "range", "phase")
     head, body = _wire(sample(SkeletonMsg))
-    _bad(_pack([head, {**body, "parents": [-1, 0, 1, 2, 0, 4, 6]}]), SkeletonMsg, "range")
+    _bad(_pack([head, {**body, "parents": [-1, 0, 1, 2, 0, 4, 6, 3, 6]}]), SkeletonMsg, "range")
 
 
 def test_peek_header_reads_only_the_header():

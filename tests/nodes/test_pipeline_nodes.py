@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from footfall.bus.fake import NodeHarness
+from footfall.core.body import JOINT_NAMES, TOE_JOINT_NAMES
 from footfall.core.gait import GaitParams, generate_frames
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
@@ -179,8 +180,15 @@ def test_gait_at_rate_0_streams_exactly_the_offline_frames_and_announces_the_end
     order = [POINTS.index(n) for n in POINT_NAMES]
     assert np.abs(np.array([f.points_m for f in got]) - want.positions_m[:, order]).max() <= 1e-9
     assert [f.step_index for f in got] == want.step_index.tolist()
-    assert h.published("gait/skeleton")[0].joint_names[0] == "sacroiliac"
-    assert h.published("humanoid/model")[0].thigh_m == body.thigh_m
+    toes = np.array([f.toe_angles_rad for f in got])
+    assert np.abs(toes - want.toe_angles_rad).max() <= 1e-9
+    skeleton = h.published("gait/skeleton")[0]
+    assert skeleton.joint_names == (*JOINT_NAMES, *TOE_JOINT_NAMES)      # the frames' angle order
+    names = skeleton.joint_names
+    assert [names[p] for p in skeleton.parents[-2:]] == ["l_ankle", "r_ankle"]
+    assert np.allclose(skeleton.offsets_m[-1], [body.ball_m, 0.0, -body.ankle_height_m])
+    model = h.published("humanoid/model")[0]
+    assert model.thigh_m == body.thigh_m and model.to_body() == body
     done = [d for d in h.diagnostics() if d.field == "done"]
     assert len(done) == 1 and done[0].header.agent == "a0"
     progress = h.published("gait/progress")

@@ -2,11 +2,15 @@
 
 Nothing here imports viser, so the scene layer's arithmetic is tested without a browser.
 Points of a skeleton frame follow ``POINTS`` (issue 3's frames.json order), world frame, z up.
+The foot is drawn heel - ball - toe tip: the ball of the foot (the toe joint, not one of the 11
+published points) is placed from the ankle and heel (``ball_points``), so bent toes show.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from footfall.core.body import Body
 
 POINTS: tuple[str, ...] = (
     "pelvis", "l_hip", "l_knee", "l_ankle", "l_heel", "l_toe",
@@ -14,13 +18,18 @@ POINTS: tuple[str, ...] = (
 )
 _P = {name: i for i, name in enumerate(POINTS)}
 
-# Leg segments (bones) as pairs of point indices; the sole is drawn apart (thicker, darker).
-_BONES = tuple((_P[a], _P[b]) for a, b in (
+# Leg segments (bones) as pairs of point indices; index BALL + leg (11, 12) is that leg's ball of
+# the foot (``ball_points``). The rear foot is the ankle-heel-ball triangle; the sole (heel -
+# ball - toe tip) is drawn apart (thicker, darker).
+BALL = len(POINTS)
+_Q = {**_P, "l_ball": BALL, "r_ball": BALL + 1}
+_BONES = tuple((_Q[a], _Q[b]) for a, b in (
     ("pelvis", "l_hip"), ("pelvis", "r_hip"),
-    ("l_hip", "l_knee"), ("l_knee", "l_ankle"), ("l_ankle", "l_heel"), ("l_ankle", "l_toe"),
-    ("r_hip", "r_knee"), ("r_knee", "r_ankle"), ("r_ankle", "r_heel"), ("r_ankle", "r_toe"),
+    ("l_hip", "l_knee"), ("l_knee", "l_ankle"), ("l_ankle", "l_heel"), ("l_ankle", "l_ball"),
+    ("r_hip", "r_knee"), ("r_knee", "r_ankle"), ("r_ankle", "r_heel"), ("r_ankle", "r_ball"),
 ))
-_SOLES = ((_P["l_heel"], _P["l_toe"]), (_P["r_heel"], _P["r_toe"]))
+_SOLES = tuple((_Q[a], _Q[b]) for a, b in (("l_heel", "l_ball"), ("l_ball", "l_toe"),
+                                           ("r_heel", "r_ball"), ("r_ball", "r_toe")))
 LEFT_RGB = np.array([0, 70, 255], dtype=np.uint8)
 RIGHT_RGB = np.array([255, 80, 0], dtype=np.uint8)
 PELVIS_RGB = np.array([20, 20, 20], dtype=np.uint8)
@@ -38,9 +47,43 @@ def check_points(positions_m: object) -> np.ndarray:
     return p
 
 
+def ball_points(positions_m: object, *, body: Body | None = None) -> np.ndarray:
+    """The ball of each foot (..., 2, 3) (left, right) from points (..., 11, 3), metres.
+
+    The rear foot is rigid and level sideways (footfall.core.skeleton): in the foot's vertical
+    plane the ankle is at (heel_m, ankle_height_m) from the heel turned by the foot's pitch, and
+    the ball at (heel_m + ball_m, 0).  The pitch comes from ankle - heel, the plane's forward
+    axis from heel to toe tip, the size from |ankle - heel| (so any body scaled from ``body``,
+    default ``Body()``, is drawn exactly; the toe angle needs no separate input).  Exact while
+    the toe tip is ahead of the heel (a rear foot pitched less than about 80 deg either way; the
+    ankle's limits keep it within 40).
+    """
+    b = Body() if body is None else body
+    p = np.asarray(positions_m, dtype=np.float64)
+    out = np.empty(p.shape[:-2] + (2, 3))
+    rest = np.hypot(b.heel_m, b.ankle_height_m)
+    for leg, (ankle, heel, toe) in enumerate(((3, 4, 5), (8, 9, 10))):
+        a, h = p[..., ankle, :], p[..., heel, :]
+        ahead = p[..., toe, :2] - h[..., :2]
+        norm = np.linalg.norm(ahead, axis=-1, keepdims=True)
+        f = np.where(norm > 1e-9, ahead / np.maximum(norm, 1e-12), [1.0, 0.0])
+        v = a - h
+        u, w = (v[..., :2] * f).sum(axis=-1), v[..., 2]
+        pitch = np.arctan2(w, u) - np.arctan2(b.ankle_height_m, b.heel_m)
+        reach = np.hypot(u, w) / rest * (b.heel_m + b.ball_m)
+        out[..., leg, :2] = h[..., :2] + (reach * np.cos(pitch))[..., None] * f
+        out[..., leg, 2] = h[..., 2] + reach * np.sin(pitch)
+    return out
+
+
+def _with_balls(positions_m: np.ndarray) -> np.ndarray:
+    p = check_points(positions_m)
+    return np.concatenate([p, ball_points(p)])
+
+
 def bone_segments(positions_m: np.ndarray) -> np.ndarray:
     """Leg bones plus the trunk stub of one frame: (11, 2, 3) float32, metres."""
-    p = check_points(positions_m)
+    p = _with_balls(positions_m)
     segs = np.empty((len(_BONES) + 1, 2, 3), dtype=np.float32)
     idx = np.array(_BONES)
     segs[:-1, 0] = p[idx[:, 0]]
@@ -54,7 +97,7 @@ def bone_colors() -> np.ndarray:
     """Per-vertex colours matching ``bone_segments``: (11, 2, 3) uint8 (left blue, right orange)."""
     colors = np.empty((len(_BONES) + 1, 2, 3), dtype=np.uint8)
     for k, (a, b) in enumerate(_BONES):
-        name = POINTS[b]
+        name = POINTS[b] if b < BALL else "lr"[b - BALL] + "_ball"
         colors[k] = LEFT_RGB if name.startswith("l_") else RIGHT_RGB
     colors[:2] = PELVIS_RGB
     colors[-1] = PELVIS_RGB
@@ -62,8 +105,9 @@ def bone_colors() -> np.ndarray:
 
 
 def sole_segments(positions_m: np.ndarray) -> np.ndarray:
-    """Heel-to-toe sole of each foot: (2, 2, 3) float32, metres (left, right)."""
-    p = check_points(positions_m)
+    """The sole of each foot, heel - ball and ball - toe tip: (4, 2, 3) float32, metres (left
+    heel-ball, left ball-toe, right heel-ball, right ball-toe)."""
+    p = _with_balls(positions_m)
     return np.stack([p[[h, t]] for h, t in _SOLES]).astype(np.float32)
 
 

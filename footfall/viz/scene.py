@@ -55,7 +55,7 @@ class SceneLayer:
         self._terrain: viser.MeshHandle | None = None
         self._terrain_vf: tuple[np.ndarray, np.ndarray] | None = None
         self._bones: dict[str, np.ndarray] = {}       # agent -> (11, 2, 3) its bones now
-        self._sole_segs: dict[str, np.ndarray] = {}   # agent -> (2, 2, 3) its soles now
+        self._sole_segs: dict[str, np.ndarray] = {}   # agent -> (4, 2, 3) its soles now (heel-ball-toe)
         self._skel_order: tuple[str, ...] | None = None
         self._legs: viser.LineSegmentsHandle | None = None
         self._soles: viser.LineSegmentsHandle | None = None

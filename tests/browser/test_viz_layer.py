@@ -1,15 +1,22 @@
 """The viewer's pure layers (no browser): geometry, bounded tracks, playback clock, parsing."""
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from footfall.core.body import Body
+from footfall.core.skeleton import foot_sole_points, quaternion_yaw_rad
 from footfall.errors import ConfigError
 from footfall.viz import geometry as geo
 from footfall.viz.panel import parse_goal
 from footfall.viz.timeline import Playback, Pose, Track
 from footfall.viz.walk import poses_from_frames, steps_from_rows
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "core"))
+from toe_frames import push_off, random_pose  # noqa: E402
 
 
 def _pose(stamp_ns, rng, step=0):
@@ -22,18 +29,46 @@ def test_bone_segments_connect_the_published_points():
     p = rng.normal(size=(11, 3))
     segs = geo.bone_segments(p)
     assert segs.shape == (11, 2, 3) and geo.bone_colors().shape == segs.shape
-    # every leg point but the pelvis is the end of exactly one bone
+    # every leg point but the pelvis and the toe tips is the end of exactly one bone, and so is
+    # each ball of the foot (the rear foot is ankle-heel-ball)
+    ball = geo.ball_points(p)
     ends = {tuple(np.round(e, 5)) for e in segs[:-1, 1]}
-    for name in ("l_knee", "l_ankle", "l_heel", "l_toe", "r_knee", "r_ankle", "r_heel", "r_toe"):
+    for name in ("l_knee", "l_ankle", "l_heel", "r_knee", "r_ankle", "r_heel"):
         assert tuple(np.round(p[geo.POINTS.index(name)].astype(np.float32), 5)) in ends
-    soles = geo.sole_segments(p)
-    assert np.allclose(soles[0], p[[4, 5]]) and np.allclose(soles[1], p[[9, 10]])
+    for b in ball:
+        assert tuple(np.round(b.astype(np.float32), 5)) in ends
+    soles = geo.sole_segments(p)                       # heel - ball - toe tip, left then right
+    assert soles.shape == (4, 2, 3)
+    assert np.allclose(soles[0], [p[4], ball[0]]) and np.allclose(soles[1], [ball[0], p[5]])
+    assert np.allclose(soles[2], [p[9], ball[1]]) and np.allclose(soles[3], [ball[1], p[10]])
     with pytest.raises(ValueError, match="11, 3"):
         geo.bone_segments(np.zeros((10, 3)))
     bad = p.copy()
     bad[3, 1] = np.nan
     with pytest.raises(ValueError, match="finite"):
         geo.sole_segments(bad)
+
+
+def test_the_ball_of_the_foot_is_placed_where_forward_kinematics_has_it():
+    # Random poses with bent toes, turned legs and any heading, for the default body and a
+    # scaled one (drawn with the default's proportions): the ball drawn from the points is the
+    # toe joint of forward kinematics, for rear feet pitched less than 80 deg either way.
+    for body in (Body(), Body.scaled(1.5)):
+        frames = random_pose(200, seed=21, body=body)
+        a = frames.angles_rad
+        yaw = quaternion_yaw_rad(frames.pelvis_pose[:, 3:7])
+        got = geo.ball_points(frames.positions_m)
+        for leg, base in ((0, 1), (1, 6)):
+            pitch = a[:, 3 + 3 * leg] + a[:, 1 + 3 * leg] - a[:, 2 + 3 * leg]
+            want = foot_sole_points(frames.positions_m[:, base + 2], yaw + frames.hip_rotation_rad[:, leg],
+                                    pitch, body=body, toe_rad=frames.toe_angles_rad[:, leg])[1]
+            ok = np.abs(pitch) < np.radians(80.0)
+            assert ok.sum() > 100 and np.abs(got[ok, leg] - want[ok]).max() < 1e-9
+    # Bent toes show: in push-off the left sole has a corner at the ball, toes flat on the floor.
+    frames = push_off()
+    soles = geo.sole_segments(frames.positions_m[-1])
+    heel_ball, ball_toe = soles[1, 0] - soles[0, 0], soles[1, 1] - soles[1, 0]
+    assert heel_ball[2] < -0.05 and abs(ball_toe[2]) < 1e-6
 
 
 def test_energy_colours_are_ordered_and_bounded():

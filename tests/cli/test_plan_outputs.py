@@ -44,7 +44,7 @@ def test_plan_writes_frames_and_every_export(tmp_path):
     back, _ = read_frames_json(files["json"])
     assert len(back) == len(frames) and np.abs(back.positions_m - frames.positions_m).max() < 1e-9
     assert "MOTION" in files["bvh"].read_text()
-    assert len(pygltflib.GLTF2().load(str(files["glb"])).animations[0].channels) == 9
+    assert len(pygltflib.GLTF2().load(str(files["glb"])).animations[0].channels) == 11   # root move + 10 joints
     assert len(trimesh.load(files["glb"]).geometry) == 1
     assert b"HAnimHumanoid" in files["x3d"].read_bytes()
 

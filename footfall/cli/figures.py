@@ -5,7 +5,10 @@
   docs/benchmarks.md's planning section when present, else measured now);
 * strip_upstairs.png, strip_fig10a.png, strip_fig10b.png: stick-figure strips like Fig. 10;
 * fig11_planning.png: fixed 0.6 m strides vs planned steps over the low obstacle (Fig. 11);
-* joint_angles_flat.png: hip, knee and ankle over one level gait cycle.
+* joint_angles_flat.png: hip, knee, ankle and toe joint over one level gait cycle.
+
+Stick figures draw each foot heel - ball - toe tip (the ball from footfall.viz.geometry.ball_points),
+so the toes bent in push-off show.
 """
 
 from __future__ import annotations
@@ -118,9 +121,12 @@ def _ground(ax, profile, lo: float, hi: float) -> None:
 
 
 def _sticks(ax, frames, every: int) -> None:
-    p = frames.positions_m
+    from footfall.viz.geometry import ball_points
+
+    # Points 11 and 12 are the balls of the feet: leg, then heel - ball - toe tip, then ball - ankle.
+    p = np.concatenate([frames.positions_m, ball_points(frames.positions_m)], axis=1)
     for k in range(0, len(frames), every):
-        for chain, colour in (([0, 1, 2, 3, 4, 5, 3], LEFT), ([0, 6, 7, 8, 9, 10, 8], RIGHT)):
+        for chain, colour in (([0, 1, 2, 3, 4, 11, 5, 11, 3], LEFT), ([0, 6, 7, 8, 9, 12, 10, 12, 8], RIGHT)):
             ax.plot(p[k, chain, 0], p[k, chain, 2], color=colour, lw=0.9, alpha=0.75)
     ax.plot(p[:, 0, 0], p[:, 0, 2], color="k", lw=0.6, alpha=0.5)
 
@@ -175,9 +181,12 @@ def joint_angles(out: pathlib.Path) -> pathlib.Path:
     a, b = strikes[1], strikes[2]
     lift = int(np.nonzero((frames.step_index == lefts[2]) & (frames.phase == 3))[0][0])
     t = np.linspace(0.0, 100.0, b - a + 1)
-    deg = np.degrees(frames.angles_rad[a:b + 1])
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), dpi=120)
-    for ax, (name, col, band) in zip(axes, (("hip", 1, (-20, 25)), ("knee", 2, (0, 70)), ("ankle", 3, (-25, 10)))):
+    # Columns: the seven joint angles, then the toe joints (7 = left); the toe band is the
+    # metatarsophalangeal extension of normal walking, up to about 50-55 deg in pre-swing.
+    deg = np.degrees(np.concatenate([frames.angles_rad, frames.toe_angles_rad], axis=1)[a:b + 1])
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.2), dpi=120)
+    panels = (("hip", 1, (-20, 25)), ("knee", 2, (0, 70)), ("ankle", 3, (-25, 10)), ("toe joint", 7, (0, 55)))
+    for ax, (name, col, band) in zip(axes, panels):
         ax.axhspan(*band, color=GROUND, alpha=0.15, lw=0)
         ax.plot(t, deg[:, col], color=LEFT, lw=2)
         ax.set(title=f"left {name}", xlabel="% gait cycle (from heel strike)", ylabel="deg")

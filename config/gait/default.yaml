@@ -11,12 +11,12 @@ full_rise_m: 0.17
 turn_threshold_deg: 45.0      # larger heading changes are split over several steps (Fig. 8)
 start_time_s: 0.35
 heel_strike_fraction: 0.5     # pelvis at K2, from the back ankle toward the front one
-toe_off_fraction: 0.7         # ... at K3
+toe_off_fraction: 0.65        # ... at K3
 knee_heel_strike_deg: 3.0
 knee_loading_deg: 17.0
 knee_midstance_deg: 8.0
 knee_standing_deg: 4.0
-toe_off_ankle_deg: -16.0
+toe_off_ankle_deg: -20.0
 knee_step_down_deg: 22.0      # front knee at K2 after a long swing descent (a step down, an obstacle)
 bent_landing_from_m: 0.10     # ... from this drop of the swing curve (top - landing ankle)
 bent_landing_span_m: 0.30     # ... fully bent this much further down
@@ -27,7 +27,7 @@ knee_swing_min_deg: 30.0      # terminal swing: the foot waits on its curve whil
 # "Push-off"); blended out by the level weight on rises, slopes and turns.
 level_push_off:
   k2_fraction: 0.57         # pelvis at K2 this share from the back ankle toward the front one (0..1)
-  back_knee_deg: 16.0       # back knee at K2 at least this bent, heel already up (deg)
+  back_knee_deg: 10.0       # back knee at K2 at least this bent, heel already up (deg)
   heel_rise_t1: 1.0         # the heel rises over at most this last share of T1 (0..1)
   roll_exponent: 2.0        # terminal-stance roll ~ u**this: a late heel rise that starts slowly
   t2_exponent: 1.3          # double-support roll ~ u**this: starts slower than it ends

@@ -56,7 +56,7 @@ class GaitParams:
     turn_threshold_rad: float = math.radians(45.0)
     start_time_s: float = 0.35               # standing -> first lift-off
     heel_strike_fraction: float = 0.50       # pelvis at K2, from the back ankle toward the front one
-    toe_off_fraction: float = 0.70           # ... at K3
+    toe_off_fraction: float = 0.65           # ... at K3
     back_offset_max_leg: float = 0.36        # pelvis at most this many leg lengths ahead of a flat back foot
     knee_heel_strike_rad: float = math.radians(3.0)    # front knee at K2 (reconstruction §9: 0-5)
     knee_step_down_rad: float = math.radians(22.0)     # front knee at K2 after a long swing descent
@@ -65,18 +65,21 @@ class GaitParams:
     knee_loading_rad: float = math.radians(17.0)       # front knee at K3 (loading response 15-20)
     knee_midstance_rad: float = math.radians(8.0)      # stance knee at K1
     knee_standing_rad: float = math.radians(4.0)
-    toe_off_ankle_rad: float = math.radians(-16.0)     # back ankle at K3 (toe-off: -15..-25)
+    toe_off_ankle_rad: float = math.radians(-20.0)     # back ankle at K3 (toe-off: -15..-25)
     roll_exponent: float = 1.0               # back-foot pitch ~ u**this over the push-off
     heel_strike_roll_share: float = 0.4     # share of the push-off roll done by the other heel strike
     heel_rise_t1: float = 1.0                # the stance heel rises over this last share of T1
     heel_rise_margin_rad: float = math.radians(6.0)    # ... or from where the flat ankle comes this near its limit
     unroll_fraction: float = 1.0            # the lifted foot is level again at this share of T3
     offset_fade_b: float = 0.55              # the push-off offset fades out by this Bezier t
+    toe_straight_b: float = 0.55             # the swing's toes, bent at toe-off, are straight by this Bezier t
     land_blend_start: float = 0.6            # Bezier t from which the ankle eases onto the planted pose
     swing_toe_down_rad: float = math.radians(15.0)     # swing foot at most this far toe-down from its landing pitch
     swing_clearance_m: float = 0.0           # the per-frame lift keeps a swing sole this far off the ground
     lift_jump_m: float = 0.01                # a step of the sole's need at an edge from half this to this is lifted smoothly
     knee_swing_min_rad: float = math.radians(30.0)     # T1: the swing foot waits on its curve to keep this
+    knee_swing_peak_rad: float = math.radians(63.0)    # K1: the swing foot is lifted so its knee bends this far
+    knee_lift_end: float = 0.6               # ... the lift gone by this share of the way from K1 to the landing
     reach_soft_m: float = 0.01                # the swing's reach limit engages over about this distance
     knee_lift_min_rad: float = math.radians(11.0)      # a lifting leg is hurried along its curve to keep this
     reach_margin_m: float = 1e-4            # legs kept this much short of straight between keys
@@ -93,11 +96,11 @@ class GaitParams:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"gait.{field.name} must be a finite number, got {value!r}")
         for name in ("fps", "step_time_s", "full_rise_m", "turn_threshold_rad", "start_time_s",
-                     "back_offset_max_leg", "reach_margin_m"):
+                     "back_offset_max_leg", "reach_margin_m", "toe_straight_b", "knee_lift_end"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"gait.{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("heel_strike_fraction", "toe_off_fraction", "heel_rise_t1", "heel_strike_roll_share", "unroll_fraction",
-                     "land_blend_start", "offset_fade_b"):
+                     "land_blend_start", "offset_fade_b", "toe_straight_b", "knee_lift_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"gait.{name} must be in [0, 1], got {getattr(self, name)!r}")
         if not isinstance(self.lowering_samples, int) or self.lowering_samples < 4:

@@ -32,9 +32,9 @@ __all__ = ["prepare", "prepare_many", "evaluate", "evaluate_many", "frame_buffer
 
 # Column groups passed to the kernels (names of PhaseTable columns), see gait_jit_parts.
 _PV = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower")
-_FX = ("mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp")
+_FX = ("mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp", "toe_pitch")
 _SW = ("ctrl", "unroll_b", "land_b", "off0", "off1", "swing_lift", "pitch_ll", "lift_s", "land_s", "yaw_ll",
-       "lift_xy", "land_xy", "b01", "reach_start", "reach_shift")
+       "lift_xy", "land_xy", "b01", "reach_start", "reach_shift", "knee_lift")
 _INT = {"ease": np.int64, "mode": np.int64, "phase": np.int8, "step": np.int64}
 _WRITTEN = ("lower", "swing_lift", "end_deficit")       # what prepare fills
 _COLUMNS = _PV + _FX + _SW + ("end_deficit",)
@@ -74,7 +74,8 @@ def _constants(body: Body, params) -> np.ndarray:
         body.ankle_min_rad, body.ankle_max_rad, reach_t1, reach_t3, reach_for(params.knee_heel_strike_rad), soft,
         params.offset_fade_b, params.swing_toe_down_rad, body.leg_m - params.reach_margin_m,
         params.swing_clearance_m, params.lift_jump_m, params.fps, reach_t1 - 4.0 * soft, reach_t3 - 4.0 * soft,
-        float(np.log(2.0)), w, 0.5 * w, float(np.radians(1.0)), l1**2, l2**2, 2.0 * l1, 2.0 * l2],
+        float(np.log(2.0)), w, 0.5 * w, float(np.radians(1.0)), l1**2, l2**2, 2.0 * l1, 2.0 * l2, body.ball_m,
+        body.toe_m - body.ball_m, params.toe_straight_b, params.knee_lift_end],
         dtype=np.float64)
     assert len(kc) == N_CONSTANTS
     kc.setflags(write=False)
@@ -232,13 +233,13 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
 
 
 # The output arrays of the frame evaluation: (trailing shape, dtype) of positions_m, angles_rad,
-# pelvis_pose, rotation, adduction, support, step_index, phase (footfall.core.gait.Frames).
+# pelvis_pose, rotation, adduction, support, step_index, phase, toe_angles_rad (footfall.core.gait.Frames).
 _OUT = (((11, 3), np.float64), ((7,), np.float64), ((7,), np.float64), ((2,), np.float64), ((2,), np.float64),
-        ((), np.int8), ((), np.int64), ((), np.int8))
+        ((), np.int8), ((), np.int64), ((), np.int8), ((2,), np.float64))
 
 
 def frame_buffers(n: int) -> tuple[np.ndarray, ...]:
-    """Output arrays for ``n`` frames (426 bytes a frame) to pass to ``evaluate_many(out=...)``
+    """Output arrays for ``n`` frames (442 bytes a frame) to pass to ``evaluate_many(out=...)``
     call after call.  Fresh arrays cost their page faults on first write (here about 120 ns a
     frame with 4 KiB pages, and the first large allocation with transparent huge pages
     (numpy madvises arrays >= 4 MiB) stalled up to 0.7 s compacting memory); reused ones do not."""

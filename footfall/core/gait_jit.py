@@ -17,11 +17,11 @@ import numpy as np
 from numba import njit
 
 from footfall.core.gait_jit_parts import (
-    F_MODE, F_SWING, FIXED, K_2AB, K_ANKLE_H, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP, K_HEEL, K_LEN2,
-    K_LIFT_JUMP, K_THIGH, K_TOE, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2, P_PHASE, P_PIV_S,
-    P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0, Q_B1, SWING, ease,
-    fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, search_right,
-    shank_angle, smooth, sole_lift, sole_lift_at, sole_offsets, swing_pitch)
+    FIXED, F_MODE, F_SWING, F_TOE_PITCH, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP,
+    K_HEEL, K_LEN2, K_LIFT_JUMP, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2,
+    P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0,
+    Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, search_right,
+    shank_angle, smooth, sole_lift, sole_lift_at, sole_offsets, swing_bend, swing_pitch, toe_trig)
 from footfall.core.gait_jit_reach import reach_limited
 
 __all__ = ["prepare_agents", "evaluate_agents"]
@@ -144,7 +144,9 @@ def _prepare_agent(R, rb, pth, prof, kc, lin_u, lo, m0, hi, p_lo, p_hi, a_lo, a_
             q = o + F_SWING
             b = W[0, leg, W_B]
             p = swing_pitch(R, r - rb, q, b, _leg_shank(W, 0, leg, kc), kc)
-            hx, hz, tx, tz = sole_offsets(math.cos(p), math.sin(p), kc)
+            c, s = math.cos(p), math.sin(p)
+            ct, st = toe_trig(p, c, s, swing_bend(R, r - rb, q, b, kc))
+            hx, hz, tx, tz = sole_offsets(c, s, ct, st, kc)
             a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
             # (with the profile vertices before the heel and toe, searchsorted right: a crossing
             # between samples is where these differ)
@@ -342,7 +344,7 @@ def prepare_agents(pv, fx, sw, prof, pth, kc, lin_u, row_lo, row_m0, row_hi, pro
 
 @njit(cache=True, error_model="numpy")
 def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, row_hi, prof_lo, prof_hi, path_lo,
-                    path_n, positions, angles, pose, rotation, adduction, support, step_index, phase_out):
+                    path_n, positions, angles, pose, rotation, adduction, support, step_index, phase_out, toe_out):
     """Frames of every agent at times ``t[frame_lo[a]:frame_hi[a]]`` (gait_ref.evaluate), into the
     output arrays (n, ...) in place."""
     t0, dur, step, phase = pv[0], pv[1], pv[4], pv[3]
@@ -352,7 +354,7 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
     R = np.empty((most, N_ROW))         # one agent's rows at a time (kept in cache)
     W = np.zeros((1, 2, N_W))
     l1, h = kc[K_THIGH], kc[K_ANKLE_H]
-    heel, toe = kc[K_HEEL], kc[K_TOE]
+    heel, ball, seg = kc[K_HEEL], kc[K_BALL], kc[K_TOE_SEG]
     clearance = kc[K_CLEARANCE]
     for a in range(frame_lo.shape[0]):
         lo, hi, p_lo, p_hi = row_lo[a], row_hi[a], prof_lo[a], prof_hi[a]
@@ -386,10 +388,12 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                     # The swing foot's pitch, and the ankle lifted where the sole would touch.
                     b = W[0, leg, W_B]
                     q = leg_base(leg) + F_SWING
+                    bend = swing_bend(R, r - r_min, q, b, kc)
                     for _ in range(2):
                         pitch = swing_pitch(R, r - r_min, q, b, hip - knee, kc)
                         cp, sp = math.cos(pitch), math.sin(pitch)
-                        hx, hz, tx, tz = sole_offsets(cp, sp, kc)
+                        ct, st = toe_trig(pitch, cp, sp, bend)
+                        hx, hz, tx, tz = sole_offsets(cp, sp, ct, st, kc)
                         a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
                         lift = sole_lift(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,
                                          a_z + tz - clearance)
@@ -400,6 +404,10 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                         dz = W[0, leg, W_ANKLE + 2] - W[0, leg, W_HIP + 2]
                         d_n = math.sqrt(d_l * d_l + dz * dz)
                         hip, knee, sh, ch = leg_ik_trig(d_u, d_n, kc)
+                else:
+                    # The toes stay on the ground as the rear foot rolls about the ball.
+                    bend = R[r - r_min, leg_base(leg) + F_TOE_PITCH] - pitch
+                    ct, st = toe_trig(pitch, cp, sp, bend)
                 alpha = math.atan2(d_l, -dz)
                 if d_n > 0.0:
                     ca, sa = -dz / d_n, d_l / d_n        # cos, sin of alpha (d_n = hypot(d_l, dz))
@@ -416,12 +424,15 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                 positions[i, base + 1, 2] = hz_ + l1 * (sh * 0.0 - ch * ca)
                 ax, ay, az = W[0, leg, W_ANKLE], W[0, leg, W_ANKLE + 1], W[0, leg, W_ANKLE + 2]
                 for pt in range(2):
-                    x = -heel if pt == 0 else toe
+                    x = -heel if pt == 0 else ball
                     along = x * cp + h * sp
                     up = x * sp - h * cp
+                    if pt == 1:                    # the toe tip: the ball, then the toes
+                        along, up = along + seg * ct, up + seg * st
                     positions[i, base + 3 + pt, 0] = ax + along * cf + up * 0.0
                     positions[i, base + 3 + pt, 1] = ay + along * sf + up * 0.0
                     positions[i, base + 3 + pt, 2] = az + along * 0.0 + up * 1.0
+                toe_out[i, leg] = bend
                 angles[i, 1 + 3 * leg] = hip
                 angles[i, 2 + 3 * leg] = knee
                 angles[i, 3 + 3 * leg] = pitch - (hip - knee)

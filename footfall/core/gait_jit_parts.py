@@ -32,8 +32,9 @@ from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING
 # kc: indices of the constants (lengths m, angles rad), filled by gait_eval.constants
 (K_THIGH, K_SHANK, K_LEN2, K_2AB, K_HALF_HIP, K_ANKLE_H, K_HEEL, K_TOE, K_ANK_MIN, K_ANK_MAX, K_REACH_T1,
  K_REACH_T3, K_REACH_LAND, K_SOFT, K_FADE, K_TOE_DOWN, K_DEFICIT_REACH, K_CLEARANCE, K_LIFT_JUMP, K_FPS,
- K_NEAR_T1, K_NEAR_T3, K_LOG2, K_W10, K_HALF_W10, K_MARGIN1, K_THIGH2, K_SHANK2, K_2A, K_2B) = range(30)
-N_CONSTANTS = 30
+ K_NEAR_T1, K_NEAR_T3, K_LOG2, K_W10, K_HALF_W10, K_MARGIN1, K_THIGH2, K_SHANK2, K_2A, K_2B, K_BALL,
+ K_TOE_SEG, K_TOE_STRAIGHT, K_KNEE_LIFT_END) = range(34)
+N_CONSTANTS = 34
 
 __all__ = ["N_CONSTANTS", "N_ROW", "FIXED", "SWING"]
 
@@ -77,18 +78,21 @@ def logaddexp0(x):
 # R: pelvis fields of a row, then per leg the planted-foot fields and the swing fields
 # (P_YAW_SAME: the yaw is constant over the row, then P_CY, P_SY, P_CH, P_SH are the cos, sin of it
 # and of half of it; F_FLAT: the planted foot does not roll, then F_AX..F_SP are its ankle, pitch
-# and the pitch's cos, sin: what a frame would compute, once per row.)
+# and the pitch's cos, sin: what a frame would compute, once per row; F_BALL_S, F_BALL_Z: the ball
+# of the foot, which a planted foot rolls about, its toes at F_TOE_PITCH; Q_BEND0: a swing's toe
+# angle at lift-off, straightened as the foot unrolls.)
 (P_T0, P_DUR, P_EASE, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_TH0, P_TH1, P_YAW0, P_YAW1, P_LOW0, P_LOW1,
  P_LOW2, P_YAW_SAME, P_CY, P_SY, P_CH, P_SH) = range(20)
 N_PELVIS = 20
 (F_MODE, F_PLACE_S, F_PLACE_X, F_PLACE_Y, F_YAW, F_COS, F_SIN, F_TOE_S, F_TOE_Z, F_PITCH0, F_PITCH1, F_ROLL_U0,
- F_ROLL_EXP, F_FLAT, F_AX, F_AY, F_AZ, F_P, F_CP, F_SP) = range(20)
-F_SWING = 20
+ F_ROLL_EXP, F_FLAT, F_AX, F_AY, F_AZ, F_P, F_CP, F_SP, F_TOE_PITCH, F_BALL_S, F_BALL_Z) = range(23)
+F_SWING = 23
 # swing fields (after F_SWING): the control points (s, z) x 4 at 0..7, then
 Q_UNROLL, Q_LAND_B, Q_LAND_DEN, Q_OFF0, Q_OFF1, Q_LIFT, Q_PL0, Q_PL1, Q_LIFT_S, Q_SPAN, Q_SPAN_OK, Q_Y0, Q_Y1, \
     Q_LIFT_X, Q_LIFT_Y, Q_DX, Q_DY, Q_B0, Q_B1, Q_REACH_START, Q_REACH_SHIFT, Q_STRAIGHT, Q_COS0, Q_SIN0 = (
         8, 9, 10, 11, 13, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33)
-N_LEG = F_SWING + 34
+Q_BEND0, Q_KLIFT, Q_KB, Q_KSPAN = 34, 35, 36, 37
+N_LEG = F_SWING + 38
 N_ROW = N_PELVIS + 2 * N_LEG
 
 
@@ -102,9 +106,9 @@ def pack_row(pv, fx, sw, R, i, r, kc):
     """Gather row ``r`` of the PhaseTable columns (tuples pv, fx, sw: see gait_eval) into R[i],
     with the derived values computed as gait_ref computes them (_SwingRows)."""
     t0, dur, ease_, phase, _, pivot, rr, th, yaw, lower = pv
-    mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp = fx
+    mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp, toe_pitch = fx
     ctrl, unroll_b, land_b, off0, off1, swing_lift, pitch_ll, lift_s, land_s, yaw_ll, lift_xy, land_xy, b01, \
-        reach_start, reach_shift = sw
+        reach_start, reach_shift, knee_lift = sw
     R[i, P_T0], R[i, P_DUR], R[i, P_EASE], R[i, P_PHASE] = t0[r], dur[r], ease_[r], phase[r]
     R[i, P_PIV_S], R[i, P_PIV_Z], R[i, P_R0], R[i, P_R1] = pivot[r, 0], pivot[r, 1], rr[r, 0], rr[r, 1]
     R[i, P_TH0], R[i, P_TH1], R[i, P_YAW0], R[i, P_YAW1] = th[r, 0], th[r, 1], yaw[r, 0], yaw[r, 1]
@@ -122,6 +126,10 @@ def pack_row(pv, fx, sw, R, i, r, kc):
         R[i, o + F_PLACE_X], R[i, o + F_PLACE_Y] = place_xy[r, leg, 0], place_xy[r, leg, 1]
         R[i, o + F_YAW], R[i, o + F_COS], R[i, o + F_SIN] = fy, math.cos(fy), math.sin(fy)
         R[i, o + F_TOE_S], R[i, o + F_TOE_Z] = toe_sz[r, leg, 0], toe_sz[r, leg, 1]
+        tp = toe_pitch[r, leg]
+        R[i, o + F_TOE_PITCH] = tp
+        R[i, o + F_BALL_S] = toe_sz[r, leg, 0] - kc[K_TOE_SEG] * math.cos(tp)
+        R[i, o + F_BALL_Z] = toe_sz[r, leg, 1] - kc[K_TOE_SEG] * math.sin(tp)
         R[i, o + F_PITCH0], R[i, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
         R[i, o + F_ROLL_U0], R[i, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
         # A foot that does not roll: p0 + progress * 0.0 = p0 + 0.0 for every finite progress >= 0.
@@ -138,6 +146,9 @@ def pack_row(pv, fx, sw, R, i, r, kc):
         R[i, q + Q_OFF0], R[i, q + Q_OFF0 + 1] = off0[r, leg, 0], off0[r, leg, 1]
         R[i, q + Q_OFF1], R[i, q + Q_OFF1 + 1] = off1[r, leg, 0], off1[r, leg, 1]
         R[i, q + Q_LIFT], R[i, q + Q_PL0], R[i, q + Q_PL1] = swing_lift[r, leg], pitch_ll[r, leg, 0], pitch_ll[r, leg, 1]
+        R[i, q + Q_BEND0] = tp - pitch_ll[r, leg, 0]
+        R[i, q + Q_KLIFT], R[i, q + Q_KB] = knee_lift[r, leg, 0], knee_lift[r, leg, 1]
+        R[i, q + Q_KSPAN] = kc[K_KNEE_LIFT_END] * (1.0 - knee_lift[r, leg, 1])
         R[i, q + Q_LIFT_S] = lift_s[r, leg]
         span = land_s[r, leg] - lift_s[r, leg]
         R[i, q + Q_SPAN], R[i, q + Q_SPAN_OK] = span, 1.0 if abs(span) > 1e-9 else 0.0
@@ -212,9 +223,10 @@ def swing_point(R, r, q, b, fade):
     keep = 1.0 - smooth(b / fade)
     a_s = bez_s + R[r, q + Q_OFF0] * keep + R[r, q + Q_OFF1] * g1
     a_z = bez_z + R[r, q + Q_OFF0 + 1] * keep + R[r, q + Q_OFF1 + 1] * g1
-    lift = R[r, q + Q_LIFT]
-    if lift != 0.0:                 # (0 * sin = 0: the sine skipped where there is no lift)
-        a_z += lift * math.sin(np.pi * b)
+    lift, klift = R[r, q + Q_LIFT], R[r, q + Q_KLIFT]
+    if lift != 0.0 or klift != 0.0:         # (0 * sin = 0: the sine skipped where there is no lift)
+        kb = R[r, q + Q_KB]
+        a_z += lift * math.sin(np.pi * b) + klift * (smooth(b / kb) * (1.0 - smooth((b - kb) / R[r, q + Q_KSPAN])))
     l_s, span = R[r, q + Q_LIFT_S], R[r, q + Q_SPAN]
     lam = min(max((bez_s - l_s) / span, 0.0), 1.0) if R[r, q + Q_SPAN_OK] != 0.0 else b
     y0 = R[r, q + Q_Y0]
@@ -237,18 +249,18 @@ def provisional_pitch(R, r, q, b):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _fixed_pose(R, r, o, p, kc):
-    """A planted foot's ankle x, y, z at pitch ``p`` (rolling about its fixed toe tip), and p, cos p, sin p."""
+    """A planted foot's ankle x, y, z at pitch ``p`` (rolling about its ball, the toes still), and p, cos p, sin p."""
     c, s = math.cos(p), math.sin(p)
-    toe, h = kc[K_TOE], -kc[K_ANKLE_H]
-    dx, dz = toe * c - h * s, toe * s + h * c
-    k = (R[r, o + F_TOE_S] - dx) - R[r, o + F_PLACE_S]
+    ball, h = kc[K_BALL], -kc[K_ANKLE_H]
+    dx, dz = ball * c - h * s, ball * s + h * c
+    k = (R[r, o + F_BALL_S] - dx) - R[r, o + F_PLACE_S]
     cf, sf = R[r, o + F_COS], R[r, o + F_SIN]
-    return R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_TOE_Z] - dz, p, c, s
+    return R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_BALL_Z] - dz, p, c, s
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def fixed_foot(R, r, o, u, kc):
-    """A planted foot (flat or rolling about its toe tip) of the leg at R[r, o:]:
+    """A planted foot (flat or rolling about its ball) of the leg at R[r, o:]:
     ankle x, y, z, yaw, its cos, sin, pitch, the pitch's cos, sin."""
     if R[r, o + F_FLAT] != 0.0:             # packed once per row (pack_row)
         return (R[r, o + F_AX], R[r, o + F_AY], R[r, o + F_AZ], R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN],
@@ -278,7 +290,23 @@ def swing_pitch(R, r, q, b, shank, kc):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def sole_offsets(c, s, kc):
-    """Heel and toe relative to the ankle (x, z) at a pitch of cosine ``c``, sine ``s`` (gait_keys.rotate_sz)."""
-    heel, toe, h = -kc[K_HEEL], kc[K_TOE], -kc[K_ANKLE_H]
-    return heel * c - h * s, heel * s + h * c, toe * c - h * s, toe * s + h * c
+def swing_bend(R, r, q, b, kc):
+    """The swing toe's angle (gait_ref_lift._swing_bend): its lift-off bend, straightened by
+    Bezier t ``toe_straight_b``."""
+    return R[r, q + Q_BEND0] * (1.0 - smooth(b / kc[K_TOE_STRAIGHT]))
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def toe_trig(p, c, s, bend):
+    """cos, sin of the toes' pitch ``p + bend`` (those of the foot, ``c``, ``s``, when straight)."""
+    if bend == 0.0:
+        return c, s
+    return math.cos(p + bend), math.sin(p + bend)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def sole_offsets(c, s, ct, st, kc):
+    """Heel and toe tip relative to the ankle (x, z) at a pitch of cosine ``c``, sine ``s``, the
+    toes at cosine ``ct``, sine ``st`` (about the ball; skeleton.foot_sole_points)."""
+    heel, ball, h, seg = -kc[K_HEEL], kc[K_BALL], -kc[K_ANKLE_H], kc[K_TOE_SEG]
+    return heel * c - h * s, heel * s + h * c, (ball * c - h * s) + seg * ct, (ball * s + h * c) + seg * st

@@ -35,7 +35,7 @@ from footfall.core.gait_keys_pushoff import (LEVEL, LevelPushOff, _heel_rise_sta
 from footfall.core.gait_table_steps import middle_rows, set_leg
 from footfall.core.gait_table import (EASE_LINEAR, EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, Placement,
                                       _fixed_leg, _height_for, _row, _swing_leg, knee_for_reach_rad, reach_m,
-                                      rotate_sz)
+                                      rotate_sz, swing_knee_lift_m)
 from footfall.core.ik import leg_ik
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
@@ -194,9 +194,11 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
         k1[1] = min(k1[1], _height_for(swing_k1, k1[0], d_max))
         yaw_k1 = 0.5 * (stance.yaw + 0.5 * (lift.yaw + land.yaw))
         yaw_k2 = 0.5 * (stance.yaw + land.yaw)
+        knee_lift = swing_knee_lift_m(ctrl[None], (roll_ankle - ctrl[0])[None], np.array([b_k1]), k1[None], body,
+                                      params)
         swing = dict(lift=lift, land=land, ctrl=ctrl, off0=roll_ankle - ctrl[0], pitch_off=roll_pitch,
-                     ankle_off=roll_angle,
-                     unroll_b=params.unroll_fraction * b_k1, body=body, params=params)
+                     ankle_off=roll_angle, unroll_b=params.unroll_fraction * b_k1, body=body, params=params,
+                     knee_lift=(float(knee_lift[0]), b_k1))
         more = i + 1 < len(steps)
         t1_pivot, lam, pitch2_level = a_st, 0.0, None
         if i in levels:

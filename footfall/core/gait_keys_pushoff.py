@@ -21,7 +21,7 @@ import numpy as np
 
 from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_table import Placement, knee_for_reach_rad, rotate_sz
+from footfall.core.gait_table import Placement, knee_for_reach_rad, roll_offsets_sz
 from footfall.core.ik import leg_ik
 
 
@@ -30,7 +30,7 @@ class LevelPushOff:
     """The push-off on level ground (docs/gait.md "Key poses"); blended out by ``level_weight``."""
 
     k2_fraction: float = 0.57                  # pelvis at K2, from the back ankle toward the front one
-    back_knee_rad: float = math.radians(16.0)  # back knee at K2 at least this bent (heel already up)
+    back_knee_rad: float = math.radians(10.0)  # back knee at K2 at least this bent (heel already up)
     heel_rise_t1: float = 1.0                  # the heel rises over this last share of T1 (see _level_rise)
     roll_exponent: float = 2.0
     t2_exponent: float = 1.3                   # the double-support roll starts slower than it ends
@@ -59,6 +59,10 @@ class LevelPushOff:
 
 
 LEVEL = LevelPushOff()   # the defaults (GaitParams.level_push_off); readers take it from params
+
+# The back ankle at heel strike is kept this far inside its dorsiflexion limit by the heel's rise:
+# the frames' pelvis, lowered between keys, bends that leg a little more than the key pose does.
+K2_ANKLE_MARGIN_RAD = math.radians(3.0)
 
 
 def level_weight(back: "Placement", front: "Placement", body: Body, push: LevelPushOff = LEVEL) -> float:
@@ -111,7 +115,7 @@ def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
     nominal = back + params.heel_strike_roll_share * (pitch3 - back)
     hip, knee, ok = leg_ik(np.broadcast_to(k2[:, None, :], ankle.shape), ankle, thigh_m=body.thigh_m,
                            shank_m=body.shank_m)
-    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (pitch <= nominal[:, None] + 1e-12)
+    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD) & (pitch <= nominal[:, None] + 1e-12)
     pitch2 = np.where(fine.any(axis=1), pitch[m, np.argmax(fine, axis=1)], nominal)
     return {p[0]: (np.array([pelvis[q, 0], z[q, j[q]]]), float(pitch3[q]), ankle[q, j[q]], float(angle[q, j[q]]),
                    float(pitch2[q])) for q, p in enumerate(pending)}
@@ -131,7 +135,7 @@ def _level_keys(level: list, body: Body, push: LevelPushOff = LEVEL) -> dict:
     ankle = np.stack([q[1] for q in rolled])                        # (m, g, 2)
     hip, knee, ok = leg_ik(np.broadcast_to(k2[:, None, :], ankle.shape), ankle, thigh_m=body.thigh_m,
                            shank_m=body.shank_m)
-    good = (ok & (knee >= push.back_knee_rad) & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5))
+    good = (ok & (knee >= push.back_knee_rad) & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD)
             & (hip >= body.hip_min_rad + 0.05))
     found, j = good.any(axis=1), np.argmax(good, axis=1)
     out = {}
@@ -181,7 +185,7 @@ def _heel_rise_start(a_st: np.ndarray, k1: np.ndarray, k2: np.ndarray, stance: P
     for u0 in np.arange(start, -1e-9, -0.05):
         local = np.clip((u - u0) / max(1.0 - u0, 1e-9), 0.0, 1.0)
         p = p0 + local ** exp_ * (p1 - p0)
-        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+        dx, dz = roll_offsets_sz(p, p0, body)
         ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
         hip, knee, _ = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
         if (p - (hip - knee)).max() <= limit:
@@ -226,7 +230,7 @@ def level_heel_rise_start(pivot, k1, k2, stance: Placement, body: Body, params, 
     for u0 in np.arange(start, -1e-9, -0.025):
         local = np.clip((u - u0) / max(1.0 - u0, 1e-9), 0.0, 1.0)
         p = p0 + local ** exp_ * (pitch2 - p0)
-        dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+        dx, dz = roll_offsets_sz(p, p0, body)
         ankle = np.stack([toe[0] - dx, toe[1] - dz], axis=-1)
         hip, knee, ok = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
         reach = np.hypot(*(ankle - hips).T) <= body.leg_m - params.reach_margin_m
@@ -241,5 +245,5 @@ def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, p
     nominal = back.pitch + params.heel_strike_roll_share * (pitch3 - back.pitch)
     pitch, ankle = back.rolled(body)
     hip, knee, ok = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (pitch <= nominal + 1e-12)
+    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD) & (pitch <= nominal + 1e-12)
     return float(pitch[int(np.argmax(fine))]) if fine.any() else nominal

@@ -26,7 +26,8 @@ from footfall.core.skeleton import foot_points, leg_axes, yaw_quaternion_wxyz
 # kernels' comments use: gait_ref is the reference's one namespace.
 from footfall.core.gait_ref_lift import (LIFT_B_JUMP_HI, LIFT_B_JUMP_LO, LIFT_EDGE_M, LIFT_NEED_HI_M,  # noqa: F401
                                          LIFT_NEED_LO_M, LIFT_SIN_HI, LIFT_SIN_LO, _crossings, _lift_ratio,
-                                         _sole_lift_m, _swing_lifts, _swing_pitch, _timing_jumps)
+                                         _sole_lift_m, _sole_offsets, _swing_bend, _swing_lifts, _swing_pitch,
+                                         _timing_jumps)
 from footfall.core.gait_ref_swing import (REACH_ITERATIONS, REACH_PROBE, REACH_TOL_B, REACH_TOL_M,  # noqa: F401
                                           _ease, _false_position, _reach_beside, _reach_limited, _reach_root,
                                           _reach_secant, _smooth, _swing_ankle_rows, _swing_pose, _swing_pose_rows,
@@ -44,7 +45,7 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
     swinging = np.zeros((n, 2), dtype=bool)
     sagittal = np.zeros((n, 2, 2))
     swing_b = np.zeros((n, 2))
-    h, toe_m = body.ankle_height_m, body.toe_m
+    h, ball_m, toes_m = body.ankle_height_m, body.ball_m, body.toe_m - body.ball_m
     swings = []
     for leg in (0, 1):
         mode = table.mode[seg, leg]
@@ -57,14 +58,18 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
             local = np.clip((u[fixed] - u0) / np.maximum(1.0 - u0, 1e-9), 0.0, 1.0)
             progress = local ** table.roll_exp[r, leg]
             p = p0 + progress * (p1 - p0)
-            dx, dz = rotate_sz(toe_m, -h, p)
-            a_s = table.toe_sz[r, leg, 0] - dx
+            # The rear foot turns about the ball of the foot; the toes stay on the ground.
+            tp = table.toe_pitch[r, leg]
+            ball_s = table.toe_sz[r, leg, 0] - toes_m * np.cos(tp)
+            ball_z = table.toe_sz[r, leg, 1] - toes_m * np.sin(tp)
+            dx, dz = rotate_sz(ball_m, -h, p)
+            a_s = ball_s - dx
             fy = table.foot_yaw[r, leg]
             f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
             ankle[fixed, leg, :2] = table.place_xy[r, leg] + (a_s - table.place_s[r, leg])[:, None] * f
-            ankle[fixed, leg, 2] = table.toe_sz[r, leg, 1] - dz
+            ankle[fixed, leg, 2] = ball_z - dz
             yaw[fixed, leg], pitch[fixed, leg] = fy, p
-            planted[fixed, leg] = True          # flat, or pivoting on its fixed toe: never sliding
+            planted[fixed, leg] = True          # flat, or pivoting on its fixed ball and toes: never sliding
         swing = np.nonzero(mode == SWING)[0]
         if len(swing):
             swings.append((swing, np.full(len(swing), leg)))
@@ -169,7 +174,7 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
     positions = np.empty((n, 11, 3))
     positions[:, 0] = pelvis
     angles = np.zeros((n, 7))
-    rotation, adduction = np.empty((n, 2)), np.empty((n, 2))
+    rotation, adduction, toe_angles = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
     for leg in (0, 1):
         fy = foot_yaw[:, leg]
         d = ankle[:, leg] - hips[:, leg]
@@ -181,18 +186,21 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
         hip_rad, knee_rad, _ = leg_ik(np.zeros((n, 2)), np.stack([d_u, -d_n], axis=-1),
                                       thigh_m=body.thigh_m, shank_m=body.shank_m)
         sw = np.nonzero(swinging[:, leg])[0]
+        # The toes: on the ground while the foot is planted (bent as the rear foot rolls about the
+        # ball), straightening in the swing.
+        bend = table.toe_pitch[seg, leg] - pitch[:, leg]
         if len(sw):
             # The swing foot goes from its toe-off pitch to a neutral ankle over the first part of
             # the swing, then levels onto its landing pitch; always inside the joint
             # range.  It need not follow the planner's foot pose exactly (push-off roll, landing
             # blend), so the ankle is lifted where the sole would touch the ground.
             r, b = seg[sw], swing_b[sw, leg]
+            bend[sw] = _swing_bend(table, r, leg, b, params)
             for _ in range(2):
                 p = _swing_pitch(table, r, leg, b, hip_rad[sw] - knee_rad[sw], body, params)
                 pitch[sw, leg] = p
                 a_sz = sagittal[sw, leg]
-                hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
-                tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+                hx, hz, tx, tz = _sole_offsets(p, bend[sw], body)
                 # Lifted to a clearance of ``swing_clearance_m`` (the ground under a point off a
                 # curved path's tangent line differs a little from the sagittal profile).
                 m = params.swing_clearance_m
@@ -209,7 +217,8 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
                                               thigh_m=body.thigh_m, shank_m=body.shank_m)
         f, w = leg_axes(fy, alpha)
         knee = hips[:, leg] + body.thigh_m * (np.sin(hip_rad)[:, None] * f - np.cos(hip_rad)[:, None] * w)
-        heel, toe = foot_points(ankle[:, leg], fy, pitch[:, leg], body=body)
+        heel, toe = foot_points(ankle[:, leg], fy, pitch[:, leg], body=body, toe_rad=bend)
+        toe_angles[:, leg] = bend
         base = 1 + 5 * leg
         positions[:, base], positions[:, base + 1], positions[:, base + 2] = hips[:, leg], knee, ankle[:, leg]
         positions[:, base + 3], positions[:, base + 4] = heel, toe
@@ -222,4 +231,4 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
                        np.where(planted[:, 0], 1, np.where(planted[:, 1], 2, 3))).astype(np.int8)
     pose = np.concatenate([pelvis, yaw_quaternion_wxyz(pelvis_yaw)], axis=1)
     return Frames(t, positions, angles, pose, rotation, adduction, support,
-                  table.step[seg].astype(np.int64), table.phase[seg].astype(np.int8))
+                  table.step[seg].astype(np.int64), table.phase[seg].astype(np.int8), toe_angles)

@@ -38,6 +38,22 @@ def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray
     return np.maximum(lift, 0.0)
 
 
+def _swing_bend(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, params) -> np.ndarray:
+    """The swing toe's angle: its bend at lift-off (the toes were on the ground, the rear foot
+    rolled about the ball), straightened by Bezier t ``params.toe_straight_b``."""
+    return (table.toe_pitch[r, leg] - table.pitch_ll[r, leg, 0]) * (1.0 - _smooth(b / params.toe_straight_b))
+
+
+def _sole_offsets(p: np.ndarray, bend: np.ndarray, body: Body):
+    """Heel and toe tip relative to the ankle (x, z) of a foot at pitch ``p`` with its toes bent
+    ``bend`` about the ball (skeleton.foot_sole_points; gait_jit_parts.sole_offsets)."""
+    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
+    bx, bz = rotate_sz(body.ball_m, -body.ankle_height_m, p)
+    seg = body.toe_m - body.ball_m
+    q = p + bend
+    return hx, hz, bx + seg * np.cos(q), bz + seg * np.sin(q)
+
+
 def _swing_pitch(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, shank: np.ndarray, body: Body, params):
     """The swing foot's pitch: from its toe-off pitch to a neutral ankle, then onto its landing
     pitch, always inside the ankle's range (1 degree margin)."""
@@ -152,8 +168,7 @@ def _swing_lifts(table: PhaseTable, seg: np.ndarray, u: np.ndarray, hips: np.nda
         hip_rad, knee_rad, _ = leg_ik(np.zeros((len(sw), 2)), np.stack([d_u, -np.hypot(d_l, d[:, 2])], axis=-1),
                                       thigh_m=body.thigh_m, shank_m=body.shank_m)
         p = _swing_pitch(table, r, leg, b, hip_rad - knee_rad, body, params)
-        hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, p)
-        tx, tz = rotate_sz(body.toe_m, -body.ankle_height_m, p)
+        hx, hz, tx, tz = _sole_offsets(p, _swing_bend(table, r, leg, b, params), body)
         heel = np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz], axis=-1)
         toe = np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz], axis=-1)
         need = _sole_lift_m(profile, heel, toe)

@@ -25,15 +25,21 @@ def _ease(u: np.ndarray, kind: np.ndarray) -> np.ndarray:
     return np.where(kind == EASE_SMOOTH, smooth, np.where(kind == EASE_OUT, out, u))
 
 
+def _knee_bump(b: np.ndarray, b_k1: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """The knee lift's shape over the swing: 0 at lift-off, 1 at K1 (Bezier t ``b_k1``), 0 again
+    ``span`` after it (gait_table.swing_knee_lift_m)."""
+    return _smooth(b / b_k1) * (1.0 - _smooth((b - b_k1) / span))
+
+
 class _SwingRows:
     """The phase-table columns of the swing at rows ``r`` of one leg, gathered once (the reach
     limit's root finder evaluates the same rows many times)."""
 
     __slots__ = ("c", "unroll_b", "land_b", "land_den", "off0", "off1", "lift", "pl", "lift_s", "span", "ok",
-                 "span_safe", "yl", "lift_xy", "dxy")
+                 "span_safe", "yl", "lift_xy", "dxy", "klift", "kb", "kspan")
 
     def __init__(self, table: PhaseTable | None = None, r: np.ndarray | None = None,
-                 leg: "int | np.ndarray" = 0) -> None:
+                 leg: "int | np.ndarray" = 0, params=None) -> None:
         if table is None:
             return
         self.c = table.ctrl[r, leg]
@@ -50,6 +56,8 @@ class _SwingRows:
         self.yl = table.yaw_ll[r, leg]
         self.lift_xy = table.lift_xy[r, leg]
         self.dxy = table.land_xy[r, leg] - self.lift_xy
+        self.klift, self.kb = table.knee_lift[r, leg, 0], table.knee_lift[r, leg, 1]
+        self.kspan = params.knee_lift_end * (1.0 - self.kb)
 
     def take(self, idx: np.ndarray) -> "_SwingRows":
         out = _SwingRows()
@@ -60,7 +68,7 @@ class _SwingRows:
 
 def _swing_pose(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b: np.ndarray, params):
     """Swing ankle at Bezier parameters ``b`` of rows ``r``: world (k, 3), yaw, pitch, sagittal (k, 2)."""
-    return _swing_pose_rows(_SwingRows(table, r, leg), b, params)
+    return _swing_pose_rows(_SwingRows(table, r, leg, params), b, params)
 
 
 def _swing_pose_rows(g: _SwingRows, b: np.ndarray, params):
@@ -75,7 +83,7 @@ def _swing_pose_rows(g: _SwingRows, b: np.ndarray, params):
     g_off = _smooth(b / params.offset_fade_b)
     a_sz = bez + g.off0 * (1.0 - g_off)[:, None] + g.off1 * g1[:, None]
     # A smooth rise over the whole swing where the sole would graze the ground (set by prepare).
-    a_sz[:, 1] += g.lift * np.sin(np.pi * b)
+    a_sz[:, 1] += g.lift * np.sin(np.pi * b) + g.klift * _knee_bump(b, g.kb, g.kspan)
     pl = g.pl
     p = pl[:, 1] + (pl[:, 0] - pl[:, 1]) * (1.0 - g0)      # provisional; evaluate() sets the final pitch
     lift_s, span = g.lift_s, g.span
@@ -109,7 +117,7 @@ def _swing_ankle_rows(g: _SwingRows, b: np.ndarray, params):
     shift = a_sz[:, 0] - (g.lift_s + lam * g.span)
     a3[:, 0] = base[:, 0] + shift * np.cos(fy)
     a3[:, 1] = base[:, 1] + shift * np.sin(fy)
-    a3[:, 2] = a_sz[:, 1] + g.lift * np.sin(np.pi * b)
+    a3[:, 2] = a_sz[:, 1] + (g.lift * np.sin(np.pi * b) + g.klift * _knee_bump(b, g.kb, g.kspan))
     return a3, fy
 
 
@@ -127,7 +135,7 @@ def _reach_limited(table: PhaseTable, r: np.ndarray, leg: "int | np.ndarray", b:
     reach_t1 = reach_for(params.knee_swing_min_rad)       # the swing knee stays this bent until it lands
     reach_t3 = reach_for(params.knee_lift_min_rad)
     reach_land = reach_for(params.knee_heel_strike_rad)
-    rows_all = _SwingRows(table, r, leg)
+    rows_all = _SwingRows(table, r, leg, params)
     a3, fy, _, _ = _swing_pose_rows(rows_all, b, params)
     dist = np.linalg.norm(a3 - hips, axis=1)
     # Only where the foot is ahead of the hip in T1 (behind it in T3): there the distance grows

@@ -26,6 +26,12 @@ FIXED, SWING = 0, 1
 _ROLL_GRID = np.radians(np.linspace(0.0, -85.0, 171))
 
 
+def roll_grid(body: Body) -> np.ndarray:
+    """The rolls of _ROLL_GRID a foot can make about its ball: its toes bend by the roll, so at
+    most ``body.toe_max_rad`` less a 2 degree margin."""
+    return _ROLL_GRID[-_ROLL_GRID <= body.toe_max_rad - math.radians(2.0)]
+
+
 def reach_m(knee_rad: float, body: Body) -> float:
     """Hip-ankle distance with the knee flexed ``knee_rad``."""
     return float(np.sqrt(body.thigh_m**2 + body.shank_m**2 + 2 * body.thigh_m * body.shank_m * np.cos(knee_rad)))
@@ -47,6 +53,19 @@ def rotate_sz(x: object, z: object, pitch: object):
     """Rotate local (x, z) by ``pitch`` (+ toe up)."""
     c, s = np.cos(pitch), np.sin(pitch)
     return x * c - z * s, x * s + z * c
+
+
+def roll_offsets_sz(pitch: object, toe_pitch: object, body: Body):
+    """Toe tip minus ankle (dx, dz) of a foot pitched ``pitch`` whose toes lie at ``toe_pitch``:
+    in push-off the rear foot turns about the ball of the foot (``body.ball_m`` ahead of the
+    ankle) while the toes stay on the ground, as real feet roll over the metatarsal heads.
+    ``toe_pitch == pitch`` is the straight foot."""
+    bx, bz = rotate_sz(body.ball_m, -body.ankle_height_m, pitch)
+    seg = body.toe_m - body.ball_m
+    # (toe_pitch spread over pitch's shape: every caller then takes cos and sin of the same
+    # contiguous arrays, so their tables agree to the bit)
+    tp = toe_pitch + 0.0 * np.asarray(pitch)
+    return bx + seg * np.cos(tp), bz + seg * np.sin(tp)
 
 
 @dataclass(slots=True)
@@ -77,22 +96,51 @@ class Placement:
         return self.ankle_sz(body) + np.array([dx, dz])
 
     def rolled(self, body: Body) -> tuple[np.ndarray, np.ndarray]:
-        """The foot rolled about its fixed toe tip by each angle of ``_ROLL_GRID``: pitches (g,)
-        and ankles (g, 2); computed once per placement (_push_offs and _heel_strike_roll share it)."""
+        """The foot rolled about its ball by each angle of ``_ROLL_GRID``, its toes still on the
+        ground (``roll_offsets_sz``): pitches (g,) and ankles (g, 2); computed once per placement
+        (_push_offs and _heel_strike_roll share it)."""
         if self.roll is None:
             toe = self.toe_sz(body)
-            pitch = self.pitch + _ROLL_GRID
-            dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
+            pitch = self.pitch + roll_grid(body)
+            dx, dz = roll_offsets_sz(pitch, self.pitch, body)
             self.roll = (pitch, np.stack([toe[0] - dx, toe[1] - dz], axis=-1))
         return self.roll
+
+
+def swing_knee_lift_m(ctrl: np.ndarray, off0: np.ndarray, b_k1: np.ndarray, k1: np.ndarray, body: Body,
+                      params) -> np.ndarray:
+    """The knee lift (m, the ``knee_lift`` column): how far the swing ankle is raised at K1 so that
+    its knee bends to ``params.knee_swing_peak_rad`` there, mid-swing, where adult gait has its
+    60-70 degree peak (reconstruction §9): the plan's curve (paper §5.2) is the least-energy path
+    that clears the ground, lower than a real foot goes.  The lift rises from lift-off to K1 and is
+    gone by ``params.knee_lift_end`` of the way on to the landing (gait_ref_swing._knee_bump).  ``ctrl`` (n, 4, 2), ``off0`` (n, 2) the push-off
+    offset (fading as gait_ref_swing does), ``b_k1`` (n,) the Bezier t at K1, ``k1`` (n, 2) the
+    pelvis there (sagittal s, z).  0 where the knee bends that far already; faded out over the
+    first 10 cm of a swing's rise or descent (stairs have their own knee: up it bends to about 90
+    degrees later in the swing, down it lands less bent) and where the curve rises 10 to 20 cm
+    above its higher end (over an obstacle the foot is high already: lifted more, it would have
+    to drop past the joint speed limit)."""
+    b = b_k1[:, None]
+    u = 1.0 - b
+    bez = u**3 * ctrl[:, 0] + 3 * u * u * b * ctrl[:, 1] + 3 * u * b * b * ctrl[:, 2] + b**3 * ctrl[:, 3]
+    x = np.clip(b_k1 / params.offset_fade_b, 0.0, 1.0)
+    ankle = bez + off0 * (1.0 - x * x * (3.0 - 2.0 * x))[:, None]
+    d_t = reach_m(params.knee_swing_peak_rad, body)
+    ds, dz = ankle[:, 0] - k1[:, 0], ankle[:, 1] - k1[:, 1]
+    need = np.maximum(-dz - np.sqrt(np.maximum(d_t * d_t - ds * ds, 0.0)), 0.0)
+    level = np.clip(1.0 - np.abs(ctrl[:, 3, 1] - ctrl[:, 0, 1]) / 0.10, 0.0, 1.0)
+    top = np.maximum(ctrl[:, 1, 1], ctrl[:, 2, 1]) - np.maximum(ctrl[:, 0, 1], ctrl[:, 3, 1])
+    low = np.clip(2.0 - top / 0.10, 0.0, 1.0)
+    return level * low * need
 
 
 class PhaseTable:
     """Rows = phases in time order; columns are arrays (m, ...).  See the module docstring."""
 
     COLUMNS = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower",
-               "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp",
-               "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1",
+               "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "toe_pitch", "pitch0", "pitch1", "roll_u0",
+               "roll_exp",
+               "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1", "knee_lift",
                "pitch_ll", "unroll_b", "land_b", "ankle_off", "swing_lift", "reach_start", "reach_shift")
 
     def __init__(self, rows: list, *, horizon_s: float, end_s: float,
@@ -193,12 +241,14 @@ def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pit
     (push-off) as ``((u - roll_u0) / (1 - roll_u0)) ** roll_exp``."""
     toe = place.toe_sz(body)
     return {"mode": FIXED, "place_s": place.s, "place_xy": place.xy, "foot_yaw": place.yaw, "toe_sz": toe,
+            "toe_pitch": place.pitch,
             "pitch0": place.pitch if pitch0 is None else pitch0, "pitch1": place.pitch if pitch1 is None else pitch1,
             "roll_u0": roll_u0, "roll_exp": roll_exp}
 
 
 def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[float, float], *,
-               off0: np.ndarray, pitch_off: float, ankle_off: float, unroll_b: float, body: Body, params) -> dict:
+               off0: np.ndarray, pitch_off: float, ankle_off: float, unroll_b: float, body: Body, params,
+               knee_lift: tuple[float, float] = (0.0, 0.5)) -> dict:
     # The curve's ends are the plan's ankle s; a settled placement (_settle) may sit a little
     # off it, so the world points of those ends are taken along each foot's heading: the swing
     # then starts exactly where the push-off left the ankle and lands where the foot is planted.
@@ -206,11 +256,13 @@ def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[fl
     f_land = np.array([math.cos(land.yaw), math.sin(land.yaw)])
     return {"mode": SWING, "ctrl": ctrl, "b01": b01, "lift_s": ctrl[0, 0], "land_s": ctrl[3, 0],
             "lift_xy": lift.xy + (ctrl[0, 0] - lift.s) * f_lift, "land_xy": land.xy + (ctrl[3, 0] - land.s) * f_land, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
-            "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch),
-            "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start, "ankle_off": ankle_off}
+            "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch), "toe_pitch": lift.pitch,
+            "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start, "ankle_off": ankle_off,
+            "knee_lift": knee_lift}
 
 
 _LEG_DEFAULTS = {"mode": FIXED, "place_s": 0.0, "place_xy": np.zeros(2), "foot_yaw": 0.0, "toe_sz": np.zeros(2),
+                 "toe_pitch": 0.0, "knee_lift": (0.0, 0.5),
                  "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_exp": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
                  "lift_s": 0.0, "land_s": 0.0, "lift_xy": np.zeros(2), "land_xy": np.zeros(2),
                  "yaw_ll": (0.0, 0.0), "off0": np.zeros(2), "off1": np.zeros(2), "pitch_ll": (0.0, 0.0),

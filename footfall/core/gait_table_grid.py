@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from footfall.core.body import Body
-from footfall.core.gait_keys_pushoff import toe_off_cost
-from footfall.core.gait_table import _ROLL_GRID, rotate_sz
+from footfall.core.gait_keys_pushoff import K2_ANKLE_MARGIN_RAD, toe_off_cost
+from footfall.core.gait_table import roll_grid, roll_offsets_sz
 from footfall.core.gait_table_jit import first_fits, segment_argmin, toe_off_mask
 from footfall.core.ik import leg_ik
 
@@ -36,15 +36,15 @@ _FEW = 24                    # fewer steps than this: the whole grid costs less 
 class RollRows:
     """The roll grid of back feet with pitches ``pitch`` (m,): one row per distinct pitch (by its
     bits) of pitches (u, g) = pitch + _ROLL_GRID and the rolled ankle's offsets from the toe
-    tip dx, dz (u, g) (gait_table.rotate_sz, as Placement.rolled); ``row_of`` (m,)."""
+    tip dx, dz (u, g) (gait_table.roll_offsets_sz, as Placement.rolled); ``row_of`` (m,)."""
 
     __slots__ = ("pitch", "dx", "dz", "row_of")
 
     def __init__(self, pitch: np.ndarray, body: Body) -> None:
         pitch = np.ascontiguousarray(pitch, dtype=np.float64)
         _, first, inverse = np.unique(pitch.view(np.int64), return_index=True, return_inverse=True)
-        self.pitch = pitch[first][:, None] + _ROLL_GRID
-        self.dx, self.dz = rotate_sz(body.toe_m, -body.ankle_height_m, self.pitch)
+        self.pitch = pitch[first][:, None] + roll_grid(body)
+        self.dx, self.dz = roll_offsets_sz(self.pitch, pitch[first][:, None], body)
         self.row_of = inverse.reshape(-1).astype(np.int64)
 
     def ankle(self, q: np.ndarray, j: np.ndarray, toe: np.ndarray) -> np.ndarray:
@@ -112,8 +112,8 @@ def _fits(rolls: RollRows, q, j, toe, hips, level: bool, nominal, body: Body, pa
     hip, knee, ok = leg_ik(hips, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
     if level:
         return (ok & (knee >= params.level_push_off.back_knee_rad)
-                & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (hip >= body.hip_min_rad + 0.05))
-    return ok & (pitch - (hip - knee) <= body.ankle_max_rad - np.radians(1.5)) & (pitch <= nominal + 1e-12)
+                & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD) & (hip >= body.hip_min_rad + 0.05))
+    return ok & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD) & (pitch <= nominal + 1e-12)
 
 
 def first_fit(rolls: RollRows, q: np.ndarray, toe: np.ndarray, hips: np.ndarray, *, level: bool,
@@ -135,7 +135,7 @@ def first_fit(rolls: RollRows, q: np.ndarray, toe: np.ndarray, hips: np.ndarray,
     l1, l2 = body.thigh_m, body.shank_m
     sub = rolls.row_of[q]
     first_fits(sub, rolls.pitch, rolls.dx, rolls.dz, toe, hips, nominal, level, l1, l2, abs(l1 - l2), l1 + l2,
-               body.ankle_max_rad - np.radians(1.5), params.level_push_off.back_knee_rad, body.hip_min_rad + 0.05,
+               body.ankle_max_rad - K2_ANKLE_MARGIN_RAD, params.level_push_off.back_knee_rad, body.hip_min_rad + 0.05,
                _CAP, maybe, count, complete)
     open_ = np.arange(c)
     for k in range(_CAP):                            # the uncertain rolls in grid order, exactly

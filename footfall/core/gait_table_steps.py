@@ -16,7 +16,7 @@ import numpy as np
 
 from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement
+from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement, swing_knee_lift_m
 from footfall.core.ik import leg_ik
 from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
 from footfall.core import gait_table_jit as jit
@@ -231,7 +231,7 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     rows["th"] = np.stack([np.arctan2(k0s[..., 0] - piv[..., 0], k0s[..., 1] - piv[..., 1]),
                            np.arctan2(k1s[..., 0] - piv[..., 0], k1s[..., 1] - piv[..., 1])], axis=-1)
     # The swinging leg (T3, T1) and the stance foot; in T2 the landed foot and the stance foot.
-    swing = _swing_legs(k, pl, roll_pitch, roll_ankle, roll_angle, tau, b_k1, k3, params)
+    swing = _swing_legs(k, pl, roll_pitch, roll_ankle, roll_angle, tau, b_k1, k1, body, params)
     flat_st, flat_land = _fixed(pl, k.stance), _fixed(pl, k.land)
     st_t1, st_t2 = _fixed(pl, k.stance), _fixed(pl, k.stance)
     t = k.touch
@@ -302,11 +302,11 @@ def step_times(t3: np.ndarray, t1: np.ndarray, t2: np.ndarray, starts: np.ndarra
 def _fixed(pl: Places, k: np.ndarray) -> dict:
     """gait_table._fixed_leg of placements ``k``, flat."""
     return {"mode": np.full(len(k), float(FIXED)), "place_s": pl.s[k], "place_xy": pl.xy[k], "foot_yaw": pl.yaw[k],
-            "toe_sz": pl.toe[k], "pitch0": pl.pitch[k], "pitch1": pl.pitch[k], "roll_u0": np.zeros(len(k)),
+            "toe_sz": pl.toe[k], "toe_pitch": pl.pitch[k], "pitch0": pl.pitch[k], "pitch1": pl.pitch[k], "roll_u0": np.zeros(len(k)),
             "roll_exp": np.ones(len(k))}
 
 
-def _swing_legs(k: StepKeys, pl: Places, roll_pitch, roll_ankle, roll_angle, tau, b_k1, k3, params):
+def _swing_legs(k: StepKeys, pl: Places, roll_pitch, roll_ankle, roll_angle, tau, b_k1, k1, body, params):
     """gait_table._swing_leg of each step in T3 and in T1: two dicts of arrays."""
     n = len(k.i)
     ctrl = k.ctrl
@@ -317,8 +317,11 @@ def _swing_legs(k: StepKeys, pl: Places, roll_pitch, roll_ankle, roll_angle, tau
               "land_xy": pl.xy[k.land] + (ctrl[:, 3, 0] - pl.s[k.land])[:, None] * f_land,
               "yaw_ll": np.stack([pl.yaw[k.lift], pl.yaw[k.land]], axis=-1), "off0": roll_ankle - ctrl[:, 0],
               "off1": pl.ankle[k.land] - ctrl[:, 3], "pitch_ll": np.stack([roll_pitch, pl.pitch[k.land]], axis=-1),
+              "toe_pitch": pl.pitch[k.lift],
               "unroll_b": np.maximum(params.unroll_fraction * b_k1, 1e-6), "land_b": np.full(n, params.land_blend_start),
-              "ankle_off": roll_angle}
+              "ankle_off": roll_angle,
+              "knee_lift": np.stack([swing_knee_lift_m(ctrl, roll_ankle - ctrl[:, 0], b_k1, k1, body, params), b_k1],
+                                    axis=-1)}
     return ({**common, "b01": np.stack([np.zeros(n), tau], axis=-1)},
             {**common, "b01": np.stack([tau, np.ones(n)], axis=-1)})
 

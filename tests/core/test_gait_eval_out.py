@@ -56,8 +56,8 @@ def test_buffers_of_the_wrong_layout_are_refused_naming_the_array():
     walks, tables, picks = _tables(["flat"])
     n = len(picks[0])
     good = gait_eval.frame_buffers(n)
-    with pytest.raises(ValueError, match="8 arrays"):
-        _many(walks, tables, picks, out=good[:7])
+    with pytest.raises(ValueError, match="9 arrays"):
+        _many(walks, tables, picks, out=good[:8])
     short = list(good)
     short[1] = np.empty((n - 1, 7))
     with pytest.raises(ValueError, match=r"out\[1\]"):

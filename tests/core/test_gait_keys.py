@@ -29,7 +29,7 @@ def test_a_later_heel_rise_start_keeps_its_bounds():
     returned start is on the grid, no later than asked, and the roll from there keeps the ankle
     inside its margin and the knee under its speed share (checked independently here)."""
     from footfall.core.gait_keys_pushoff import level_knee_step_rad
-    from footfall.core.gait_table import rotate_sz
+    from footfall.core.gait_table import roll_offsets_sz
     from footfall.core.ik import leg_ik
 
     rng = np.random.default_rng(7)
@@ -53,7 +53,7 @@ def test_a_later_heel_rise_start_keeps_its_bounds():
         th = th0 + u * (th1 - th0)
         hips = np.stack([pivot[0] + radius * np.sin(th), pivot[1] + radius * np.cos(th)], axis=-1)
         p = np.clip((u - u0) / (1.0 - u0), 0.0, 1.0) ** 2 * pitch2
-        dx, dz = rotate_sz(BODY.toe_m, -BODY.ankle_height_m, p)
+        dx, dz = roll_offsets_sz(p, place.pitch, BODY)         # rolled about the ball, the toes still
         toe = place.toe_sz(BODY)
         hip, knee, ok = leg_ik(hips, np.stack([toe[0] - dx, toe[1] - dz], axis=-1), thigh_m=BODY.thigh_m,
                                shank_m=BODY.shank_m)

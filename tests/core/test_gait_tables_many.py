@@ -11,7 +11,7 @@ import pytest
 
 from footfall.core import gait_keys, turning
 from footfall.core.gait import Frames, GaitParams, generate_frames, generate_frames_batch
-from footfall.core.gait_keys_pushoff import toe_off_cost
+from footfall.core.gait_keys_pushoff import K2_ANKLE_MARGIN_RAD, toe_off_cost
 from footfall.core.gait_table import PhaseTable
 from footfall.core.gait_table_grid import TOE_OFF_LIMIT_RAD, RollRows, first_fit, toe_off_choice
 from footfall.core.gait_table_jit import placement_yaws
@@ -158,7 +158,7 @@ def test_the_roll_filters_give_the_full_grids_answers_on_random_feet():
     m = 600
     pitch = rng.choice([0.0, -0.0, 0.1, -0.2], m) + rng.normal(0.0, 0.05, m) * (rng.random(m) < 0.5)
     toe = np.stack([rng.uniform(-0.5, 0.5, m), rng.uniform(-0.05, 0.3, m)], axis=-1)
-    pelvis = toe + np.stack([rng.uniform(-0.3, 0.8, m), rng.uniform(0.3, 1.2, m)], axis=-1)
+    pelvis = toe + np.stack([rng.uniform(-0.3, 0.8, m), rng.uniform(0.4, 1.0, m)], axis=-1)
     reach = BODY.leg_m - PARAMS.reach_margin_m
     rolls = RollRows(pitch, BODY)
     assert len(rolls.pitch) < m                                  # shared rows (equal pitches)
@@ -171,7 +171,7 @@ def test_the_roll_filters_give_the_full_grids_answers_on_random_feet():
     assert np.array_equal(j, want) and np.array_equal(z_j, z[q, want]) and np.array_equal(angle_j, angle[q, want])
     hip, knee, ok = leg_ik(np.broadcast_to(pelvis[:, None, :], ankle.shape), ankle, thigh_m=BODY.thigh_m,
                            shank_m=BODY.shank_m)
-    a = p - (hip - knee) <= BODY.ankle_max_rad - np.radians(1.5)
+    a = p - (hip - knee) <= BODY.ankle_max_rad - K2_ANKLE_MARGIN_RAD
     nominal = p[q, want] * 0.4
     tests = {True: ok & (knee >= PARAMS.level_push_off.back_knee_rad) & a & (hip >= BODY.hip_min_rad + 0.05),
              False: ok & a & (p <= nominal[:, None] + 1e-12)}

@@ -7,8 +7,8 @@
 * fig11_planning.png: fixed 0.6 m strides vs planned steps over the low obstacle (Fig. 11);
 * joint_angles_flat.png: hip, knee, ankle and toe joint over one level gait cycle.
 
-Stick figures draw each foot heel - ball - toe tip (the ball from footfall.viz.geometry.ball_points),
-so the toes bent in push-off show.
+Stick figures draw each foot heel - ball - toe tip (the ball, the toe joint, placed from the
+published angles by footfall.core.skeleton.foot_sole_points), so the toes bent in push-off show.
 """
 
 from __future__ import annotations
@@ -120,11 +120,19 @@ def _ground(ax, profile, lo: float, hi: float) -> None:
     ax.plot(s[keep], z[keep], color=GROUND, lw=1.2)
 
 
-def _sticks(ax, frames, every: int) -> None:
-    from footfall.viz.geometry import ball_points
+def _balls(frames, body) -> np.ndarray:
+    """The ball of each foot (n, 2, 3), from the published ankle and angles."""
+    from footfall.core.skeleton import foot_sole_points, quaternion_yaw_rad
 
+    yaw, a = quaternion_yaw_rad(frames.pelvis_pose[:, 3:7]), frames.angles_rad
+    return np.stack([foot_sole_points(frames.positions_m[:, 3 + 5 * leg], yaw + frames.hip_rotation_rad[:, leg],
+                                      a[:, 3 + 3 * leg] + a[:, 1 + 3 * leg] - a[:, 2 + 3 * leg], body=body,
+                                      toe_rad=frames.toe_angles_rad[:, leg])[1] for leg in (0, 1)], axis=1)
+
+
+def _sticks(ax, frames, body, every: int) -> None:
     # Points 11 and 12 are the balls of the feet: leg, then heel - ball - toe tip, then ball - ankle.
-    p = np.concatenate([frames.positions_m, ball_points(frames.positions_m)], axis=1)
+    p = np.concatenate([frames.positions_m, _balls(frames, body)], axis=1)
     for k in range(0, len(frames), every):
         for chain, colour in (([0, 1, 2, 3, 4, 11, 5, 11, 3], LEFT), ([0, 6, 7, 8, 9, 12, 10, 12, 8], RIGHT)):
             ax.plot(p[k, chain, 0], p[k, chain, 2], color=colour, lw=0.9, alpha=0.75)
@@ -137,7 +145,7 @@ def strip(out: pathlib.Path, name: str) -> pathlib.Path:
     lo, hi = frames.positions_m[:, :, 0].min() - 0.3, frames.positions_m[:, :, 0].max() + 0.3
     fig, ax = plt.subplots(figsize=(12, 3.2), dpi=120)
     _ground(ax, spec.profile, lo, hi)
-    _sticks(ax, frames, every=6)
+    _sticks(ax, frames, body, every=6)
     for st in plan.steps:
         ax.plot([st.s_m - body.heel_m, st.s_m + body.toe_m], [st.z_m, st.z_m], color=LEFT if st.foot == "left" else RIGHT,
                 lw=3, solid_capstyle="butt")
@@ -159,7 +167,7 @@ def fig11(out: pathlib.Path) -> pathlib.Path:
     for ax, (label, (spec, body, plan, frames)) in zip(axes, walks):
         lo, hi = -0.2, frames.positions_m[:, :, 0].max() + 0.3
         _ground(ax, spec.profile, lo, hi)
-        _sticks(ax, frames, every=8)
+        _sticks(ax, frames, body, every=8)
         for st in plan.steps:
             ax.plot([st.s_m - body.heel_m, st.s_m + body.toe_m], [st.z_m, st.z_m],
                     color=LEFT if st.foot == "left" else RIGHT, lw=3, solid_capstyle="butt")

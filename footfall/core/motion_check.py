@@ -30,8 +30,9 @@ from footfall.core.profile import GroundProfile
 from footfall.core.skeleton import foot_sole_points, forward_kinematics, quaternion_yaw_rad
 
 _SHANK_SAMPLES = np.linspace(0.0, 1.0, 5)
-# Toes bent up by more than this (rad) roll the foot about its ball, which must then stay put;
-# below it a straight foot's ball is within 0.07 mm (toe segment x angle) of a bent one's.
+# Toes bent up by more than this (rad) mean the foot rolls about its ball, which must then stay
+# put; a foot with straight toes may still pivot on its toe tip (its ball moving), as the rigid
+# foot did.
 _TOES_BENT_RAD = 1e-3
 
 

@@ -151,9 +151,11 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     for leg, base in ((0, 1), (1, 6)):
         # Planted = in contact without sliding: the sole (heel-ball, ball-toe) touches the ground
         # (a flat foot may rest on a convex vertex, a pushing-off foot on its ball and toes) and
-        # the toe tip stays put; while the toes are bent up (the heel rising, the foot rolling
-        # about its ball) the ball stays put too; while the heel is down (a flat foot), heel and
-        # ankle as well.
+        # the toe tip stays put; while the toes are bent up (in either frame: the heel rising,
+        # the foot rolling about its ball) the ball stays put too; while the heel is down and the
+        # toes straight (a flat foot), ball, heel and ankle as well.  The toe angle, not the heel's
+        # height, tells a rising heel: a heel that rests a little inside the ground can rise by
+        # more than tol_m in its first frame and still end within tol_m of it.
         name = "left" if leg == 0 else "right"
         heel, toe, ball_leg = pos[:, base + 3], pos[:, base + 4], ball[:, leg]
         sole_gap = np.minimum(_sole_clearance_m(profile, path, heel, ball_leg),
@@ -166,9 +168,9 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
             move_toe = np.linalg.norm(toe[1:] - toe[:-1], axis=1)
             move_ball = np.linalg.norm(ball_leg[1:] - ball_leg[:-1], axis=1)
             move_rest = np.linalg.norm(pos[1:, base + 2: base + 4] - pos[:-1, base + 2: base + 4], axis=2).max(axis=1)
-            flat = heel_down[1:] & heel_down[:-1]
-            bent = (toe_ang[1:, leg] > _TOES_BENT_RAD) & (toe_ang[:-1, leg] > _TOES_BENT_RAD)
-            move = np.where(bent | flat, np.maximum(move_toe, move_ball), move_toe)
+            rolling = (toe_ang[1:, leg] > _TOES_BENT_RAD) | (toe_ang[:-1, leg] > _TOES_BENT_RAD)
+            flat = heel_down[1:] & heel_down[:-1] & ~rolling
+            move = np.where(rolling | flat, np.maximum(move_toe, move_ball), move_toe)
             move = np.where(flat, np.maximum(move, move_rest), move)
             both = planted[1:, leg] & planted[:-1, leg]
             bad = np.concatenate([[False], both & (move > tol_m)])

@@ -37,6 +37,22 @@ def test_a_push_off_rolling_about_the_ball_on_flat_toes_passes():
     assert check_motion(frames, PROFILE, PATH, BODY) == []
 
 
+def test_a_heel_rising_from_slightly_inside_the_ground_is_not_a_flat_foot_moving():
+    # The left foot rests 0.3 mm inside the floor; its first frame of roll lifts the heel by
+    # 1.05 mm, ending 0.75 mm above: within tol_m of the ground both times, yet rising, as the
+    # bent toes tell (the old rule, heel height alone, called the foot flat and the heel moved).
+    n = 12
+    theta = np.concatenate([[0.0], np.arcsin(0.00105 / (BODY.heel_m + BODY.ball_m)) + np.linspace(0, 0.2, n - 1)])
+    ball = np.tile([BALL_X_M, HALF_M, -0.0003], (n, 1))
+    right = np.tile([RIGHT_X_M, -HALF_M, BODY.ankle_height_m], (n, 1))
+    pelvis = np.column_stack([np.linspace(0.15, 0.18, n), np.zeros(n), np.full(n, PELVIS_Z_M)])
+    frames = build_frames(pelvis, {"left": (ankle_from_ball(ball, -theta), -theta, theta),
+                                   "right": (right, np.zeros(n), np.zeros(n))})
+    heel = frames.positions_m[:, 4]
+    assert np.linalg.norm(heel[1] - heel[0]) > 1e-3 and abs(heel[1, 2]) < 1e-3 and abs(heel[0, 2]) < 1e-3
+    assert check_motion(frames, PROFILE, PATH, BODY) == []
+
+
 def test_the_toe_tip_is_where_the_bent_toes_end():
     frames = push_off()
     heel, ball, toe = _left_sole(frames)

@@ -16,14 +16,17 @@ knee_heel_strike_deg: 3.0
 knee_loading_deg: 17.0
 knee_midstance_deg: 8.0
 knee_standing_deg: 4.0
-toe_off_ankle_deg: -20.0
+toe_off_ankle_deg: -20.0      # back ankle at toe-off; the foot rolls about its ball, the toes bend up
 knee_step_down_deg: 22.0      # front knee at K2 after a long swing descent (a step down, an obstacle)
 bent_landing_from_m: 0.10     # ... from this drop of the swing curve (top - landing ankle)
 bent_landing_span_m: 0.30     # ... fully bent this much further down
 knee_lift_min_deg: 11.0       # a lifting leg is hurried along its curve to keep this knee
 swing_toe_down_deg: 15.0      # swing toe at most this far below its landing pitch (softly)
 knee_swing_min_deg: 30.0      # terminal swing: the foot waits on its curve while the knee would pass this
-# Level-ground push-off (terminal stance: stance hip extends to about -14 deg; docs/gait.md
+knee_swing_peak_deg: 63.0     # mid-swing (K1): the swing ankle is raised until the knee bends this far
+knee_lift_end: 0.6            # ... and that lift is gone by this share of the way from K1 to the landing
+toe_straight_b: 0.55          # the swing's toes, bent at toe-off, are straight again by this Bezier t
+# Level-ground push-off (terminal stance: stance hip extends to about -17 deg; docs/gait.md
 # "Push-off"); blended out by the level weight on rises, slopes and turns.
 level_push_off:
   k2_fraction: 0.57         # pelvis at K2 this share from the back ankle toward the front one (0..1)

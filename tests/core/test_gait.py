@@ -117,6 +117,10 @@ def _cycle(frames, plan):
         prev = np.nonzero(frames.step_index == i - 1)[0]
         stance = np.arange(prev[frames.phase[prev] == 2][0], k3 + 1)
         peak = stance[np.argmin(joint(back, 0)[stance])]
+        # The back leg's swing after its toe-off (this step's K3 starts the next step's T3/T1).
+        swing = nxt[(frames.phase[nxt] == 3) | (frames.phase[nxt] == 1)]
+        knee_peak = swing[np.argmax(joint(back, 1)[swing])]
+        toe = lambda leg: np.degrees(frames.toe_angles_rad[:, leg])
         events.append({
             "knee_heel_strike": joint(front, 1)[k2],
             "knee_loading": joint(front, 1)[np.concatenate([idx[ph == 2], nxt[frames.phase[nxt] == 3]])].max(),
@@ -127,6 +131,15 @@ def _cycle(frames, plan):
             "hip_pre_swing_flexion": joint(back, 0)[k3] - joint(back, 0)[peak],
             "ankle_late_stance": joint(back, 2)[idx[ph == 1]].max(),
             "ankle_toe_off": joint(back, 2)[k3],
+            # the knee's peak comes in the swing, not at toe-off (a foot rolled about its toe tip
+            # had it there, 70 degrees)
+            "knee_peak_after_toe_off_s": (knee_peak - k3) / 60.0,
+            "knee_peak_over_toe_off": joint(back, 1)[knee_peak] - joint(back, 1)[k3],
+            # the toes: straight at heel strike, bent up as the heel rises, most at toe-off
+            "toe_heel_strike": toe(front)[k2],
+            "toe_other_heel_strike": toe(back)[k2],
+            "toe_toe_off": toe(back)[k3],
+            "toe_mid_swing": toe(back)[swing].min(),
         })
     return events
 
@@ -134,7 +147,10 @@ def _cycle(frames, plan):
 def test_level_gait_cycle_falls_in_normal_adult_ranges():
     spec, plan, frames = scenario("flat")
     ranges = {"knee_heel_strike": (0.0, 5.0), "knee_loading": (15.0, 20.0), "knee_swing_peak": (60.0, 70.0),
-              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 25.0), "ankle_toe_off": (-25.0, -15.0),
+              "knee_peak_after_toe_off_s": (0.05, 0.2), "knee_peak_over_toe_off": (5.0, 30.0),
+              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 17.0), "ankle_toe_off": (-25.0, -15.0),
+              "toe_heel_strike": (-1e-9, 1e-9), "toe_other_heel_strike": (5.0, 30.0), "toe_toe_off": (40.0, 68.0),
+              "toe_mid_swing": (-1e-9, 1e-9),
               # peak hip extension in terminal stance, around the other heel strike (within 0.1 s,
               # a tenth of the cycle), then the hip flexes through pre-swing
               "hip_extension": (-20.0, -10.0), "hip_extension_s": (-0.1, 0.1), "hip_pre_swing_flexion": (10.0, 60.0)}

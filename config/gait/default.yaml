@@ -12,7 +12,7 @@ turn_threshold_deg: 45.0      # larger heading changes are split over several st
 start_time_s: 0.35
 heel_strike_fraction: 0.5     # pelvis at K2, from the back ankle toward the front one
 toe_off_fraction: 0.65        # ... at K3
-knee_heel_strike_deg: 3.0
+knee_heel_strike_deg: 4.5
 knee_loading_deg: 17.0
 knee_midstance_deg: 8.0
 knee_standing_deg: 4.0
@@ -26,11 +26,11 @@ knee_swing_min_deg: 30.0      # terminal swing: the foot waits on its curve whil
 knee_swing_peak_deg: 63.0     # mid-swing (K1): the swing ankle is raised until the knee bends this far
 knee_lift_end: 0.6            # ... and that lift is gone by this share of the way from K1 to the landing
 toe_straight_b: 0.55          # the swing's toes, bent at toe-off, are straight again by this Bezier t
-# Level-ground push-off (terminal stance: stance hip extends to about -17 deg; docs/gait.md
+# Level-ground push-off (terminal stance: stance hip extends to about -19 deg; docs/gait.md
 # "Push-off"); blended out by the level weight on rises, slopes and turns.
 level_push_off:
-  k2_fraction: 0.57         # pelvis at K2 this share from the back ankle toward the front one (0..1)
-  back_knee_deg: 10.0       # back knee at K2 at least this bent, heel already up (deg)
+  k2_fraction: 0.60         # pelvis at K2 this share from the back ankle toward the front one (0..1)
+  back_knee_deg: 8.0        # back knee at K2 at least this bent, heel already up (deg)
   heel_rise_t1: 1.0         # the heel rises over at most this last share of T1 (0..1)
   roll_exponent: 2.0        # terminal-stance roll ~ u**this: a late heel rise that starts slowly
   t2_exponent: 1.3          # double-support roll ~ u**this: starts slower than it ends

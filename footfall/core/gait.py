@@ -58,7 +58,7 @@ class GaitParams:
     heel_strike_fraction: float = 0.50       # pelvis at K2, from the back ankle toward the front one
     toe_off_fraction: float = 0.65           # ... at K3
     back_offset_max_leg: float = 0.36        # pelvis at most this many leg lengths ahead of a flat back foot
-    knee_heel_strike_rad: float = math.radians(3.0)    # front knee at K2 (reconstruction §9: 0-5)
+    knee_heel_strike_rad: float = math.radians(4.5)    # front knee at K2 (reconstruction §9: 0-5)
     knee_step_down_rad: float = math.radians(22.0)     # front knee at K2 after a long swing descent
     bent_landing_from_m: float = 0.10        # swing curve drop (top - landing) where that starts
     bent_landing_span_m: float = 0.30        # ... and the extra drop over which it is fully bent

@@ -129,7 +129,7 @@ def _cycle(frames, plan):
             "hip_extension": joint(back, 0)[peak],
             "hip_extension_s": (peak - k2) / 60.0,            # when, from the other foot's heel strike
             "hip_pre_swing_flexion": joint(back, 0)[k3] - joint(back, 0)[peak],
-            "ankle_late_stance": joint(back, 2)[idx[ph == 1]].max(),
+            "ankle_late_stance": joint(back, 2)[idx[(ph == 1) | (ph == 2)]].max(),     # its peak, until toe-off
             "ankle_toe_off": joint(back, 2)[k3],
             # the knee's peak comes in the swing, not at toe-off (a foot rolled about its toe tip
             # had it there, 70 degrees)
@@ -148,7 +148,7 @@ def test_level_gait_cycle_falls_in_normal_adult_ranges():
     spec, plan, frames = scenario("flat")
     ranges = {"knee_heel_strike": (0.0, 5.0), "knee_loading": (15.0, 20.0), "knee_swing_peak": (60.0, 70.0),
               "knee_peak_after_toe_off_s": (0.05, 0.2), "knee_peak_over_toe_off": (5.0, 30.0),
-              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 17.0), "ankle_toe_off": (-25.0, -15.0),
+              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 15.0), "ankle_toe_off": (-25.0, -15.0),
               "toe_heel_strike": (-1e-9, 1e-9), "toe_other_heel_strike": (5.0, 30.0), "toe_toe_off": (40.0, 68.0),
               "toe_mid_swing": (-1e-9, 1e-9),
               # peak hip extension in terminal stance, around the other heel strike (within 0.1 s,

@@ -42,14 +42,14 @@ def test_the_default_file_gives_the_built_in_level_push_off_exactly():
     params = load_gait()
     assert params.level_push_off == LevelPushOff() == LEVEL
     assert params == GaitParams()                 # every field bit for bit, so the frames are too
-    assert params.level_push_off.back_knee_rad == math.radians(10.0)
+    assert params.level_push_off.back_knee_rad == math.radians(8.0)
 
 
 def test_a_changed_knob_in_the_file_changes_the_frames(tmp_path):
     """Pelvis at K2 no further ahead than the Table-1 heel strike: the terminal-stance hip
-    extension (about -17 degrees by default) disappears."""
+    extension (about -19 degrees by default) disappears."""
     default = _stance_hip_min_deg(load_gait())
-    params = load_gait(_write(tmp_path, "level_push_off:\n  k2_fraction: 0.5\n  back_knee_deg: 10.0\n"))
+    params = load_gait(_write(tmp_path, "level_push_off:\n  k2_fraction: 0.5\n  back_knee_deg: 8.0\n"))
     assert params.level_push_off == LevelPushOff(k2_fraction=0.5)
     changed = _stance_hip_min_deg(params)
     assert -20.0 <= default <= -10.0, default

@@ -24,7 +24,8 @@ def pose_from_frame(msg: JointFrameMsg) -> Pose:
     return Pose(stamp_ns=int(msg.header.stamp_ns),
                 positions_m=np.asarray(msg.points_m, dtype=np.float64)[WIRE_TO_VIEW],
                 angles_rad=np.asarray(msg.joint_angles_rad, dtype=np.float64),
-                step_index=int(msg.step_index), phase=msg.phase, support=msg.support)
+                step_index=int(msg.step_index), phase=msg.phase, support=msg.support,
+                toe_angles_rad=np.asarray(msg.toe_angles_rad, dtype=np.float64))
 
 
 def poses_from_block(msg: JointFramesMsg) -> list[Pose]:
@@ -34,10 +35,12 @@ def poses_from_block(msg: JointFramesMsg) -> list[Pose]:
         return []
     base_ns = int(msg.header.stamp_ns) - int(round(float(msg.t_s[0]) * 1e9))
     pts = np.asarray(msg.points_m, dtype=np.float64)[:, WIRE_TO_VIEW]
+    toes = np.asarray(msg.toe_angles(), dtype=np.float64)     # zeros for a revision 1 block
     return [Pose(stamp_ns=base_ns + int(round(float(msg.t_s[i]) * 1e9)), positions_m=pts[i],
                  angles_rad=np.asarray(msg.joint_angles_rad[i], dtype=np.float64),
                  step_index=int(msg.step_index[i]), phase=PHASES[int(msg.phase[i])],
-                 support=SUPPORTS[int(msg.support[i])]) for i in range(len(msg))]
+                 support=SUPPORTS[int(msg.support[i])], toe_angles_rad=toes[i])
+            for i in range(len(msg))]
 
 
 class PlanAccumulator:

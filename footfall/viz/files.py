@@ -159,7 +159,8 @@ def walk_from_plan(spec, plan, frames, *, agent: str = "walker") -> WalkData:
     supports, phases = frames.support_names, frames.phase_names
     poses = tuple(Pose(stamp_ns=int(round(float(frames.t_s[i]) * 1e9)),
                        positions_m=frames.positions_m[i], angles_rad=frames.angles_rad[i],
-                       step_index=int(frames.step_index[i]), phase=phases[i], support=supports[i])
+                       step_index=int(frames.step_index[i]), phase=phases[i], support=supports[i],
+                       toe_angles_rad=frames.toe_angles_rad[i])
                   for i in range(len(frames)))
     return WalkData(name=spec.name, terrain_vertices_m=np.asarray(mesh.vertices),
                     terrain_faces=np.asarray(mesh.faces), path_xyz_m=path, steps=steps,

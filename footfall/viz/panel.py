@@ -13,14 +13,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from footfall.viz.static_panel import JOINT_RGB
+from footfall.viz.static_panel import JOINT_RGB, JOINTS, SERIES, leg_angles_deg
 
 if TYPE_CHECKING:
     from footfall.viz.viewer import Viewer
 
 log = logging.getLogger(__name__)
 
-JOINTS = ("hip", "knee", "ankle")
 PLOT_WINDOW_S = 6.0        # joint-angle plot: the last seconds before the instant on screen
 PLOT_HZ = 4.0              # plots and the status text refresh slower than the 3-D view
 NO_AGENT = "(none)"
@@ -49,7 +48,7 @@ class Panel:
             self.status = gui.add_markdown("waiting for frames")
         with gui.add_folder("Plots"):
             self.angles = gui.add_uplot(
-                (np.zeros(2),) * 7,
+                (np.zeros(2),) * (1 + len(SERIES)),
                 ({"label": "t (s)"},
                  *({"label": f"{side} {joint}", "stroke": color, "width": 2,
                     **({} if side == "L" else {"dash": [8, 5]})}
@@ -150,9 +149,9 @@ class Panel:
             pose = None
             if state is not None and len(state.track):
                 pose = state.track.pose(state.track.index_at(view_ns))
-                stamps, angles = state.track.angles_since(view_ns - int(PLOT_WINDOW_S * 1e9))
+                stamps, angles, toes = state.track.joints_since(view_ns - int(PLOT_WINDOW_S * 1e9))
                 keep = stamps <= view_ns
-                stamps, angles = stamps[keep], angles[keep]
+                stamps, angles, toes = stamps[keep], angles[keep], toes[keep]
                 steps = state.steps
                 lag = state.lag_ms
                 origin_ns = state.track.origin_ns
@@ -171,8 +170,8 @@ class Panel:
                                           (view_ns - origin_ns) / 1e9, pose, lag)
         if len(stamps) >= 2:
             t = (stamps - origin_ns) / 1e9
-            deg = np.degrees(angles[:, 1:7])     # l_hip, l_knee, l_ankle, r_hip, r_knee, r_ankle
-            self.angles.data = (t, *(deg[:, j] for j in range(6)))
+            deg = leg_angles_deg(angles, toes)   # SERIES: hip, knee, ankle, toe; left, right
+            self.angles.data = (t, *(deg[:, j] for j in range(len(SERIES))))
         if len(steps) >= 1:
             x = steps.index.astype(np.float64)
             ms = np.nan_to_num(steps.planning_ms, nan=0.0)

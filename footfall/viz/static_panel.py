@@ -1,7 +1,7 @@
 """The static page's side panel: what the live view's panel shows, as plain HTML + canvas + JS.
 
 viser leaves GUI out of its scene recordings, so a ``--static`` page gets this panel appended
-to viser's single-file client: the walk's data as JSON (joint angles of both legs, step index,
+to viser's single-file client: the walk's data as JSON (hip, knee, ankle and toe angles of both legs, step index,
 phase and support per frame; energy and planning time per step) and ~150 lines of dependency
 free JavaScript that draw the readout, a step timeline and two plots. The panel follows viser's
 own playback clock, read from its time slider (``aria-valuenow``, seconds since the first
@@ -20,8 +20,19 @@ from footfall.viz import geometry as geo
 from footfall.viz.walk import WalkData
 
 PANEL_WIDTH_PX = 340
-# Joint colours (hip, knee, ankle); the left leg is drawn solid and the right one dashed.
-JOINT_RGB = ("#3478f6", "#f0781e", "#21918c")
+# Joint colours (hip, knee, ankle, toe); the left leg is drawn solid and the right one dashed.
+JOINT_RGB = ("#3478f6", "#f0781e", "#21918c", "#a2248f")
+# The plotted series, one per joint and leg (the toe joint is l/r_metatarsophalangeal).
+JOINTS = ("hip", "knee", "ankle", "toe")
+SERIES = ("l_hip", "l_knee", "l_ankle", "l_metatarsophalangeal",
+          "r_hip", "r_knee", "r_ankle", "r_metatarsophalangeal")
+
+
+def leg_angles_deg(angles_rad: np.ndarray, toe_angles_rad: np.ndarray) -> np.ndarray:
+    """(k, 8) degrees in ``SERIES`` order from (k, 7) joint angles (skeleton order) and (k, 2)
+    toe angles [left, right]: what both panels plot."""
+    a, toes = np.degrees(angles_rad), np.degrees(toe_angles_rad)
+    return np.column_stack([a[:, 1:4], toes[:, 0], a[:, 4:7], toes[:, 1]])
 
 
 def panel_data(walk: WalkData, keep: list[int]) -> dict:
@@ -29,14 +40,17 @@ def panel_data(walk: WalkData, keep: list[int]) -> dict:
     the first kept frame, which is the page's playback time 0."""
     poses = [walk.poses[i] for i in keep]
     t0 = poses[0].stamp_ns if poses else 0
-    deg = np.degrees(np.array([p.angles_rad[1:7] for p in poses])) if poses else np.zeros((0, 6))
+    deg = (leg_angles_deg(np.array([p.angles_rad for p in poses]),
+                          np.array([p.toe_angles_rad for p in poses]))
+           if poses else np.zeros((0, len(SERIES))))
     s = walk.steps
     colors = geo.energy_colors(s.energy_j_per_kg)
     return {
         "name": walk.name, "agent": walk.agent,
         "t": [round((p.stamp_ns - t0) / 1e9, 4) for p in poses],
-        # angles[j] for j in (l_hip, l_knee, l_ankle, r_hip, r_knee, r_ankle), degrees
-        "angles": [np.round(deg[:, j], 2).tolist() for j in range(6)],
+        # angles[j] for j in SERIES (hip, knee, ankle, toe of the left leg, then the right), degrees
+        "series": list(SERIES),
+        "angles": [np.round(deg[:, j], 2).tolist() for j in range(len(SERIES))],
         "step": [int(p.step_index) for p in poses],
         "phase": [str(p.phase) for p in poses],
         "support": [str(p.support) for p in poses],
@@ -53,7 +67,8 @@ def panel_html(data: dict) -> str:
     blob = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     return (_STYLE.replace("WIDTH", str(PANEL_WIDTH_PX)) + _MARKUP
             + f'<script id="ff-data" type="application/json">{blob}</script>\n'
-            + "<script>\n" + _SCRIPT.replace("JOINT_RGB", json.dumps(JOINT_RGB)) + "</script>\n")
+            + "<script>\n" + _SCRIPT.replace("JOINT_RGB", json.dumps(JOINT_RGB))
+            .replace("JOINT_NAMES", json.dumps(JOINTS)) + "</script>\n")
 
 
 def add_panel(html: str, data: dict) -> str:
@@ -98,7 +113,7 @@ _MARKUP = """<div id="ff-panel">
 
 _SCRIPT = r"""(function () {
 const D = JSON.parse(document.getElementById("ff-data").textContent);
-const COLORS = JOINT_RGB, JOINTS = ["hip", "knee", "ankle"];
+const COLORS = JOINT_RGB, JOINTS = JOINT_NAMES, NJ = JOINTS.length;
 const n = D.t.length, T = n ? D.t[n - 1] : 0;
 const ff = window.__footfall = {data: D, time: 0, frame: 0, seriesDrawn: 0, source: "none"};
 document.getElementById("ff-title").textContent = "footfall · " + D.name + " · " + D.agent;
@@ -153,7 +168,7 @@ function drawAngles(t) {
   axes(g, c, 0, T, lo, hi, "", pad);
   let drawn = 0;
   D.angles.forEach((s, j) => {
-    g.strokeStyle = COLORS[j % 3]; g.lineWidth = 2.5; g.setLineDash(j < 3 ? [] : [9, 6]);
+    g.strokeStyle = COLORS[j % NJ]; g.lineWidth = 2.5; g.setLineDash(j < NJ ? [] : [9, 6]);
     g.beginPath(); s.forEach((v, i) => i ? g.lineTo(X(D.t[i]), Y(v)) : g.moveTo(X(D.t[i]), Y(v)));
     g.stroke(); drawn += s.length > 1;
   });

@@ -7,7 +7,7 @@ on screen: live (the newest frame), playing at a speed, or paused at a scrubbed 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -15,6 +15,7 @@ import numpy as np
 from footfall.viz.geometry import POINTS
 
 N_JOINTS = 7
+N_TOES = 2           # footfall.core.body.TOE_JOINT_NAMES: l/r_metatarsophalangeal
 PHASES: tuple[str, ...] = ("stand", "T1", "T2", "T3")
 SUPPORTS: tuple[str, ...] = ("left", "right", "double")
 Mode = Literal["live", "playing", "paused"]
@@ -25,7 +26,9 @@ class Pose:
     """One skeleton frame of one agent.
 
     positions_m: (11, 3) float64 world points in ``POINTS`` order; angles_rad: (7,) joint angles
-    in skeleton order (sacroiliac, l_hip, l_knee, l_ankle, r_hip, r_knee, r_ankle).
+    in skeleton order (sacroiliac, l_hip, l_knee, l_ankle, r_hip, r_knee, r_ankle);
+    toe_angles_rad: (2,) the toe joints left, right (toes' pitch - foot pitch, + bent up),
+    zeros (straight toes) for sources written before the toe joint.
     """
 
     stamp_ns: int
@@ -34,6 +37,7 @@ class Pose:
     step_index: int = 0
     phase: str = "T1"
     support: str = "double"
+    toe_angles_rad: np.ndarray = field(default_factory=lambda: np.zeros(N_TOES))
 
 
 class Track:
@@ -52,6 +56,7 @@ class Track:
         self._stamps = np.zeros(rows, dtype=np.int64)
         self._positions = np.zeros((rows, len(POINTS), 3))
         self._angles = np.zeros((rows, N_JOINTS))
+        self._toes = np.zeros((rows, N_TOES))
         self._step = np.zeros(rows, dtype=np.int64)
         self._phase = np.zeros(rows, dtype=np.int8)
         self._support = np.zeros(rows, dtype=np.int8)
@@ -77,8 +82,8 @@ class Track:
         if self._end == len(self._stamps):
             keep = self.capacity - 1
             src = slice(self._end - keep, self._end)
-            for arr in (self._stamps, self._positions, self._angles, self._step, self._phase,
-                        self._support):
+            for arr in (self._stamps, self._positions, self._angles, self._toes, self._step,
+                        self._phase, self._support):
                 arr[:keep] = arr[src]
             self._start, self._end = 0, keep
         if not len(self):
@@ -87,6 +92,7 @@ class Track:
         self._stamps[i] = pose.stamp_ns
         self._positions[i] = pose.positions_m
         self._angles[i] = pose.angles_rad
+        self._toes[i] = pose.toe_angles_rad
         self._step[i] = pose.step_index
         self._phase[i] = PHASES.index(pose.phase) if pose.phase in PHASES else 0
         self._support[i] = SUPPORTS.index(pose.support) if pose.support in SUPPORTS else 2
@@ -117,16 +123,24 @@ class Track:
             raise IndexError(f"track index {index} outside 0..{len(self) - 1}")
         return Pose(stamp_ns=int(self._stamps[j]), positions_m=self._positions[j].copy(),
                     angles_rad=self._angles[j].copy(), step_index=int(self._step[j]),
-                    phase=PHASES[self._phase[j]], support=SUPPORTS[self._support[j]])
+                    phase=PHASES[self._phase[j]], support=SUPPORTS[self._support[j]],
+                    toe_angles_rad=self._toes[j].copy())
 
     def stamp(self, index: int) -> int:
         return int(self._stamps[self._start + index])
 
     def angles_since(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """Frames with stamp >= ``stamp_ns``: (stamps (k,) int64 ns, angles (k, 7) rad), copies."""
+        stamps, angles, _ = self.joints_since(stamp_ns)
+        return stamps, angles
+
+    def joints_since(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Frames with stamp >= ``stamp_ns``: (stamps (k,) int64 ns, angles (k, 7) rad,
+        toe angles (k, 2) rad [left, right]), copies."""
         stamps = self._stamps[self._start:self._end]
         k = int(np.searchsorted(stamps, stamp_ns, side="left"))
-        return stamps[k:].copy(), self._angles[self._start + k:self._end].copy()
+        rows = slice(self._start + k, self._end)
+        return stamps[k:].copy(), self._angles[rows].copy(), self._toes[rows].copy()
 
 
 class Playback:

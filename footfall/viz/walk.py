@@ -136,11 +136,32 @@ def poses_from_frames(doc: Mapping[str, object], *, source: str = "frames") -> t
         raise ConfigError(f"{source}: angles_rad must be [n][7] with n = {n}")
     if not (np.isfinite(t).all() and np.isfinite(pos).all() and np.isfinite(ang).all()):
         raise ConfigError(f"{source}: t_s, positions_m and angles_rad must be finite")
+    toes = _toe_angles(doc, n, source)
     step = list(doc.get("step_index", [0] * n))
     phase = list(doc.get("phase", ["T1"] * n))
     support = list(doc.get("support", ["double"] * n))
     if not len(step) == len(phase) == len(support) == n:
         raise ConfigError(f"{source}: step_index, phase and support must have {n} entries")
     return tuple(Pose(stamp_ns=int(round(t[i] * 1e9)), positions_m=pos[i], angles_rad=ang[i],
-                      step_index=int(step[i]), phase=str(phase[i]), support=str(support[i]))
+                      step_index=int(step[i]), phase=str(phase[i]), support=str(support[i]),
+                      toe_angles_rad=toes[i])
                  for i in range(n))
+
+
+def _toe_angles(doc: Mapping[str, object], n: int, source: str) -> np.ndarray:
+    """(n, 2) toe angles [left, right] of a frames.json; a file written before the toe joint
+    (no ``toe_angles_rad``) has straight toes."""
+    from footfall.core.body import TOE_JOINT_NAMES
+    if list(doc.get("toe_joints", TOE_JOINT_NAMES)) != list(TOE_JOINT_NAMES):
+        raise ConfigError(f"{source}: toe_joints must be {list(TOE_JOINT_NAMES)}")
+    if "toe_angles_rad" not in doc:
+        return np.zeros((n, 2))
+    try:
+        toes = np.asarray(doc["toe_angles_rad"], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{source}: toe_angles_rad: bad array ({exc})") from None
+    if toes.shape != (n, 2):
+        raise ConfigError(f"{source}: toe_angles_rad must be [n][2] with n = {n}")
+    if not np.isfinite(toes).all():
+        raise ConfigError(f"{source}: toe_angles_rad must be finite")
+    return toes

@@ -53,7 +53,7 @@ def record_walk(path, walk, *, agent: str = "a0"):
             msg = JointFrameMsg(t_s=pose.stamp_ns / 1e9, step_index=pose.step_index,
                                 phase=pose.phase, support=pose.support,
                                 pelvis_position_m=pose.positions_m[0], pelvis_rpy_rad=np.zeros(3),
-                                joint_angles_rad=pose.angles_rad,
+                                joint_angles_rad=pose.angles_rad, toe_angles_rad=pose.toe_angles_rad,
                                 points_m=np.ascontiguousarray(pose.positions_m[view_to_wire]))
             stamp = 10**9 + pose.stamp_ns
             bag.write("gait/frames", encode(msg, header=Header(seq=k, stamp_ns=stamp, wall_ns=stamp,

@@ -26,7 +26,9 @@ def _write_plan_and_frames(tmp_path, name="upstairs"):
                   "positions_m": frames.positions_m.tolist(),
                   "joints": ["sacroiliac", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle"],
                   "angles_rad": frames.angles_rad.tolist(), "support": frames.support_names,
-                  "step_index": frames.step_index.tolist(), "phase": frames.phase_names}
+                  "step_index": frames.step_index.tolist(), "phase": frames.phase_names,
+                  "toe_joints": ["l_metatarsophalangeal", "r_metatarsophalangeal"],
+                  "toe_angles_rad": frames.toe_angles_rad.tolist()}
     plan_path, frames_path = tmp_path / "plan.json", tmp_path / "frames.json"
     plan_path.write_text(json.dumps(plan_doc))
     frames_path.write_text(json.dumps(frames_doc))
@@ -52,6 +54,34 @@ def test_static_page_renders_the_walk_from_file_url(tmp_path, browser):
     assert non_background_fraction(region) > 0.02, "the static page's canvas stayed blank"
     assert leg_mask(region).sum() >= 30, "no skeleton on the static page"
     _check_panel(page, html)
+    _check_toe_plots(page, real_walk("upstairs")[2])
+
+
+def _check_toe_plots(page, frames):
+    """The toe joints reach the angle plot: the panel's series 3 and 7 are the frames' left and
+    right toe angles in degrees at the page's frame times, and the toe colour is drawn."""
+    from footfall.viz.static_panel import JOINT_RGB, SERIES
+    data = page.eval("__footfall.data")
+    assert data["series"] == list(SERIES)
+    t = np.asarray(data["t"])
+    idx = np.searchsorted(frames.t_s - frames.t_s[0], t - 5e-4)   # page time 0 = the first frame
+    idx = np.minimum(idx, len(frames) - 1)          # t is rounded to 0.1 ms
+    assert np.abs(frames.t_s[idx] - frames.t_s[0] - t).max() < 1e-3
+    want = np.degrees(frames.toe_angles_rad[idx])
+    got = np.column_stack([data["angles"][3], data["angles"][7]])
+    assert np.abs(got - want).max() < 0.01, "the plotted toe angles are not the frames' ones"
+    assert got.max() > 30.0, "no push-off toe bend in the plotted walk"
+    assert got.min() > -5.0
+    rgb = [int(JOINT_RGB[3][k:k + 2], 16) for k in (1, 3, 5)]
+    toe_px = page.eval(f"""(() => {{ const c = document.getElementById('ff-angles');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let k = 0; for (let i = 0; i < d.length; i += 4)
+          k += d[i + 3] > 200 && Math.abs(d[i] - {rgb[0]}) + Math.abs(d[i + 1] - {rgb[1]})
+               + Math.abs(d[i + 2] - {rgb[2]}) < 40;
+        return k; }})()""")
+    assert toe_px > 200, f"the toe series is not drawn ({toe_px} toe-coloured pixels)"
+    legend = page.eval("document.getElementById('ff-legend').innerText")
+    assert "L toe" in legend and "R toe" in legend, legend
 
 
 def _check_panel(page, html):
@@ -63,10 +93,10 @@ def _check_panel(page, html):
     assert page.wait_for(f"__footfall.time > {t1} + 0.3", timeout_s=30), "playback time stood still"
     text = page.eval("document.getElementById('ff-readout').innerText")
     assert "step" in text and "phase" in text and "support" in text, text
-    # six angle series drawn: left and right hip, knee, ankle, and the two legs' data differ
-    assert page.eval("__footfall.seriesDrawn") == 6
+    # eight angle series drawn: left and right hip, knee, ankle, toe, and the two legs' data differ
+    assert page.eval("__footfall.seriesDrawn") == 8
     assert page.eval("""(() => { const a = __footfall.data.angles;
-        return [0, 1, 2].every(j => a[j].some((v, i) => Math.abs(v - a[j + 3][i]) > 1)); })()""")
+        return [0, 1, 2, 3].every(j => a[j].some((v, i) => Math.abs(v - a[j + 4][i]) > 1)); })()""")
     # the plots are drawn: hip-blue pixels in the angle canvas, energy bars in the energy one
     for canvas_id in ("ff-angles", "ff-energy", "ff-timeline"):
         inked = page.eval(f"""(() => {{ const c = document.getElementById('{canvas_id}');
@@ -153,6 +183,10 @@ def test_view_serves_a_recording_to_the_browser(tmp_path, browser):
         assert page.wait_for("[...document.querySelectorAll('input')].some(i => i.value === 'a3')",
                              timeout_s=10)
         assert page.wait_for("document.body.innerText.includes('playing')", timeout_s=10)
+        # the live panel's angle plot lists the toe joints of both legs
+        assert page.wait_for("document.body.innerText.includes('L toe') && "
+                             "document.body.innerText.includes('R toe')", timeout_s=10)
+        save(page.screenshot(), "view_recording_panel.png")
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGTERM)

@@ -18,7 +18,8 @@ def _frame(pose, view_to_wire):
     return JointFrameMsg(t_s=pose.stamp_ns / 1e9, step_index=pose.step_index, phase=pose.phase,
                          support=pose.support, pelvis_position_m=pose.positions_m[0],
                          pelvis_rpy_rad=np.zeros(3), joint_angles_rad=pose.angles_rad,
-                         points_m=np.ascontiguousarray(pose.positions_m[view_to_wire]))
+                         points_m=np.ascontiguousarray(pose.positions_m[view_to_wire]),
+                         toe_angles_rad=pose.toe_angles_rad)
 
 
 def test_node_feeds_the_viewer_and_publishes_requests(tmp_path):

@@ -224,9 +224,16 @@ def swing_point(R, r, q, b, fade):
     a_s = bez_s + R[r, q + Q_OFF0] * keep + R[r, q + Q_OFF1] * g1
     a_z = bez_z + R[r, q + Q_OFF0 + 1] * keep + R[r, q + Q_OFF1 + 1] * g1
     lift, klift = R[r, q + Q_LIFT], R[r, q + Q_KLIFT]
-    if lift != 0.0 or klift != 0.0:         # (0 * sin = 0: the sine skipped where there is no lift)
+    # (gait_ref_swing adds lift * sin(pi b) + klift * bump; 0 * x = 0, so a term that is 0 is
+    # skipped here, the sine most of all: level swings have a knee lift but no clearance lift)
+    if lift != 0.0 and klift != 0.0:
         kb = R[r, q + Q_KB]
         a_z += lift * math.sin(np.pi * b) + klift * (smooth(b / kb) * (1.0 - smooth((b - kb) / R[r, q + Q_KSPAN])))
+    elif lift != 0.0:
+        a_z += lift * math.sin(np.pi * b)
+    elif klift != 0.0:
+        kb = R[r, q + Q_KB]
+        a_z += klift * (smooth(b / kb) * (1.0 - smooth((b - kb) / R[r, q + Q_KSPAN])))
     l_s, span = R[r, q + Q_LIFT_S], R[r, q + Q_SPAN]
     lam = min(max((bez_s - l_s) / span, 0.0), 1.0) if R[r, q + Q_SPAN_OK] != 0.0 else b
     y0 = R[r, q + Q_Y0]

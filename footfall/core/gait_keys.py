@@ -3,14 +3,14 @@
 Each phase (a row of ``PhaseTable``) knows, for its whole duration, how the pelvis moves (an arc
 about the stance ankle, paper §5.1: "when a leg is stretching out, we use the ankle as the
 center to rotate the pelvis location": radius and angle interpolated between two key poses) and
-what each foot does: planted (possibly rolling about its toe, the heel rising before toe-off)
+what each foot does: planted (possibly rolling about its ball, the heel rising before toe-off)
 or swinging along its Bezier (paper §5.2) between a lift-off and a landing placement.
 
 Key poses, sagittal (s, z) of the pelvis = the hip joints' midpoint (reconstruction §4):
 * K2 (heel strike): ``heel_strike_fraction`` of the way from the back ankle to the front one,
   as high as both legs allow with the front knee at ``knee_heel_strike_rad``;
 * K3 (toe-off): ``toe_off_fraction`` of the way, the front knee at ``knee_loading_rad``; the back
-  foot has rolled about its toe until its ankle angle is ``toe_off_ankle_rad``;
+  foot has rolled about its ball until its ankle angle is ``toe_off_ankle_rad``;
 * K1 (mid-swing): between K3 and K2 in proportion to time, the stance knee at
   ``knee_midstance_rad``, lower if the swing ankle would be out of reach.
 The table depends only on the steps known so far, so a stream and a batch build agree.

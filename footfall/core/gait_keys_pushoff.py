@@ -1,6 +1,7 @@
 """The push-off of the phase table: heel rise, heel-strike roll and toe-off (paper §5.1; SPEC §3).
 
-The stance foot of a step rolls about its fixed toe tip (it never slides): its heel rises in
+The stance foot of a step rolls about its ball, its toes still on the ground (it never slides;
+gait_table.roll_offsets_sz): its heel rises in
 terminal stance (T1) toward its pitch at the other foot's heel strike (K2), and the roll goes on
 through double support (T2) to toe-off (K3), where its ankle is at ``toe_off_ankle_rad``.
 
@@ -94,7 +95,7 @@ def toe_off_cost(pitch: np.ndarray, ankle: np.ndarray, pelvis: np.ndarray, reach
 def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
     """Toe-off (K3) and the heel-strike roll of each ``(step, back foot, K3 start, K2)``.
 
-    K3: roll the back foot about its toe until its ankle angle reaches the target; every
+    K3: roll the back foot about its ball until its ankle angle reaches the target; every
     candidate pitch lowers the pelvis as far as its ankle needs to be reached, and the choice
     minimises the ankle-angle error plus the lowering (5 rad per metre).  K2: the back foot's
     pitch is a share of that roll, more if the ankle would pass its dorsiflexion limit (long

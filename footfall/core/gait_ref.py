@@ -7,7 +7,7 @@ Everything is vectorised over frames.  Per frame: the phase row and its local ti
 [0, 1]; the pelvis on its arc about the stance ankle, lowered where the interpolation would
 overstretch a leg (reconstruction §4: "lower the pelvis or reject"; here a smooth per-phase
 correction computed once per table from ``lowering_samples`` samples); each foot planted,
-rolling about its toe, or on its swing Bezier; then each leg by two-link IK in the plane that
+rolling about its ball (the toes on the ground), or on its swing Bezier; then each leg by two-link IK in the plane that
 contains the hip, the ankle and the foot's forward axis (footfall/core/skeleton.py).
 """
 

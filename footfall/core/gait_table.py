@@ -3,7 +3,7 @@
 A ``PhaseTable`` row is one phase of the walk (paper §5.1): for its whole duration it knows how
 the pelvis moves (an arc about ``pivot`` whose radius is a two-link leg with its knee
 interpolated between ``r``, its angle between ``th``) and what each foot does, ``FIXED`` (flat,
-or rolling about its toe tip from ``pitch0`` to ``pitch1`` as ``((u - roll_u0) / (1 - roll_u0))
+or rolling about its ball, its toes at ``toe_pitch``, from ``pitch0`` to ``pitch1`` as ``((u - roll_u0) / (1 - roll_u0))
 ** roll_exp``) or ``SWING`` (along its Bezier between a lift-off and a landing placement).  The
 rows are built as dicts (``_row``, ``_fixed_leg``, ``_swing_leg``) and gathered into columns,
 arrays (m, ...) with a leg axis [left, right] where the column is per leg.  The evaluators
@@ -79,7 +79,7 @@ class Placement:
     ankle: np.ndarray | None = None      # set when the foot is tipped onto its toe (see _settle)
     seat_lift: float = 0.0               # raised this much above its profile by _seat (a yawed foot)
     # Caches filled by build_table (a placement never changes once made): its toe tip (s, z),
-    # the ground height under that toe, and the foot rolled about its toe over _ROLL_GRID.
+    # the ground height under that toe, and the foot rolled about its ball over roll_grid.
     toe: np.ndarray | None = None
     toe_ground_z: float = math.nan
     roll: tuple | None = None
@@ -237,7 +237,7 @@ def _gather(rows: list[dict]) -> dict:
 
 def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pitch1: float | None = None,
                roll_u0: float = 0.0, roll_exp: float = 1.0) -> dict:
-    """A foot on the ground: flat, or rolling about its toe tip from ``pitch0`` to ``pitch1``
+    """A foot on the ground: flat, or rolling about its ball from ``pitch0`` to ``pitch1``
     (push-off) as ``((u - roll_u0) / (1 - roll_u0)) ** roll_exp``."""
     toe = place.toe_sz(body)
     return {"mode": FIXED, "place_s": place.s, "place_xy": place.xy, "foot_yaw": place.yaw, "toe_sz": toe,

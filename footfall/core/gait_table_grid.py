@@ -1,9 +1,9 @@
 """The push-off searches over the roll grid, many back feet at once, numpy's bits at a fraction of the rolls.
 
-Each step's back foot is rolled about its toe tip by the 171 angles of ``gait_table._ROLL_GRID``
+Each step's back foot is rolled about its ball by the angles of ``gait_table.roll_grid`` (137 by default)
 (paper §5.1's push-off; gait_keys_pushoff.py): K3 is the roll of least toe-off cost
 (``toe_off_cost``), the level K2 and the Table-1 heel-strike pitch the first roll that fits.
-Evaluated on every roll (as gait_table_steps.step_keys did), the IK over (steps, 171) was most
+Evaluated on every roll (as gait_table_steps.step_keys did), the IK over (steps, rolls) was most
 of a table's time.  Here the compiled filters of footfall/core/gait_table_jit.py rule rolls out
 with margins far above rounding, numpy evaluates only the rest, with the same functions
 (``toe_off_cost``, ``leg_ik``) and so the same bits per roll, and a step whose filter cannot
@@ -12,7 +12,7 @@ the whole grid as before.  The answers are the full grid's: the same argmin (fir
 minima) and the same first fit.
 
 ``RollRows`` shares the rolled offsets among steps whose back feet have the same pitch (on
-level ground, nearly all): ``cos``/``sin`` of (rows, 171) instead of (steps, 171).
+level ground, nearly all): ``cos``/``sin`` of (rows, rolls) instead of (steps, rolls).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Which rolls of the roll grid can matter, compiled with numba (no trigonometric call per roll).
 
-The phase table's push-offs search, per step, the back foot rolled about its toe over the
-171 rolls of ``gait_table._ROLL_GRID`` (footfall/core/gait_table_grid.py): an argmin of the
+The phase table's push-offs search, per step, the back foot rolled about its ball over the
+rolls of ``gait_table.roll_grid`` (footfall/core/gait_table_grid.py): an argmin of the
 toe-off cost and first fits of the level and Table-1 heel-strike tests, each roll costing a
 two-link IK (two ``arccos`` and an ``arctan2``).  The table must keep its bits, and numpy's
 ``arccos``/``arctan2`` (SVML on this machine) differ from libm's in the last bit, so the exact

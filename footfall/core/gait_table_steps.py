@@ -120,7 +120,7 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     s = k2[:, 0] + lam * (a_st[:, 0] + params.level_push_off.k2_fraction * length - k2[:, 0])
     front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
     k2_level = np.stack([s, front - (1.0 - lam) * np.maximum(0.0, front - back)], axis=-1)
-    # Each back foot rolled about its toe tip over the roll grid (Placement.rolled): K3 and the
+    # Each back foot rolled about its ball over the roll grid (Placement.rolled): K3 and the
     # Table-1 heel-strike pitch (gait_keys_pushoff._push_offs), every step at once, on the
     # rolls that can matter (footfall/core/gait_table_grid.py: the full grid's answers).
     rolls = RollRows(pl.pitch[stance], body)

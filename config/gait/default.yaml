@@ -13,6 +13,9 @@ start_time_s: 0.35
 heel_strike_fraction: 0.5     # pelvis at K2, from the back ankle toward the front one
 toe_off_fraction: 0.65        # ... at K3
 knee_heel_strike_deg: 4.5
+heel_strike_ankle_deg: -5.0   # front ankle at heel strike: the foot lands heel first, toe up, ...
+heel_strike_pitch_max_deg: 25.0   # ... by at most this, and comes down about its heel in double support
+heel_rocker_rise_m: 0.05      # ... on landings about level with the lift-off (none from this rise: stairs)
 knee_loading_deg: 17.0
 knee_midstance_deg: 8.0
 knee_standing_deg: 4.0
@@ -29,7 +32,7 @@ toe_straight_b: 0.55          # the swing's toes, bent at toe-off, are straight 
 # Level-ground push-off (terminal stance: stance hip extends to about -19 deg; docs/gait.md
 # "Push-off"); blended out by the level weight on rises, slopes and turns.
 level_push_off:
-  k2_fraction: 0.60         # pelvis at K2 this share from the back ankle toward the front one (0..1)
+  k2_fraction: 0.58         # pelvis at K2 this share from the back ankle toward the front one (0..1)
   back_knee_deg: 8.0        # back knee at K2 at least this bent, heel already up (deg)
   heel_rise_t1: 1.0         # the heel rises over at most this last share of T1 (0..1)
   roll_exponent: 2.0        # terminal-stance roll ~ u**this: a late heel rise that starts slowly

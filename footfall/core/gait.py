@@ -59,6 +59,9 @@ class GaitParams:
     toe_off_fraction: float = 0.65           # ... at K3
     back_offset_max_leg: float = 0.36        # pelvis at most this many leg lengths ahead of a flat back foot
     knee_heel_strike_rad: float = math.radians(4.5)    # front knee at K2 (reconstruction §9: 0-5)
+    heel_strike_ankle_rad: float = math.radians(-5.0)  # front ankle at K2: the foot lands heel first, toe up ...
+    heel_strike_pitch_max_rad: float = math.radians(25.0)   # ... by at most this, and comes down in T2
+    heel_rocker_rise_m: float = 0.05         # ... on a landing about level with the lift-off (none from this rise)
     knee_step_down_rad: float = math.radians(22.0)     # front knee at K2 after a long swing descent
     bent_landing_from_m: float = 0.10        # swing curve drop (top - landing) where that starts
     bent_landing_span_m: float = 0.30        # ... and the extra drop over which it is fully bent
@@ -96,13 +99,15 @@ class GaitParams:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"gait.{field.name} must be a finite number, got {value!r}")
         for name in ("fps", "step_time_s", "full_rise_m", "turn_threshold_rad", "start_time_s",
-                     "back_offset_max_leg", "reach_margin_m", "toe_straight_b", "knee_lift_end"):
+                     "back_offset_max_leg", "reach_margin_m", "toe_straight_b", "knee_lift_end", "heel_rocker_rise_m"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"gait.{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("heel_strike_fraction", "toe_off_fraction", "heel_rise_t1", "heel_strike_roll_share", "unroll_fraction",
                      "land_blend_start", "offset_fade_b", "toe_straight_b", "knee_lift_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"gait.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if self.heel_strike_pitch_max_rad < 0:
+            raise ValueError(f"gait.heel_strike_pitch_max_rad must be >= 0, got {self.heel_strike_pitch_max_rad!r}")
         if not isinstance(self.lowering_samples, int) or self.lowering_samples < 4:
             raise ValueError("gait.lowering_samples must be an integer >= 4")
 

@@ -32,7 +32,8 @@ __all__ = ["prepare", "prepare_many", "evaluate", "evaluate_many", "frame_buffer
 
 # Column groups passed to the kernels (names of PhaseTable columns), see gait_jit_parts.
 _PV = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower")
-_FX = ("mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp", "toe_pitch")
+_FX = ("mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "pitch0", "pitch1", "roll_u0", "roll_exp", "toe_pitch",
+       "heel_pivot")
 _SW = ("ctrl", "unroll_b", "land_b", "off0", "off1", "swing_lift", "pitch_ll", "lift_s", "land_s", "yaw_ll",
        "lift_xy", "land_xy", "b01", "reach_start", "reach_shift", "knee_lift")
 _INT = {"ease": np.int64, "mode": np.int64, "phase": np.int8, "step": np.int64}

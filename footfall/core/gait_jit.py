@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from footfall.core.gait_jit_parts import (
-    FIXED, F_MODE, F_SWING, F_TOE_PITCH, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP,
+    FIXED, F_MODE, F_SWING, F_TOE_PITCH, F_TOES_DOWN, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP,
     K_HEEL, K_LEN2, K_LIFT_JUMP, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2,
     P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0,
     Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, search_right,
@@ -405,8 +405,10 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                         d_n = math.sqrt(d_l * d_l + dz * dz)
                         hip, knee, sh, ch = leg_ik_trig(d_u, d_n, kc)
                 else:
-                    # The toes stay on the ground as the rear foot rolls about the ball.
-                    bend = R[r - r_min, leg_base(leg) + F_TOE_PITCH] - pitch
+                    # The toes stay on the ground as the rear foot rolls about the ball (or turn with
+                    # the foot as it comes down about its heel).
+                    o = leg_base(leg)
+                    bend = R[r - r_min, o + F_TOE_PITCH] - pitch if R[r - r_min, o + F_TOES_DOWN] != 0.0 else 0.0
                     ct, st = toe_trig(pitch, cp, sp, bend)
                 alpha = math.atan2(d_l, -dz)
                 if d_n > 0.0:

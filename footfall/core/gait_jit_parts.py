@@ -78,15 +78,17 @@ def logaddexp0(x):
 # R: pelvis fields of a row, then per leg the planted-foot fields and the swing fields
 # (P_YAW_SAME: the yaw is constant over the row, then P_CY, P_SY, P_CH, P_SH are the cos, sin of it
 # and of half of it; F_FLAT: the planted foot does not roll, then F_AX..F_SP are its ankle, pitch
-# and the pitch's cos, sin: what a frame would compute, once per row; F_BALL_S, F_BALL_Z: the ball
-# of the foot, which a planted foot rolls about, its toes at F_TOE_PITCH; Q_BEND0: a swing's toe
-# angle at lift-off, straightened as the foot unrolls.)
+# and the pitch's cos, sin: what a frame would compute, once per row; F_PIV_S, F_PIV_Z: the point a
+# planted foot rolls about, F_PIV_X its place on the sole (from the ankle): the ball, the toes
+# staying on the ground at F_TOE_PITCH (F_TOES_DOWN 1: push-off), or the heel, the toes turning
+# with the foot (0: the heel rocker after heel strike); Q_BEND0: a swing's toe angle at lift-off,
+# straightened as the foot unrolls.)
 (P_T0, P_DUR, P_EASE, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_TH0, P_TH1, P_YAW0, P_YAW1, P_LOW0, P_LOW1,
  P_LOW2, P_YAW_SAME, P_CY, P_SY, P_CH, P_SH) = range(20)
 N_PELVIS = 20
 (F_MODE, F_PLACE_S, F_PLACE_X, F_PLACE_Y, F_YAW, F_COS, F_SIN, F_TOE_S, F_TOE_Z, F_PITCH0, F_PITCH1, F_ROLL_U0,
- F_ROLL_EXP, F_FLAT, F_AX, F_AY, F_AZ, F_P, F_CP, F_SP, F_TOE_PITCH, F_BALL_S, F_BALL_Z) = range(23)
-F_SWING = 23
+ F_ROLL_EXP, F_FLAT, F_AX, F_AY, F_AZ, F_P, F_CP, F_SP, F_TOE_PITCH, F_PIV_S, F_PIV_Z, F_PIV_X, F_TOES_DOWN) = range(25)
+F_SWING = 25
 # swing fields (after F_SWING): the control points (s, z) x 4 at 0..7, then
 Q_UNROLL, Q_LAND_B, Q_LAND_DEN, Q_OFF0, Q_OFF1, Q_LIFT, Q_PL0, Q_PL1, Q_LIFT_S, Q_SPAN, Q_SPAN_OK, Q_Y0, Q_Y1, \
     Q_LIFT_X, Q_LIFT_Y, Q_DX, Q_DY, Q_B0, Q_B1, Q_REACH_START, Q_REACH_SHIFT, Q_STRAIGHT, Q_COS0, Q_SIN0 = (
@@ -106,7 +108,7 @@ def pack_row(pv, fx, sw, R, i, r, kc):
     """Gather row ``r`` of the PhaseTable columns (tuples pv, fx, sw: see gait_eval) into R[i],
     with the derived values computed as gait_ref computes them (_SwingRows)."""
     t0, dur, ease_, phase, _, pivot, rr, th, yaw, lower = pv
-    mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp, toe_pitch = fx
+    mode, place_s, place_xy, foot_yaw, toe_sz, pitch0, pitch1, roll_u0, roll_exp, toe_pitch, heel_pivot = fx
     ctrl, unroll_b, land_b, off0, off1, swing_lift, pitch_ll, lift_s, land_s, yaw_ll, lift_xy, land_xy, b01, \
         reach_start, reach_shift, knee_lift = sw
     R[i, P_T0], R[i, P_DUR], R[i, P_EASE], R[i, P_PHASE] = t0[r], dur[r], ease_[r], phase[r]
@@ -128,8 +130,14 @@ def pack_row(pv, fx, sw, R, i, r, kc):
         R[i, o + F_TOE_S], R[i, o + F_TOE_Z] = toe_sz[r, leg, 0], toe_sz[r, leg, 1]
         tp = toe_pitch[r, leg]
         R[i, o + F_TOE_PITCH] = tp
-        R[i, o + F_BALL_S] = toe_sz[r, leg, 0] - kc[K_TOE_SEG] * math.cos(tp)
-        R[i, o + F_BALL_Z] = toe_sz[r, leg, 1] - kc[K_TOE_SEG] * math.sin(tp)
+        if heel_pivot[r, leg] != 0.0:
+            x_p, toes_down = -kc[K_HEEL], 0.0
+        else:
+            x_p, toes_down = kc[K_BALL], 1.0
+        arm = kc[K_TOE] - x_p                    # toe tip to the pivot, along the placed sole
+        R[i, o + F_PIV_S] = toe_sz[r, leg, 0] - arm * math.cos(tp)
+        R[i, o + F_PIV_Z] = toe_sz[r, leg, 1] - arm * math.sin(tp)
+        R[i, o + F_PIV_X], R[i, o + F_TOES_DOWN] = x_p, toes_down
         R[i, o + F_PITCH0], R[i, o + F_PITCH1] = pitch0[r, leg], pitch1[r, leg]
         R[i, o + F_ROLL_U0], R[i, o + F_ROLL_EXP] = roll_u0[r, leg], roll_exp[r, leg]
         # A foot that does not roll: p0 + progress * 0.0 = p0 + 0.0 for every finite progress >= 0.
@@ -256,18 +264,19 @@ def provisional_pitch(R, r, q, b):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _fixed_pose(R, r, o, p, kc):
-    """A planted foot's ankle x, y, z at pitch ``p`` (rolling about its ball, the toes still), and p, cos p, sin p."""
+    """A planted foot's ankle x, y, z at pitch ``p`` (rolling about its pivot: the ball, or the
+    heel), and p, cos p, sin p."""
     c, s = math.cos(p), math.sin(p)
-    ball, h = kc[K_BALL], -kc[K_ANKLE_H]
-    dx, dz = ball * c - h * s, ball * s + h * c
-    k = (R[r, o + F_BALL_S] - dx) - R[r, o + F_PLACE_S]
+    x, h = R[r, o + F_PIV_X], -kc[K_ANKLE_H]
+    dx, dz = x * c - h * s, x * s + h * c
+    k = (R[r, o + F_PIV_S] - dx) - R[r, o + F_PLACE_S]
     cf, sf = R[r, o + F_COS], R[r, o + F_SIN]
-    return R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_BALL_Z] - dz, p, c, s
+    return R[r, o + F_PLACE_X] + k * cf, R[r, o + F_PLACE_Y] + k * sf, R[r, o + F_PIV_Z] - dz, p, c, s
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def fixed_foot(R, r, o, u, kc):
-    """A planted foot (flat or rolling about its ball) of the leg at R[r, o:]:
+    """A planted foot (flat, or rolling about its ball or its heel) of the leg at R[r, o:]:
     ankle x, y, z, yaw, its cos, sin, pitch, the pitch's cos, sin."""
     if R[r, o + F_FLAT] != 0.0:             # packed once per row (pack_row)
         return (R[r, o + F_AX], R[r, o + F_AY], R[r, o + F_AZ], R[r, o + F_YAW], R[r, o + F_COS], R[r, o + F_SIN],

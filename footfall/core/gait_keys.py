@@ -35,7 +35,7 @@ from footfall.core.gait_keys_pushoff import (LEVEL, LevelPushOff, _heel_rise_sta
 from footfall.core.gait_table_steps import middle_rows, set_leg
 from footfall.core.gait_table import (EASE_LINEAR, EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, Placement,
                                       _fixed_leg, _height_for, _row, _swing_leg, knee_for_reach_rad, reach_m,
-                                      rotate_sz, swing_knee_lift_m)
+                                      heel_strike_pose, heel_strike_weight, rotate_sz, swing_knee_lift_m)
 from footfall.core.ik import leg_ik
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
@@ -52,7 +52,7 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
     the per-step pass, the push-offs of all steps in one vectorised call.  Returns (k2 list,
     K3 list (None for the last step), {step index: (K3, pitch3, ankle3, angle3, pitch2)})."""
     cur = dict(current)
-    k2_all, k3_all, pending, level = [], [], [], []
+    k2_all, k3_all, pending, level, strikes = [], [], [], [], []
     for i in range(start_i, len(steps)):
         side = side_all[2 + i]
         stance, land = cur[-side], places[2 + i]
@@ -68,8 +68,18 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
         down = min(1.0, max(0.0, (drop - params.bent_landing_from_m) / params.bent_landing_span_m))
         d_hs_i = d_hs if down == 0.0 else reach_m(params.knee_heel_strike_rad
                                                   + down * (params.knee_step_down_rad - params.knee_heel_strike_rad), body)
-        k2[1] = min(_height_for(b_land, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
+        lam = level_weight(stance, land, body, params.level_push_off)
+        touch = stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4
+        level_s = k2[0] + lam * (a_st[0] + params.level_push_off.k2_fraction * length - k2[0])
+        # The front foot strikes heel first (toe up): the K2 heights are those of that ankle.
+        weight = heel_strike_weight(ctrl[None, 0, 1], ctrl[None, 3, 1], np.array([land.heel_down]), params)
+        p_hs, a_hs = heel_strike_pose(b_land[None], np.array([land.pitch]),
+                                      np.array([level_s if lam > 0.0 and touch else k2[0]]), np.array([d_hs_i]),
+                                      weight, body, params)
+        a_hs = a_hs[0]
+        k2[1] = min(_height_for(a_hs, k2[0], d_hs_i), _height_for(a_st, k2[0], d_hs))
         k2_all.append(k2)
+        strikes.append((float(p_hs[0]), a_hs))
         k3 = None
         if i + 1 < len(steps):
             # K3: toe-off of the back (stance) foot, which swings next (refined by _push_offs).
@@ -79,18 +89,17 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
             if stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
                 pending.append((i, stance, k3, k2))
         k3_all.append(k3)
-        lam = level_weight(stance, land, body, params.level_push_off)
-        if lam > 0.0 and stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
+        if lam > 0.0 and touch:
             # Level ground: the pelvis further ahead at heel strike, as high as the front leg
             # allows; the back heel is up already (terminal stance).  The same whether or not
             # another step follows (the swing depends on this pose: a stream stays exact).
-            s = k2[0] + lam * (a_st[0] + params.level_push_off.k2_fraction * length - k2[0])
-            front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
+            s = level_s
+            front, back = _height_for(a_hs, s, d_hs_i), _height_for(a_st, s, d_hs)
             level.append((i, stance, np.array([s, front - (1.0 - lam) * max(0.0, front - back)]), lam))
         cur[side] = land
     # (``level_keys=False``: the level entries as they are, for one _level_keys over many walks)
     levels = _level_keys(level, body, params.level_push_off) if level_keys else level
-    return k2_all, k3_all, _push_offs(pending, body, params, d_max), levels
+    return k2_all, k3_all, _push_offs(pending, body, params, d_max), levels, strikes
 
 
 def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, params, initial_left_s_m: float,
@@ -175,7 +184,7 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
     d_max = body.leg_m - params.reach_margin_m
-    k2_all, k3_all, push_offs, levels = keys if keys is not None else _keys_ahead(
+    k2_all, k3_all, push_offs, levels, strikes = keys if keys is not None else _keys_ahead(
         steps, start_i, current, side_all, places, body, params, d_hs, d_load, d_max)
     for i in range(start_i, len(steps)):
         step = steps[i]
@@ -185,6 +194,7 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
         ctrl = np.asarray(step.swing_control_points_sz, dtype=np.float64).reshape(4, 2)
         a_st, b_land = stance.ankle_sz(body), land.ankle_sz(body)
         k2 = k2_all[i - start_i]
+        p_hs, a_hs = strikes[i - start_i]         # the landing foot at heel strike (heel first)
         # K1: mid-swing, the pelvis between K3 and K2 in proportion to time.
         tau_k1 = t3 / (t3 + t1)
         b_k1 = tau_k1 * tau_k1 * (3.0 - 2.0 * tau_k1)
@@ -198,7 +208,8 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
                                       params)
         swing = dict(lift=lift, land=land, ctrl=ctrl, off0=roll_ankle - ctrl[0], pitch_off=roll_pitch,
                      ankle_off=roll_angle, unroll_b=params.unroll_fraction * b_k1, body=body, params=params,
-                     knee_lift=(float(knee_lift[0]), b_k1))
+                     knee_lift=(float(knee_lift[0]), b_k1), land_ankle=a_hs, land_pitch=p_hs)
+        landed = _landed_leg(land, p_hs, body, params)
         more = i + 1 < len(steps)
         t1_pivot, lam, pitch2_level = a_st, 0.0, None
         if i in levels:
@@ -272,8 +283,8 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
         if block is None:
             final_start_s.append(t)
         if more:
-            rows.append(_row(t, t2, EASE_LINEAR, 2, i, b_land, k2, k3_next, (yaw_k2, yaw_k2),
-                             {side: _fixed_leg(land, body), -side: stance_t2}, body=body))
+            rows.append(_row(t, t2, EASE_LINEAR, 2, i, a_hs, k2, k3_next, (yaw_k2, yaw_k2),
+                             {side: landed, -side: stance_t2}, body=body))
             t += t2
             yaw_prev = yaw_k2
             k3, roll_pitch, roll_ankle, roll_angle = k3_next, pitch3, ankle3, angle3
@@ -283,27 +294,27 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
             snapshots.append(None)           # the walk may go on from here: nothing to resume from
         if not more and complete:
             yaw_end = 0.5 * (land.yaw + stance.yaw)
-            if lam > 0.0 and end_pitch != final_pitch:
+            if (lam > 0.0 and end_pitch != final_pitch) or p_hs != land.pitch:
                 # Level ground: the raised back heel comes down first (a foot's roll cannot ease
                 # out: it would still move in the last frame), then the pelvis comes to rest on
                 # the rest of the eased arc over the usual time (a nearly straight knee amplifies
-                # any late motion of the pelvis).
+                # any late motion of the pelvis).  So does the front foot that struck heel first.
                 a = params.level_push_off.end_split
                 ue = a + a * a - a * a * a                 # the eased time of the one-row end there
                 dur = params.level_push_off.end_heel_t2 * t2
-                mid, yaw_mid = _arc_point(b_land, k2, end_pose, ue, body), yaw_k2 + ue * (yaw_end - yaw_k2)
-                rows.append(_row(t, dur, EASE_LINEAR, 2, i, b_land, k2, mid, (yaw_k2, yaw_mid),
-                                 {side: _fixed_leg(land, body),
+                mid, yaw_mid = _arc_point(a_hs, k2, end_pose, ue, body), yaw_k2 + ue * (yaw_end - yaw_k2)
+                rows.append(_row(t, dur, EASE_LINEAR, 2, i, a_hs, k2, mid, (yaw_k2, yaw_mid),
+                                 {side: landed,
                                   -side: _fixed_leg(stance, body, pitch0=end_pitch, pitch1=final_pitch,
                                                     roll_exp=params.level_push_off.end_exponent)}, body=body))
-                rows.append(_row(t + dur, t2 + t3, EASE_OUT, 2, i, b_land, mid, end_pose, (yaw_mid, yaw_end),
+                rows.append(_row(t + dur, t2 + t3, EASE_OUT, 2, i, a_hs, mid, end_pose, (yaw_mid, yaw_end),
                                  {side: _fixed_leg(land, body),
                                   -side: _fixed_leg(stance, body, pitch0=final_pitch, pitch1=final_pitch)},
                                  body=body))
                 t += dur
             else:
-                rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, b_land, k2, end_pose, (yaw_k2, yaw_end),
-                                 {side: _fixed_leg(land, body),
+                rows.append(_row(t, t2 + t3, EASE_OUT, 2, i, a_hs, k2, end_pose, (yaw_k2, yaw_end),
+                                 {side: landed,
                                   -side: _fixed_leg(stance, body, pitch0=end_pitch, pitch1=final_pitch)},
                                  body=body))
             t += t2 + t3
@@ -370,6 +381,14 @@ def _standing(a: Placement, b: Placement, body: Body, radius: float) -> np.ndarr
     sa, sb = a.ankle_sz(body), b.ankle_sz(body)
     s = 0.5 * (sa[0] + sb[0])
     return np.array([s, min(_height_for(sa, s, radius), _height_for(sb, s, radius))])
+
+
+def _landed_leg(land: Placement, p_hs: float, body: Body, params) -> dict:
+    """The foot that has just struck the ground, in the phase after heel strike: rolling down
+    about its heel from ``p_hs`` (toe up) to flat (the heel rocker of loading), or flat."""
+    if p_hs == land.pitch:
+        return _fixed_leg(land, body)
+    return _fixed_leg(land, body, pitch0=p_hs, pitch1=land.pitch, heel_pivot=True)
 
 
 def _bezier(ctrl: np.ndarray, b: float) -> np.ndarray:

@@ -129,7 +129,19 @@ def place_feet(steps, s_all: list, side_all: list, known: list, *, profile: Grou
         ground = profile.height_max_at(toes[:, 0])
     for p, toe, g in zip(placed, toes, ground.tolist()):
         p.toe, p.toe_ground_z = toe, g
+    for p, down in zip(placed, _heels_down(placed, lambda x: profile.height_max_at(x), body).tolist()):
+        p.heel_down = down
     return placed
+
+
+def _heels_down(placed: list, ground_at, body: Body) -> np.ndarray:
+    """Which placements' heels rest on the ground (within 0.5 mm), untipped and unseated: the
+    feet that may strike heel first (gait_table.heel_strike_weight)."""
+    ankle = np.array([p.ankle_sz(body) for p in placed], dtype=np.float64).reshape(-1, 2)
+    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, np.array([p.pitch for p in placed]))
+    gap = ankle[:, 1] + hz - ground_at(ankle[:, 0] + hx)
+    plain = np.array([p.ankle is None and p.seat_lift == 0.0 for p in placed], dtype=bool)
+    return plain & (np.abs(gap) <= 5e-4)
 
 
 def _grouped(objects: list, walk_of: np.ndarray, fn, *values: np.ndarray) -> np.ndarray:
@@ -215,11 +227,18 @@ class PlacedFeet:
                                            lambda g, x: g.height_max_at(x), self.toe[ks, 0])
         for k, q in self.moved.items():
             q.toe, q.toe_ground_z = self.toe[k], float(self.toe_ground[k])
+        # Heels on the ground (_heels_down, all at once; a moved foot is tipped or seated: no).
+        hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, self.pitch)
+        heel_ground = _grouped(profiles, walk_of, lambda g, x: g.height_max_at(x), self.ankle[:, 0] + hx)
+        self.heel_down = np.abs(self.ankle[:, 1] + hz - heel_ground) <= 5e-4
+        if self.moved:
+            self.heel_down[np.array(sorted(self.moved))] = False
 
     def _flat(self, k: int) -> Placement:
         p = Placement(int(self.side[k]), float(self.s[k]), float(self.ground_z[k]), float(self.pitch[k]), self.xy[k],
                       float(self.yaw[k]))
         p.toe = self.toe[k]
+        p.heel_down = bool(self.heel_down[k]) if hasattr(self, "heel_down") else False
         return p
 
     def at(self, k: int) -> Placement:

@@ -30,7 +30,7 @@ from footfall.core.ik import leg_ik
 class LevelPushOff:
     """The push-off on level ground (docs/gait.md "Key poses"); blended out by ``level_weight``."""
 
-    k2_fraction: float = 0.60                  # pelvis at K2, from the back ankle toward the front one
+    k2_fraction: float = 0.58                  # pelvis at K2, from the back ankle toward the front one
     back_knee_rad: float = math.radians(8.0)   # back knee at K2 at least this bent (heel already up)
     heel_rise_t1: float = 1.0                  # the heel rises over this last share of T1 (see _level_rise)
     roll_exponent: float = 2.0

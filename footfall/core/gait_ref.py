@@ -45,7 +45,7 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
     swinging = np.zeros((n, 2), dtype=bool)
     sagittal = np.zeros((n, 2, 2))
     swing_b = np.zeros((n, 2))
-    h, ball_m, toes_m = body.ankle_height_m, body.ball_m, body.toe_m - body.ball_m
+    h, ball_m = body.ankle_height_m, body.ball_m
     swings = []
     for leg in (0, 1):
         mode = table.mode[seg, leg]
@@ -58,16 +58,20 @@ def _feet(table: PhaseTable, seg: np.ndarray, ue: np.ndarray, u: np.ndarray, *, 
             local = np.clip((u[fixed] - u0) / np.maximum(1.0 - u0, 1e-9), 0.0, 1.0)
             progress = local ** table.roll_exp[r, leg]
             p = p0 + progress * (p1 - p0)
-            # The rear foot turns about the ball of the foot; the toes stay on the ground.
+            # The rear foot turns about the ball of the foot, the toes staying on the ground
+            # (push-off), or about its heel, the toes turning with it (after heel strike).
             tp = table.toe_pitch[r, leg]
-            ball_s = table.toe_sz[r, leg, 0] - toes_m * np.cos(tp)
-            ball_z = table.toe_sz[r, leg, 1] - toes_m * np.sin(tp)
-            dx, dz = rotate_sz(ball_m, -h, p)
-            a_s = ball_s - dx
+            heel_pivot = table.heel_pivot[r, leg] != 0.0
+            x_p = np.where(heel_pivot, -body.heel_m, ball_m)
+            arm = body.toe_m - x_p                 # toe tip to the pivot, along the placed sole
+            piv_s = table.toe_sz[r, leg, 0] - arm * np.cos(tp)
+            piv_z = table.toe_sz[r, leg, 1] - arm * np.sin(tp)
+            dx, dz = rotate_sz(x_p, -h, p)
+            a_s = piv_s - dx
             fy = table.foot_yaw[r, leg]
             f = np.stack([np.cos(fy), np.sin(fy)], axis=-1)
             ankle[fixed, leg, :2] = table.place_xy[r, leg] + (a_s - table.place_s[r, leg])[:, None] * f
-            ankle[fixed, leg, 2] = ball_z - dz
+            ankle[fixed, leg, 2] = piv_z - dz
             yaw[fixed, leg], pitch[fixed, leg] = fy, p
             planted[fixed, leg] = True          # flat, or pivoting on its fixed ball and toes: never sliding
         swing = np.nonzero(mode == SWING)[0]
@@ -188,7 +192,7 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
         sw = np.nonzero(swinging[:, leg])[0]
         # The toes: on the ground while the foot is planted (bent as the rear foot rolls about the
         # ball), straightening in the swing.
-        bend = table.toe_pitch[seg, leg] - pitch[:, leg]
+        bend = np.where(table.heel_pivot[seg, leg] != 0.0, 0.0, table.toe_pitch[seg, leg] - pitch[:, leg])
         if len(sw):
             # The swing foot goes from its toe-off pitch to a neutral ankle over the first part of
             # the swing, then levels onto its landing pitch; always inside the joint

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footfall.core.body import Body
+from footfall.core.ik import leg_ik
 
 EASE_LINEAR, EASE_SMOOTH, EASE_OUT = 0, 1, 2
 FIXED, SWING = 0, 1
@@ -83,6 +84,7 @@ class Placement:
     toe: np.ndarray | None = None
     toe_ground_z: float = math.nan
     roll: tuple | None = None
+    heel_down: bool = False              # its heel rests on the ground (place_feet): it may strike heel first
 
     def ankle_sz(self, body: Body) -> np.ndarray:
         if self.ankle is not None:
@@ -134,12 +136,38 @@ def swing_knee_lift_m(ctrl: np.ndarray, off0: np.ndarray, b_k1: np.ndarray, k1: 
     return level * low * need
 
 
+def heel_strike_pose(b_land: np.ndarray, land_pitch: np.ndarray, hip_s: np.ndarray, reach: np.ndarray,
+                     weight: np.ndarray, body: Body, params) -> tuple[np.ndarray, np.ndarray]:
+    """The landing foot at heel strike (K2): its pitch (n,) and ankle (n, 2), the foot turned toe
+    up about its heel so that the ankle is at ``params.heel_strike_ankle_rad`` (adult gait: about
+    0 at heel strike, then the forefoot comes down in loading; reconstruction §9) under a hip at
+    ``hip_s`` (n,) as high as the flat ankle ``b_land`` (n, 2) allows at ``reach`` (n,), by at
+    most ``params.heel_strike_pitch_max_rad``, scaled by ``weight`` (n,; 0: a flat landing).
+    One vectorised function for both table builders (their tables agree to the bit)."""
+    ds = np.minimum(np.abs(hip_s - b_land[:, 0]), reach)
+    hips = np.stack([hip_s, b_land[:, 1] + np.sqrt(reach * reach - ds * ds)], axis=-1)
+    hip, knee, _ = leg_ik(hips, b_land, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    flat_ankle = land_pitch - (hip - knee)
+    up = np.clip(params.heel_strike_ankle_rad - flat_ankle, 0.0, params.heel_strike_pitch_max_rad)
+    pitch = land_pitch + weight * up
+    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, land_pitch)
+    ax, az = rotate_sz(-body.heel_m, -body.ankle_height_m, pitch)
+    return pitch, np.stack([(b_land[:, 0] + hx) - ax, (b_land[:, 1] + hz) - az], axis=-1)
+
+
+def heel_strike_weight(lift_z: np.ndarray, land_z: np.ndarray, heel_down: np.ndarray, params) -> np.ndarray:
+    """1 where the landing foot strikes heel first: a landing about level with the lift-off
+    (faded out over ``params.heel_rocker_rise_m`` of rise or drop: stairs land on a flat foot)
+    on a heel that rests on the ground (not a foot tipped over a break or seated on a slope)."""
+    return np.where(heel_down, np.clip(1.0 - np.abs(land_z - lift_z) / params.heel_rocker_rise_m, 0.0, 1.0), 0.0)
+
+
 class PhaseTable:
     """Rows = phases in time order; columns are arrays (m, ...).  See the module docstring."""
 
     COLUMNS = ("t0", "dur", "ease", "phase", "step", "pivot", "r", "th", "yaw", "lower",
                "mode", "place_s", "place_xy", "foot_yaw", "toe_sz", "toe_pitch", "pitch0", "pitch1", "roll_u0",
-               "roll_exp",
+               "roll_exp", "heel_pivot",
                "ctrl", "b01", "lift_s", "land_s", "lift_xy", "land_xy", "yaw_ll", "off0", "off1", "knee_lift",
                "pitch_ll", "unroll_b", "land_b", "ankle_off", "swing_lift", "reach_start", "reach_shift")
 
@@ -236,19 +264,20 @@ def _gather(rows: list[dict]) -> dict:
 
 
 def _fixed_leg(place: Placement, body: Body, *, pitch0: float | None = None, pitch1: float | None = None,
-               roll_u0: float = 0.0, roll_exp: float = 1.0) -> dict:
+               roll_u0: float = 0.0, roll_exp: float = 1.0, heel_pivot: bool = False) -> dict:
     """A foot on the ground: flat, or rolling about its ball from ``pitch0`` to ``pitch1``
     (push-off) as ``((u - roll_u0) / (1 - roll_u0)) ** roll_exp``."""
     toe = place.toe_sz(body)
     return {"mode": FIXED, "place_s": place.s, "place_xy": place.xy, "foot_yaw": place.yaw, "toe_sz": toe,
             "toe_pitch": place.pitch,
             "pitch0": place.pitch if pitch0 is None else pitch0, "pitch1": place.pitch if pitch1 is None else pitch1,
-            "roll_u0": roll_u0, "roll_exp": roll_exp}
+            "roll_u0": roll_u0, "roll_exp": roll_exp, "heel_pivot": 1.0 if heel_pivot else 0.0}
 
 
 def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[float, float], *,
                off0: np.ndarray, pitch_off: float, ankle_off: float, unroll_b: float, body: Body, params,
-               knee_lift: tuple[float, float] = (0.0, 0.5)) -> dict:
+               knee_lift: tuple[float, float] = (0.0, 0.5), land_ankle: np.ndarray | None = None,
+               land_pitch: float | None = None) -> dict:
     # The curve's ends are the plan's ankle s; a settled placement (_settle) may sit a little
     # off it, so the world points of those ends are taken along each foot's heading: the swing
     # then starts exactly where the push-off left the ankle and lands where the foot is planted.
@@ -256,13 +285,14 @@ def _swing_leg(lift: Placement, land: Placement, ctrl: np.ndarray, b01: tuple[fl
     f_land = np.array([math.cos(land.yaw), math.sin(land.yaw)])
     return {"mode": SWING, "ctrl": ctrl, "b01": b01, "lift_s": ctrl[0, 0], "land_s": ctrl[3, 0],
             "lift_xy": lift.xy + (ctrl[0, 0] - lift.s) * f_lift, "land_xy": land.xy + (ctrl[3, 0] - land.s) * f_land, "yaw_ll": (lift.yaw, land.yaw), "off0": off0,
-            "off1": land.ankle_sz(body) - ctrl[3], "pitch_ll": (pitch_off, land.pitch), "toe_pitch": lift.pitch,
+            "off1": (land.ankle_sz(body) if land_ankle is None else land_ankle) - ctrl[3],
+            "pitch_ll": (pitch_off, land.pitch if land_pitch is None else land_pitch), "toe_pitch": lift.pitch,
             "unroll_b": max(unroll_b, 1e-6), "land_b": params.land_blend_start, "ankle_off": ankle_off,
             "knee_lift": knee_lift}
 
 
 _LEG_DEFAULTS = {"mode": FIXED, "place_s": 0.0, "place_xy": np.zeros(2), "foot_yaw": 0.0, "toe_sz": np.zeros(2),
-                 "toe_pitch": 0.0, "knee_lift": (0.0, 0.5),
+                 "toe_pitch": 0.0, "knee_lift": (0.0, 0.5), "heel_pivot": 0.0,
                  "pitch0": 0.0, "pitch1": 0.0, "roll_u0": 0.0, "roll_exp": 1.0, "ctrl": np.zeros((4, 2)), "b01": (0.0, 0.0),
                  "lift_s": 0.0, "land_s": 0.0, "lift_xy": np.zeros(2), "land_xy": np.zeros(2),
                  "yaw_ll": (0.0, 0.0), "off0": np.zeros(2), "off1": np.zeros(2), "pitch_ll": (0.0, 0.0),

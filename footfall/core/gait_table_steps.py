@@ -16,7 +16,8 @@ import numpy as np
 
 from footfall.core import turning
 from footfall.core.body import Body
-from footfall.core.gait_table import _LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement, swing_knee_lift_m
+from footfall.core.gait_table import (_LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement, heel_strike_pose,
+                                      heel_strike_weight, swing_knee_lift_m)
 from footfall.core.ik import leg_ik
 from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
 from footfall.core import gait_table_jit as jit
@@ -33,7 +34,7 @@ _DEFAULT_SOURCES = {name: np.asarray(d, dtype=np.float64).reshape(1, -1) for nam
 class Places:
     """The placements of a walk as arrays over placement index k (footfall.core.gait_table.Placement)."""
 
-    __slots__ = ("s", "pitch", "xy", "yaw", "ankle", "toe", "touch", "objects")
+    __slots__ = ("s", "pitch", "xy", "yaw", "ankle", "toe", "touch", "objects", "heel_down")
 
     def __init__(self, places: list[Placement], body: Body) -> None:
         self.objects = places
@@ -50,13 +51,16 @@ class Places:
         self.toe = np.array([p.toe_sz(body) for p in places], dtype=np.float64).reshape(-1, 2)
         # (A foot seated higher by _seat touches the ground its yawed toe meets.)
         self.touch = self.toe[:, 1] - np.array([p.toe_ground_z + p.seat_lift for p in places]) <= 5e-4
+        # (the heel rests on the ground, neither tipped over a break nor seated: place_feet)
+        self.heel_down = np.array([p.heel_down for p in places], dtype=bool)
 
     @classmethod
-    def from_arrays(cls, s, pitch, xy, yaw, ankle, toe, toe_ground, seat_lift) -> "Places":
+    def from_arrays(cls, s, pitch, xy, yaw, ankle, toe, toe_ground, seat_lift, heel_down) -> "Places":
         """The same arrays made from those of the placements (gait_keys_place.PlacedFeet)."""
         pl = cls.__new__(cls)
         pl.objects, pl.s, pl.pitch, pl.xy, pl.yaw, pl.ankle, pl.toe = None, s, pitch, xy, yaw, ankle, toe
         pl.touch = toe[:, 1] - (toe_ground + seat_lift) <= 5e-4
+        pl.heel_down = heel_down
         return pl
 
 
@@ -79,7 +83,7 @@ class StepKeys:
     """Key poses and push-offs of steps ``i`` (m,), all with another step after them."""
 
     __slots__ = ("i", "side", "lift", "stance", "land", "ctrl", "dur", "rise", "a_st", "b_land", "k2_time",
-                 "k2", "k3", "touch", "pitch2", "pitch3", "ankle3", "angle3", "pivot", "lam", "level")
+                 "k2", "k3", "touch", "pitch2", "pitch3", "ankle3", "angle3", "pivot", "lam", "level", "p_hs", "a_hs")
 
 
 def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land: np.ndarray, side: np.ndarray,
@@ -109,16 +113,20 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     down = np.clip((drop - params.bent_landing_from_m) / params.bent_landing_span_m, 0.0, 1.0)
     d_hs_i = np.where(down == 0.0, d_hs, _reach(params.knee_heel_strike_rad
                                                 + down * (params.knee_step_down_rad - params.knee_heel_strike_rad), body))
-    k2[:, 1] = np.minimum(_height_for(b_land, k2[:, 0], d_hs_i), _height_for(a_st, k2[:, 0], d_hs))
-    k.k2_time = k2                                   # the K2 that K1 is timed from
-    k3 = np.empty((len(idx), 2))
-    k3[:, 0] = a_st[:, 0] + np.maximum(params.toe_off_fraction * length, k2[:, 0] - a_st[:, 0])
-    k3[:, 1] = _height_for(b_land, k3[:, 0], d_load)
     k.touch = pl.touch[stance]
     # Level ground (gait_keys_pushoff._level_keys): K2 further ahead, the back heel up already.
     lam = np.where(k.touch, levels_of(stance, land), 0.0)
     s = k2[:, 0] + lam * (a_st[:, 0] + params.level_push_off.k2_fraction * length - k2[:, 0])
-    front, back = _height_for(b_land, s, d_hs_i), _height_for(a_st, s, d_hs)
+    # The front foot strikes heel first (toe up): the K2 heights are those of that ankle.
+    weight = heel_strike_weight(k.ctrl[:, 0, 1], k.ctrl[:, 3, 1], pl.heel_down[land], params)
+    k.p_hs, k.a_hs = heel_strike_pose(b_land, pl.pitch[land], np.where(lam > 0.0, s, k2[:, 0]),
+                                      np.broadcast_to(d_hs_i, (len(idx),)).astype(np.float64), weight, body, params)
+    k2[:, 1] = np.minimum(_height_for(k.a_hs, k2[:, 0], d_hs_i), _height_for(a_st, k2[:, 0], d_hs))
+    k.k2_time = k2                                   # the K2 that K1 is timed from
+    k3 = np.empty((len(idx), 2))
+    k3[:, 0] = a_st[:, 0] + np.maximum(params.toe_off_fraction * length, k2[:, 0] - a_st[:, 0])
+    k3[:, 1] = _height_for(b_land, k3[:, 0], d_load)
+    front, back = _height_for(k.a_hs, s, d_hs_i), _height_for(a_st, s, d_hs)
     k2_level = np.stack([s, front - (1.0 - lam) * np.maximum(0.0, front - back)], axis=-1)
     # Each back foot rolled about its ball over the roll grid (Placement.rolled): K3 and the
     # Table-1 heel-strike pitch (gait_keys_pushoff._push_offs), every step at once, on the
@@ -219,7 +227,7 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
             "ease": np.full((n, 3), float(EASE_LINEAR)),
             "phase": np.tile([3.0, 1.0, 2.0], (n, 1)),
             "step": np.repeat(k.i[:, None].astype(np.float64), 3, axis=1),
-            "pivot": np.stack([k.a_st, k.pivot, k.b_land], axis=1),
+            "pivot": np.stack([k.a_st, k.pivot, k.a_hs], axis=1),
             "yaw": np.stack([np.stack([yaw_prev, yaw_k1], -1), np.stack([yaw_k1, yaw_k2], -1),
                              np.stack([yaw_k2, yaw_k2], -1)], axis=1),
             "lower": np.zeros((n, 3, 3))}
@@ -251,6 +259,10 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     st_t2["roll_exp"] = np.where(t, 1.0 + lam * (params.level_push_off.t2_exponent - 1.0), 1.0)
     reach_start = np.hypot(k3[:, 0] - roll_ankle[:, 0], k3[:, 1] - roll_ankle[:, 1])
     t3_swing = {**swing[0], "reach_start": reach_start, "reach_shift": (k.i == 0).astype(np.float64)}
+    # The landed foot in T2: down about its heel from its heel-strike pitch (gait_keys._landed_leg).
+    rocks = k.p_hs != pl.pitch[k.land]
+    flat_land["pitch0"] = np.where(rocks, k.p_hs, flat_land["pitch0"])
+    flat_land["heel_pivot"] = rocks.astype(np.float64)
     legs = [(t3_swing, flat_st), (swing[1], st_t1), (flat_land, st_t2)]
     # Leg columns (rows, [left, right], ...): the moving leg is the step's side, the other the rest;
     # a column neither sets keeps its default.
@@ -316,7 +328,7 @@ def _swing_legs(k: StepKeys, pl: Places, roll_pitch, roll_ankle, roll_angle, tau
               "lift_xy": pl.xy[k.lift] + (ctrl[:, 0, 0] - pl.s[k.lift])[:, None] * f_lift,
               "land_xy": pl.xy[k.land] + (ctrl[:, 3, 0] - pl.s[k.land])[:, None] * f_land,
               "yaw_ll": np.stack([pl.yaw[k.lift], pl.yaw[k.land]], axis=-1), "off0": roll_ankle - ctrl[:, 0],
-              "off1": pl.ankle[k.land] - ctrl[:, 3], "pitch_ll": np.stack([roll_pitch, pl.pitch[k.land]], axis=-1),
+              "off1": k.a_hs - ctrl[:, 3], "pitch_ll": np.stack([roll_pitch, k.p_hs], axis=-1),
               "toe_pitch": pl.pitch[k.lift],
               "unroll_b": np.maximum(params.unroll_fraction * b_k1, 1e-6), "land_b": np.full(n, params.land_blend_start),
               "ankle_off": roll_angle,

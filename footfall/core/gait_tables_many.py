@@ -117,7 +117,7 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         walks.append((st, sides[w], rows, start))
     durations = params.timing.phase_durations_s(fields[:, 3])
     pl = Places.from_arrays(feet.s, feet.pitch, feet.xy, feet.yaw, feet.ankle, feet.toe, feet.toe_ground,
-                            feet.seat_lift)
+                            feet.seat_lift, feet.heel_down)
     keys = step_keys(flat_steps, np.arange(n), lift, stance, land, side, pl, durations, body, params,
                      levels_of(pl, params), ctrl=ctrl, rise=fields[:, 3])
     keys.i = local
@@ -157,7 +157,7 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         else:
             state = (np.asarray(start[1], dtype=np.float64), start[2], tuple(start[3:]))
         current, places, found = ahead[w]
-        found = found[:3] + (levels[w],)
+        found = found[:3] + (levels[w], found[4])
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
         end = _last_steps(st, len(st) - 1, current, walk_sides, places, durations[lo:hi], rows, lift_off_s, k1_s,

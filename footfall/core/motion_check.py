@@ -7,10 +7,11 @@
 * ``segment_length``: thigh, shank, foot (ankle-heel, ankle-ball, ball-toe) or hip spacing off
   by > tol (the ball of the foot, the toe joint, is not published: it is placed from the
   published ankle and angles, so ball-toe tests the toe tip against the toe joint's angle);
-* ``planted_moved``: a foot the frame calls planted (in contact, not sliding: flat, or rolling
-  about its ball on bent toes in push-off) moved > tol since the previous frame (its toe tip;
-  its ball too while the toes are bent up; heel and ankle too while the heel is down), or its
-  sole (heel-ball, ball-toe) does not touch the ground;
+* ``planted_moved``: a foot the frame calls planted (in contact, not sliding: flat, rolling
+  about its ball on bent toes in push-off, or about its heel after heel strike) moved > tol
+  since the previous frame (its ball and toe tip while the toes are bent up; else its heel, or
+  its toe tip, whichever it turns about), or its sole (heel-ball, ball-toe) does not touch the
+  ground;
 * ``no_support``: a frame with no planted foot;
 * ``joint_limit`` / ``joint_speed``: angles (the toe joints' included) outside the Body's range,
   or changing faster than ``joint_speed_max_rad_s`` between consecutive frames;
@@ -31,8 +32,8 @@ from footfall.core.skeleton import foot_sole_points, forward_kinematics, quatern
 
 _SHANK_SAMPLES = np.linspace(0.0, 1.0, 5)
 # Toes bent up by more than this (rad) mean the foot rolls about its ball, which must then stay
-# put; a foot with straight toes may still pivot on its toe tip (its ball moving), as the rigid
-# foot did.
+# put; a foot with straight toes turns about its heel (heel strike) or may pivot on its toe tip
+# (its ball moving), as the rigid foot did.
 _TOES_BENT_RAD = 1e-3
 
 
@@ -151,11 +152,12 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     for leg, base in ((0, 1), (1, 6)):
         # Planted = in contact without sliding: the sole (heel-ball, ball-toe) touches the ground
         # (a flat foot may rest on a convex vertex, a pushing-off foot on its ball and toes) and
-        # the toe tip stays put; while the toes are bent up (in either frame: the heel rising,
-        # the foot rolling about its ball) the ball stays put too; while the heel is down and the
-        # toes straight (a flat foot), ball, heel and ankle as well.  The toe angle, not the heel's
-        # height, tells a rising heel: a heel that rests a little inside the ground can rise by
-        # more than tol_m in its first frame and still end within tol_m of it.
+        # the foot turns, if at all, about a point that stays put: while the toes are bent up (in
+        # either frame: the heel rising, the foot rolling about its ball) the ball and the toe
+        # tip; while they are straight, the heel (a flat foot, or one coming down about its heel
+        # after heel strike) or the toe tip (a straight foot pivoting on it).  The toe angle, not
+        # the heel's height, tells a rising heel: a heel that rests a little inside the ground can
+        # rise by more than tol_m in its first frame and still end within tol_m of it.
         name = "left" if leg == 0 else "right"
         heel, toe, ball_leg = pos[:, base + 3], pos[:, base + 4], ball[:, leg]
         sole_gap = np.minimum(_sole_clearance_m(profile, path, heel, ball_leg),
@@ -163,15 +165,11 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
         _report(out, "planted_moved", planted[:, leg] & (sole_gap > tol_m), sole_gap,
                 f"{name} foot called planted but its sole is off the ground")
         if n > 1:
-            heel_gap = heel[:, 2] - profile.height_max_at(path_s_m(path, heel[:, :2]))
-            heel_down = np.abs(heel_gap) <= tol_m
             move_toe = np.linalg.norm(toe[1:] - toe[:-1], axis=1)
             move_ball = np.linalg.norm(ball_leg[1:] - ball_leg[:-1], axis=1)
-            move_rest = np.linalg.norm(pos[1:, base + 2: base + 4] - pos[:-1, base + 2: base + 4], axis=2).max(axis=1)
+            move_heel = np.linalg.norm(heel[1:] - heel[:-1], axis=1)
             rolling = (toe_ang[1:, leg] > _TOES_BENT_RAD) | (toe_ang[:-1, leg] > _TOES_BENT_RAD)
-            flat = heel_down[1:] & heel_down[:-1] & ~rolling
-            move = np.where(rolling | flat, np.maximum(move_toe, move_ball), move_toe)
-            move = np.where(flat, np.maximum(move, move_rest), move)
+            move = np.where(rolling, np.maximum(move_toe, move_ball), np.minimum(move_heel, move_toe))
             both = planted[1:, leg] & planted[:-1, leg]
             bad = np.concatenate([[False], both & (move > tol_m)])
             _report(out, "planted_moved", bad, np.concatenate([[0.0], move]), f"{name} planted foot moved")

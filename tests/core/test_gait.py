@@ -121,6 +121,7 @@ def _cycle(frames, plan):
         swing = nxt[(frames.phase[nxt] == 3) | (frames.phase[nxt] == 1)]
         knee_peak = swing[np.argmax(joint(back, 1)[swing])]
         toe = lambda leg: np.degrees(frames.toe_angles_rad[:, leg])
+        foot_pitch = lambda leg: joint(leg, 2) + joint(leg, 0) - joint(leg, 1)      # ankle + shank
         events.append({
             "knee_heel_strike": joint(front, 1)[k2],
             "knee_loading": joint(front, 1)[np.concatenate([idx[ph == 2], nxt[frames.phase[nxt] == 3]])].max(),
@@ -140,6 +141,12 @@ def _cycle(frames, plan):
             "toe_other_heel_strike": toe(back)[k2],
             "toe_toe_off": toe(back)[k3],
             "toe_mid_swing": toe(back)[swing].min(),
+            # heel first: the ankle near neutral at heel strike, plantarflexing as the forefoot
+            # comes down about the heel (loading), flat by the other foot's toe-off
+            "ankle_heel_strike": joint(front, 2)[k2],
+            "ankle_loading": joint(front, 2)[idx[ph == 2]].min(),
+            "front_pitch_heel_strike": foot_pitch(front)[k2],
+            "front_pitch_toe_off": abs(foot_pitch(front)[k3]),
         })
     return events
 
@@ -150,7 +157,8 @@ def test_level_gait_cycle_falls_in_normal_adult_ranges():
               "knee_peak_after_toe_off_s": (0.05, 0.2), "knee_peak_over_toe_off": (5.0, 30.0),
               "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 15.0), "ankle_toe_off": (-25.0, -15.0),
               "toe_heel_strike": (-1e-9, 1e-9), "toe_other_heel_strike": (5.0, 30.0), "toe_toe_off": (40.0, 68.0),
-              "toe_mid_swing": (-1e-9, 1e-9),
+              "toe_mid_swing": (-1e-9, 1e-9), "ankle_heel_strike": (-8.0, 0.0), "ankle_loading": (-10.0, -3.0),
+              "front_pitch_heel_strike": (5.0, 25.0), "front_pitch_toe_off": (0.0, 1e-6),
               # peak hip extension in terminal stance, around the other heel strike (within 0.1 s,
               # a tenth of the cycle), then the hip flexes through pre-swing
               "hip_extension": (-20.0, -10.0), "hip_extension_s": (-0.1, 0.1), "hip_pre_swing_flexion": (10.0, 60.0)}
@@ -159,6 +167,22 @@ def test_level_gait_cycle_falls_in_normal_adult_ranges():
     for event in events:
         for key, (lo, hi) in ranges.items():
             assert lo <= event[key] <= hi, (key, event[key])
+
+
+def test_the_front_foot_comes_down_about_its_fixed_heel_after_heel_strike():
+    """The heel rocker: from heel strike (toe up) to flat, the heel does not move and the toe
+    tip only comes down; both feet count as planted (double support)."""
+    spec, plan, frames = scenario("flat")
+    rocked = 0
+    for i in range(2, len(plan.steps) - 1):
+        leg = 0 if plan.steps[i].foot == "left" else 1
+        t2 = np.nonzero((frames.step_index == i) & (frames.phase == 2))[0]
+        heel, toe = frames.positions_m[t2, 1 + 5 * leg + 3], frames.positions_m[t2, 1 + 5 * leg + 4]
+        assert np.abs(heel - heel[0]).max() < 1e-6
+        assert np.all(np.diff(toe[:, 2]) < 0.0) and toe[0, 2] - toe[-1, 2] > 0.02
+        assert np.all(frames.support[t2] == 0)
+        rocked += 1
+    assert rocked >= 5
 
 
 def test_stairs_up_bend_the_knee_about_ninety_degrees_in_swing():

@@ -166,7 +166,8 @@ def test_a_changed_level_push_off_reaches_both_row_builders_alike():
                                     initial_left_s_m=0.0, initial_right_s_m=0.0, initial_z_m=0.0, complete=True,
                                     vectorised=v)
               for p, v in ((PARAMS, True), (params, True), (params, False))]
-    assert not np.allclose(tables[0].roll_exp, tables[1].roll_exp)
+    common = min(len(tables[0]), len(tables[1]))             # (the walk's end may take another row)
+    assert not np.allclose(tables[0].roll_exp[:common], tables[1].roll_exp[:common])
     for column in tables[1].COLUMNS:
         a, b = getattr(tables[2], column), getattr(tables[1], column)
         assert a.shape == b.shape and np.allclose(a, b, rtol=0.0, atol=1e-12), column

@@ -142,3 +142,31 @@ def test_non_finite_toe_angles_are_reported():
     toes[7, 0] = np.nan
     found = check_motion(dataclasses.replace(frames, toe_angles_rad=toes), PROFILE, PATH, BODY)
     assert [v.kind for v in found] == ["not_finite"] and found[0].frame == 7
+
+
+def _heel_strike(n: int, *, heel_slide_m: float = 0.0):
+    """The left foot struck heel first (toe up 12 degrees) and comes down about its heel, the
+    heel at x = 0.45 (sliding forward ``heel_slide_m`` in all); the right foot flat behind."""
+    p = np.radians(np.linspace(12.0, 0.0, n))
+    heel = np.column_stack([0.45 + np.linspace(0.0, heel_slide_m, n), np.full(n, HALF_M), np.zeros(n)])
+    # ankle = heel + rotate((heel_m, ankle_height), pitch) in the x-z plane
+    ankle = heel + np.column_stack([BODY.heel_m * np.cos(p) - BODY.ankle_height_m * np.sin(p), np.zeros(n),
+                                    BODY.heel_m * np.sin(p) + BODY.ankle_height_m * np.cos(p)])
+    right = np.tile([0.12, -HALF_M, BODY.ankle_height_m], (n, 1))
+    pelvis = np.column_stack([np.linspace(0.27, 0.3, n), np.zeros(n), np.full(n, 0.89)])
+    return build_frames(pelvis, {"left": (ankle, p, np.zeros(n)), "right": (right, np.zeros(n), np.zeros(n))})
+
+
+def test_a_foot_coming_down_about_its_fixed_heel_passes():
+    frames = _heel_strike(8)
+    heel, toe = frames.positions_m[:, 4], frames.positions_m[:, 5]
+    assert np.abs(heel - heel[0]).max() < 1e-9 and toe[0, 2] - toe[-1, 2] > 0.04     # heel put, toe comes down
+    assert check_motion(frames, PROFILE, PATH, BODY) == []
+
+
+def test_a_heel_sliding_as_the_foot_comes_down_is_reported():
+    n = 8
+    frames = _heel_strike(n, heel_slide_m=0.014)            # 2 mm a frame: neither heel nor toe tip stays put
+    found = [v for v in check_motion(frames, PROFILE, PATH, BODY) if v.kind == "planted_moved"]
+    assert len(found) == 1 and found[0].frame == 1 and "left" in found[0].detail
+    assert found[0].worst == pytest.approx(0.014 / (n - 1), rel=0.05)

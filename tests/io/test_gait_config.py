@@ -45,15 +45,35 @@ def test_the_default_file_gives_the_built_in_level_push_off_exactly():
     assert params.level_push_off.back_knee_rad == math.radians(8.0)
 
 
+def _heel_strike_ankle_deg(params: GaitParams) -> float:
+    """The front ankle at heel strike (the first frame of each middle step's double support)."""
+    plan = flat_plan(8, step_m=0.6)
+    frames = generate_frames(plan, GroundProfile([[-2.0, 0.0], [20.0, 0.0]]), Path2D.straight(20.0), BODY,
+                             params=params)
+    deg = np.degrees(frames.angles_rad)
+    out = []
+    for i in range(2, 6):
+        k2 = np.nonzero((frames.step_index == i) & (frames.phase == 2))[0][0]
+        out.append(deg[k2, 3 if plan.steps[i].foot == "left" else 6])
+    return float(np.median(out))
+
+
 def test_a_changed_knob_in_the_file_changes_the_frames(tmp_path):
-    """Pelvis at K2 no further ahead than the Table-1 heel strike: the terminal-stance hip
-    extension (about -19 degrees by default) disappears."""
+    """Pelvis at K2 no further ahead than the Table-1 heel strike: less terminal-stance hip
+    extension (about -18 degrees by default); no toe-up limit: the foot lands flat."""
     default = _stance_hip_min_deg(load_gait())
     params = load_gait(_write(tmp_path, "level_push_off:\n  k2_fraction: 0.5\n  back_knee_deg: 8.0\n"))
     assert params.level_push_off == LevelPushOff(k2_fraction=0.5)
     changed = _stance_hip_min_deg(params)
     assert -20.0 <= default <= -10.0, default
-    assert changed > -5.0, changed
+    assert changed > default + 2.0, (default, changed)
+    strike = _heel_strike_ankle_deg(load_gait())
+    text = DEFAULT_GAIT_FILE.read_text(encoding="utf-8")
+    (tmp_path / "flat.yaml").write_text(text.replace("heel_strike_pitch_max_deg: 25.0", "heel_strike_pitch_max_deg: 0.0"),
+                                        encoding="utf-8")
+    flat = load_gait(tmp_path / "flat.yaml")
+    assert flat.heel_strike_pitch_max_rad == 0.0
+    assert -7.0 <= strike <= -3.0 and _heel_strike_ankle_deg(flat) < strike - 8.0
 
 
 @pytest.mark.parametrize("block, line, message", [

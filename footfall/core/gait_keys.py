@@ -204,11 +204,6 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
         k1[1] = min(k1[1], _height_for(swing_k1, k1[0], d_max))
         yaw_k1 = 0.5 * (stance.yaw + 0.5 * (lift.yaw + land.yaw))
         yaw_k2 = 0.5 * (stance.yaw + land.yaw)
-        knee_lift = swing_knee_lift_m(ctrl[None], (roll_ankle - ctrl[0])[None], np.array([b_k1]), k1[None], body,
-                                      params)
-        swing = dict(lift=lift, land=land, ctrl=ctrl, off0=roll_ankle - ctrl[0], pitch_off=roll_pitch,
-                     ankle_off=roll_angle, unroll_b=params.unroll_fraction * b_k1, body=body, params=params,
-                     knee_lift=(float(knee_lift[0]), b_k1), land_ankle=a_hs, land_pitch=p_hs)
         landed = _landed_leg(land, p_hs, body, params)
         more = i + 1 < len(steps)
         t1_pivot, lam, pitch2_level = a_st, 0.0, None
@@ -267,6 +262,11 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
             # (the last step's T3 and T1 rows are the block's last two: its stance foot goes in)
             set_leg(block, block_row, 0 if side == -1 else 1, stance_t1)
         else:
+            knee_lift = swing_knee_lift_m(ctrl[None], (roll_ankle - ctrl[0])[None], np.array([b_k1]), k1[None], body,
+                                          params)
+            swing = dict(lift=lift, land=land, ctrl=ctrl, off0=roll_ankle - ctrl[0], pitch_off=roll_pitch,
+                         ankle_off=roll_angle, unroll_b=params.unroll_fraction * b_k1, body=body, params=params,
+                         knee_lift=(float(knee_lift[0]), b_k1), land_ankle=a_hs, land_pitch=p_hs)
             lift_off_s.append(t)
             # The lifting leg's hip-ankle distance at lift-off, where the T3 reach limit starts from.
             reach_start = math.hypot(k3[0] - roll_ankle[0], k3[1] - roll_ankle[1])

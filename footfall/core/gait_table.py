@@ -148,7 +148,7 @@ def heel_strike_pose(b_land: np.ndarray, land_pitch: np.ndarray, hip_s: np.ndarr
     hips = np.stack([hip_s, b_land[:, 1] + np.sqrt(reach * reach - ds * ds)], axis=-1)
     hip, knee, _ = leg_ik(hips, b_land, thigh_m=body.thigh_m, shank_m=body.shank_m)
     flat_ankle = land_pitch - (hip - knee)
-    up = np.clip(params.heel_strike_ankle_rad - flat_ankle, 0.0, params.heel_strike_pitch_max_rad)
+    up = np.minimum(np.maximum(params.heel_strike_ankle_rad - flat_ankle, 0.0), params.heel_strike_pitch_max_rad)
     pitch = land_pitch + weight * up
     hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, land_pitch)
     ax, az = rotate_sz(-body.heel_m, -body.ankle_height_m, pitch)
@@ -159,7 +159,7 @@ def heel_strike_weight(lift_z: np.ndarray, land_z: np.ndarray, heel_down: np.nda
     """1 where the landing foot strikes heel first: a landing about level with the lift-off
     (faded out over ``params.heel_rocker_rise_m`` of rise or drop: stairs land on a flat foot)
     on a heel that rests on the ground (not a foot tipped over a break or seated on a slope)."""
-    return np.where(heel_down, np.clip(1.0 - np.abs(land_z - lift_z) / params.heel_rocker_rise_m, 0.0, 1.0), 0.0)
+    return np.where(heel_down, np.maximum(1.0 - np.abs(land_z - lift_z) / params.heel_rocker_rise_m, 0.0), 0.0)
 
 
 class PhaseTable:

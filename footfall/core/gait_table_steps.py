@@ -12,6 +12,9 @@ over steps except the bookkeeping of which placement each foot stands on.
 
 from __future__ import annotations
 
+import sys
+import threading
+
 import numpy as np
 
 from footfall.core import turning
@@ -274,7 +277,7 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     left = k.side == 1
     # All leg columns in one allocation (views of it): one large block is faulted in by the
     # kernel as huge pages where it can (numpy madvises arrays >= 4 MiB), 25 small ones by 4 KiB.
-    store = np.empty(total * 2 * sum(d.shape[1] for d in _DEFAULT_SOURCES.values()))
+    store = _leg_store(total * 2 * sum(d.shape[1] for d in _DEFAULT_SOURCES.values()))
     at = 0
     for name, default in _DEFAULT_SOURCES.items():
         size = default.shape[1]
@@ -287,6 +290,25 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     out = {"start": start, "k1_s": k1_s, "final_s": final_s, "end": end,
            "yaw_k2": yaw_k2, "later": later, "k1": k1, "st_t1_u0": st_t1["roll_u0"]}
     return cols, out
+
+
+_STORE: list = []       # the last leg-column block of many rows, for the next (see _leg_store)
+_STORE_LOCK = threading.Lock()
+
+
+def _leg_store(size: int) -> np.ndarray:
+    """An uninitialised float64 block of ``size`` for the leg columns: the previous batch's when
+    nothing refers to it any more (its tables are gone) and it is large enough, else a new one.
+    A batch of 100 agents' tables is ~40 MB: fresh, its pages are zeroed by the kernel on first
+    touch (measured ~3 % of a batch); reused, they are already mapped."""
+    if size < (1 << 19):                   # small blocks come from malloc's free lists anyway
+        return np.empty(size)
+    with _STORE_LOCK:                      # (two threads must not both take a free block)
+        if _STORE and _STORE[0].size >= size and sys.getrefcount(_STORE[0]) == 2:   # (the list, the argument)
+            return _STORE[0][:size]
+        block = np.empty(size)
+        _STORE[:] = [block]
+        return block
 
 
 def _placed(block: np.ndarray, rows_at) -> np.ndarray:

@@ -26,12 +26,14 @@ def leg_ik(hip_sz: object, ankle_sz: object, *, thigh_m: float, shank_m: float):
     d_max = thigh_m + shank_m
     d_min = abs(thigh_m - shank_m)
     reachable = (d_raw <= d_max + 1e-9) & (d_raw >= d_min - 1e-9)
-    d = np.clip(d_raw, d_min + 1e-12, d_max)
+    # (np.minimum(np.maximum(...)) is np.clip, to the bit, without its per-call overhead: the
+    # phase tables call this on small arrays a few hundred times a batch)
+    d = np.minimum(np.maximum(d_raw, d_min + 1e-12), d_max)
     cos_gamma = (thigh_m**2 + shank_m**2 - d**2) / (2.0 * thigh_m * shank_m)
-    knee = np.pi - np.arccos(np.clip(cos_gamma, -1.0, 1.0))
+    knee = np.pi - np.arccos(np.minimum(np.maximum(cos_gamma, -1.0), 1.0))
     phi = np.arctan2(ds, dz)
     cos_beta = (thigh_m**2 + d**2 - shank_m**2) / (2.0 * thigh_m * d)
-    hip_angle = phi + np.arccos(np.clip(cos_beta, -1.0, 1.0))
+    hip_angle = phi + np.arccos(np.minimum(np.maximum(cos_beta, -1.0), 1.0))
     return hip_angle, knee, reachable
 
 

@@ -252,3 +252,25 @@ def test_warm_kernels_reaches_every_roll_filter():
             "print(before, [len(k.signatures) for k in kernels])\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
     assert out.stdout.split("\n")[0] == "[0, 0, 0] [1, 1, 1]", out.stdout + out.stderr
+
+
+def test_a_batch_reuses_the_leg_block_only_once_no_table_holds_it():
+    """gait_table_steps._leg_store: a batch's leg columns may take the previous batch's block,
+    but never while a table of that batch is alive (its columns would change under it)."""
+    from footfall.core.profile import GroundProfile
+
+    plans = [flat_plan(400, step_m=0.55 + 0.05 * (k % 3)) for k in range(6)]
+    profile, path = GroundProfile([[-2.0, 0.0], [400.0, 0.0]]), Path2D.straight(400.0)
+    walks = [(p, profile, path) for p in plans]
+    first = _many(walks)
+    kept = first[0].pitch0.copy()
+    second = _many(walks)                                   # the first batch is alive: a new block
+    assert not np.shares_memory(first[0].pitch0, second[0].pitch0)
+    assert np.array_equal(first[0].pitch0, kept)
+    block = second[0].pitch0.base                           # (its address only: a reference would hold it)
+    lo, hi = block.ctypes.data, block.ctypes.data + block.nbytes
+    del first, second, block
+    third = _many(walks)                                    # nothing holds the last block: reused
+    assert lo <= third[0].pitch0.ctypes.data < hi
+    for got, plan in zip(third, plans):
+        assert_same_table(_one(plan, profile, path), got, "reused")

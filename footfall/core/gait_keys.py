@@ -50,7 +50,8 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
 
     These depend only on the placements (not on the time line), so they are computed before
     the per-step pass, the push-offs of all steps in one vectorised call.  Returns (k2 list,
-    K3 list (None for the last step), {step index: (K3, pitch3, ankle3, angle3, pitch2)})."""
+    K3 list (None for the last step), {step index: (K3, pitch3, ankle3, angle3, pitch2)}, the
+    level keys, and per step the landing foot at heel strike: (pitch, ankle (2,)))."""
     cur = dict(current)
     k2_all, k3_all, pending, level, strikes = [], [], [], [], []
     for i in range(start_i, len(steps)):

@@ -17,11 +17,12 @@ import numpy as np
 from numba import njit
 
 from footfall.core.gait_jit_parts import (
-    FIXED, F_MODE, F_SWING, F_TOE_PITCH, F_TOES_DOWN, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH, K_HALF_HIP,
-    K_HEEL, K_LEN2, K_LIFT_JUMP, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0, P_LOW1, P_LOW2,
-    P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1, P_YAW_SAME, Q_B0,
-    Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy, provisional_pitch, search_right,
-    shank_angle, smooth, sole_lift, sole_lift_at, sole_offsets, swing_bend, swing_pitch, toe_trig)
+    FIXED, F_MODE, F_SWING, F_TOE_PITCH, F_TOES_DOWN, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH,
+    K_HALF_HIP, K_HEEL, K_LEN2, K_LIFT_JUMP, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0,
+    P_LOW1, P_LOW2, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1,
+    P_YAW_SAME, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy,
+    provisional_pitch, search_right, shank_angle, smooth, sole_lift, sole_lift_at, sole_offsets, swing_bend,
+    swing_pitch, toe_trig)
 from footfall.core.gait_jit_reach import reach_limited
 
 __all__ = ["prepare_agents", "evaluate_agents"]

@@ -115,9 +115,9 @@ def swing_knee_lift_m(ctrl: np.ndarray, off0: np.ndarray, b_k1: np.ndarray, k1: 
     its knee bends to ``params.knee_swing_peak_rad`` there, mid-swing, where adult gait has its
     60-70 degree peak (reconstruction §9): the plan's curve (paper §5.2) is the least-energy path
     that clears the ground, lower than a real foot goes.  The lift rises from lift-off to K1 and is
-    gone by ``params.knee_lift_end`` of the way on to the landing (gait_ref_swing._knee_bump).  ``ctrl`` (n, 4, 2), ``off0`` (n, 2) the push-off
-    offset (fading as gait_ref_swing does), ``b_k1`` (n,) the Bezier t at K1, ``k1`` (n, 2) the
-    pelvis there (sagittal s, z).  0 where the knee bends that far already; faded out over the
+    gone by ``params.knee_lift_end`` of the way on to the landing (gait_ref_swing._knee_bump).
+    ``ctrl`` (n, 4, 2), ``off0`` (n, 2) the push-off offset (fading as gait_ref_swing does),
+    ``b_k1`` (n,) the Bezier t at K1, ``k1`` (n, 2) the pelvis there (sagittal s, z).  0 where the knee bends that far already; faded out over the
     first 10 cm of a swing's rise or descent (stairs have their own knee: up it bends to about 90
     degrees later in the swing, down it lands less bent) and where the curve rises 10 to 20 cm
     above its higher end (over an obstacle the foot is high already: lifted more, it would have

@@ -108,6 +108,36 @@ def sole_lift_at(prof, lo, hi, hs, hz, ts, tz):
     return max(lift, 0.0), i_heel + 1, i_toe + 1
 
 
+# The per-frame lift's sole ends, this far in (m; gait_ref_lift.SOLE_END_M): an end less than this
+# past a riser touches the riser's face (the motion checker's 1 mm tolerance, in depth) rather than
+# standing inside the step above.  A foot landing flush against the step up ahead passes its
+# riser by ~0.2 mm in its last swing frame; lifted clear of the step's top it rose 12 cm for one
+# frame.  On sloping ground the end's height moves by at most the slope times this.
+SOLE_END_M = 1e-3
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def sole_lift_inside(prof, lo, hi, hs, hz, ts, tz):
+    """gait_ref_lift._sole_lift_inside_m for one sole (heel (hs, hz), toe (ts, tz)): the ground
+    at each end taken SOLE_END_M inside the sole, vertices strictly between those points."""
+    if abs(ts - hs) <= 2.0 * SOLE_END_M:
+        return sole_lift(prof, lo, hi, hs, hz, ts, tz)
+    ds = ts - hs
+    slope = (tz - hz) / ds
+    if hs < ts:
+        s_lo, s_hi = hs + SOLE_END_M, ts - SOLE_END_M
+        h_heel, h_toe = height_at(prof, lo, hi, s_lo), height_at(prof, lo, hi, s_hi)
+    else:
+        s_lo, s_hi = ts + SOLE_END_M, hs - SOLE_END_M
+        h_heel, h_toe = height_at(prof, lo, hi, s_hi), height_at(prof, lo, hi, s_lo)
+    lift = max(h_heel - hz, h_toe - tz)
+    j = _search_s(prof, lo, hi, s_lo)                # the first vertex after s_lo
+    while j < hi and prof[j, 0] < s_hi:
+        lift = max(lift, prof[j, 1] - (hz + (prof[j, 0] - hs) * slope))
+        j += 1
+    return max(lift, 0.0)
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def path_xy(pth, lo, n_legs, s):
     """Path2D.point_at: the path's legs at rows lo..lo+n_legs-1 of ``pth`` (n_legs + 1 rows)."""

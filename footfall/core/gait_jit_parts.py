@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from footfall.core.gait_jit_ground import (height_at, height_max_at, path_xy, search_right,  # noqa: F401
-                                           sole_lift, sole_lift_at)
+                                           sole_lift, sole_lift_at, sole_lift_inside)
 from footfall.core.gait_keys import EASE_OUT, EASE_SMOOTH, FIXED, SWING
 
 # kc: indices of the constants (lengths m, angles rad), filled by gait_eval.constants

@@ -26,7 +26,8 @@ from footfall.core.skeleton import foot_points, leg_axes, yaw_quaternion_wxyz
 # kernels' comments use: gait_ref is the reference's one namespace.
 from footfall.core.gait_ref_lift import (LIFT_B_JUMP_HI, LIFT_B_JUMP_LO, LIFT_EDGE_M, LIFT_NEED_HI_M,  # noqa: F401
                                          LIFT_NEED_LO_M, LIFT_SIN_HI, LIFT_SIN_LO, _crossings, _lift_ratio,
-                                         _sole_lift_m, _sole_offsets, _swing_bend, _swing_lifts, _swing_pitch,
+                                         _sole_lift_inside_m, _sole_lift_m, _sole_offsets, _swing_bend, _swing_lifts,
+                                         _swing_pitch,
                                          _timing_jumps)
 from footfall.core.gait_ref_swing import (REACH_ITERATIONS, REACH_PROBE, REACH_TOL_B, REACH_TOL_M,  # noqa: F401
                                           _ease, _false_position, _reach_beside, _reach_limited, _reach_root,
@@ -208,8 +209,8 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
                 # Lifted to a clearance of ``swing_clearance_m`` (the ground under a point off a
                 # curved path's tangent line differs a little from the sagittal profile).
                 m = params.swing_clearance_m
-                lift = _sole_lift_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz - m], axis=-1),
-                                    np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz - m], axis=-1))
+                lift = _sole_lift_inside_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz - m], axis=-1),
+                                           np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz - m], axis=-1))
                 if not (lift > 0).any():
                     break
                 ankle[sw, leg, 2] += lift

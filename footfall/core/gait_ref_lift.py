@@ -38,6 +38,40 @@ def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray
     return np.maximum(lift, 0.0)
 
 
+SOLE_END_M = 1e-3        # (gait_jit_ground.SOLE_END_M, the same value and why)
+
+
+def _sole_lift_inside_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray) -> np.ndarray:
+    """``_sole_lift_m`` with the ground under each end of the sole taken ``SOLE_END_M`` inside it
+    and the vertices strictly between those points: a sole that ends less than that past a riser
+    (a foot landing flush against the step up ahead) touches the riser's face, it is not inside
+    the step above.  The per-frame lift uses it; ``_sole_lift_m``'s
+    conservative ends (the higher limit) stay in the swing-lift rule, whose crossings rest on them."""
+    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
+    forward = heel_sz[:, 0] < toe_sz[:, 0]
+    lo = np.minimum(heel_sz[:, 0], toe_sz[:, 0]) + SOLE_END_M
+    hi = np.maximum(heel_sz[:, 0], toe_sz[:, 0]) - SOLE_END_M
+    ds = toe_sz[:, 0] - heel_sz[:, 0]
+    slope = (toe_sz[:, 1] - heel_sz[:, 1]) / np.where(np.abs(ds) > 1e-12, ds, 1.0)
+    h_heel = profile.height_at(np.where(forward, lo, hi))
+    h_toe = profile.height_at(np.where(forward, hi, lo))
+    lift = np.maximum(h_heel - heel_sz[:, 1], h_toe - toe_sz[:, 1])
+    i0 = np.searchsorted(sv, lo, side="right")
+    i1 = np.searchsorted(sv, hi, side="left")
+    k = int((i1 - i0).max()) if len(lo) else 0
+    if k > 0:
+        idx = i0[:, None] + np.arange(k)
+        inside = idx < i1[:, None]
+        idx = np.minimum(idx, len(sv) - 1)
+        line = heel_sz[:, 1, None] + (sv[idx] - heel_sz[:, 0, None]) * slope[:, None]
+        lift = np.maximum(lift, np.where(inside, zv[idx] - line, -np.inf).max(axis=1))
+    lift = np.maximum(lift, 0.0)
+    same = np.abs(ds) <= 2.0 * SOLE_END_M
+    if same.any():
+        lift[same] = _sole_lift_m(profile, heel_sz[same], toe_sz[same])
+    return lift
+
+
 def _swing_bend(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, params) -> np.ndarray:
     """The swing toe's angle: its bend at lift-off (the toes were on the ground, the rear foot
     rolled about the ball), straightened by Bezier t ``params.toe_straight_b``."""

@@ -239,3 +239,28 @@ def test_params_are_validated():
     with pytest.raises(ValueError, match="sum to 1"):
         from footfall.core.timing import TimingRow
         TimingRow(t1=0.5, t2=0.5, t3=0.5)
+
+
+def test_a_foot_landing_flush_against_a_riser_does_not_jump():
+    """A seeded terrain where a step lands with its toe tip at the riser of the step up ahead:
+    (0.1 mm off it): in its last swing frame the toe passed the riser by ~0.2 mm and the per-frame lift raised
+    the foot 12 cm over the step's top for one frame (gait_jit_ground.SOLE_END_M)."""
+    from footfall.core.plan import PlannerConfig
+    from footfall.core.profile import GroundProfile
+    from footfall.core.walk import plan_walk
+    from footfall.terrain.pieces import random_terrain
+
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        profile = GroundProfile(random_terrain(rng, length_m=6.0))
+    path = Path2D.straight(profile.s_max_m + 1.0)
+    plan = plan_walk(profile, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=profile.s_max_m - 0.5)
+    toes = np.array([st.s_m + BODY.toe_m for st in plan.steps])
+    risers = profile.vertices_sz[1:, 0][np.diff(profile.vertices_sz[:, 0]) == 0.0]
+    assert np.abs(toes[:, None] - risers[None, :]).min() < 2e-4       # a landing 0.1 mm off a riser
+    frames = generate_frames(plan, profile, path, BODY)
+    # A spike: an ankle going up more than 3 cm in one frame and down more than 3 cm in the next.
+    dz = np.diff(frames.positions_m[:, [3, 8], 2], axis=0)
+    spike = (np.abs(dz[:-1]) > 0.03) & (np.abs(dz[1:]) > 0.03) & (np.sign(dz[:-1]) != np.sign(dz[1:]))
+    assert not spike.any(), np.argwhere(spike)[:3]
+    assert kinds(check_motion(frames, profile, path, BODY)) & GEOMETRIC == set()

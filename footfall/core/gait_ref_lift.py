@@ -18,6 +18,20 @@ from footfall.core.ik import leg_ik
 from footfall.core.profile import GroundProfile
 
 
+def _vertices_lift(sv, zv, i0: np.ndarray, i1: np.ndarray, heel_sz: np.ndarray, slope: np.ndarray,
+                   lift: np.ndarray) -> np.ndarray:
+    """``lift`` raised to clear the profile vertices ``i0[k]..i1[k] - 1`` under each sole line
+    (through ``heel_sz`` with ``slope``)."""
+    k = int((i1 - i0).max()) if len(i0) else 0
+    if k > 0:
+        idx = i0[:, None] + np.arange(k)
+        inside = idx < i1[:, None]
+        idx = np.minimum(idx, len(sv) - 1)
+        line = heel_sz[:, 1, None] + (sv[idx] - heel_sz[:, 0, None]) * slope[:, None]
+        lift = np.maximum(lift, np.where(inside, zv[idx] - line, -np.inf).max(axis=1))
+    return lift
+
+
 def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray) -> np.ndarray:
     """How far a sole segment (heel, toe: (k, 2)) must rise to clear the polyline ground."""
     sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
@@ -28,13 +42,7 @@ def _sole_lift_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.ndarray
                       profile.height_max_at(toe_sz[:, 0]) - toe_sz[:, 1])
     i0 = np.searchsorted(sv, lo, side="left")
     i1 = np.searchsorted(sv, hi, side="right")
-    k = int((i1 - i0).max()) if len(lo) else 0
-    if k > 0:
-        idx = i0[:, None] + np.arange(k)
-        inside = idx < i1[:, None]
-        idx = np.minimum(idx, len(sv) - 1)
-        line = heel_sz[:, 1, None] + (sv[idx] - heel_sz[:, 0, None]) * slope[:, None]
-        lift = np.maximum(lift, np.where(inside, zv[idx] - line, -np.inf).max(axis=1))
+    lift = _vertices_lift(sv, zv, i0, i1, heel_sz, slope, lift)
     return np.maximum(lift, 0.0)
 
 
@@ -45,8 +53,8 @@ def _sole_lift_inside_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.
     """``_sole_lift_m`` with the ground under each end of the sole taken ``SOLE_END_M`` inside it
     and the vertices strictly between those points: a sole that ends less than that past a riser
     (a foot landing flush against the step up ahead) touches the riser's face, it is not inside
-    the step above.  The per-frame lift uses it; ``_sole_lift_m``'s
-    conservative ends (the higher limit) stay in the swing-lift rule, whose crossings rest on them."""
+    the step above.  The per-frame lift uses it; ``_sole_lift_m``'s conservative ends (the higher
+    limit) stay in the swing-lift rule, whose crossings rest on them."""
     sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
     forward = heel_sz[:, 0] < toe_sz[:, 0]
     lo = np.minimum(heel_sz[:, 0], toe_sz[:, 0]) + SOLE_END_M
@@ -58,13 +66,7 @@ def _sole_lift_inside_m(profile: GroundProfile, heel_sz: np.ndarray, toe_sz: np.
     lift = np.maximum(h_heel - heel_sz[:, 1], h_toe - toe_sz[:, 1])
     i0 = np.searchsorted(sv, lo, side="right")
     i1 = np.searchsorted(sv, hi, side="left")
-    k = int((i1 - i0).max()) if len(lo) else 0
-    if k > 0:
-        idx = i0[:, None] + np.arange(k)
-        inside = idx < i1[:, None]
-        idx = np.minimum(idx, len(sv) - 1)
-        line = heel_sz[:, 1, None] + (sv[idx] - heel_sz[:, 0, None]) * slope[:, None]
-        lift = np.maximum(lift, np.where(inside, zv[idx] - line, -np.inf).max(axis=1))
+    lift = _vertices_lift(sv, zv, i0, i1, heel_sz, slope, lift)
     lift = np.maximum(lift, 0.0)
     same = np.abs(ds) <= 2.0 * SOLE_END_M
     if same.any():

@@ -138,10 +138,14 @@ def _heels_down(placed: list, ground_at, body: Body) -> np.ndarray:
     """Which placements' heels rest on the ground (within 0.5 mm), untipped and unseated: the
     feet that may strike heel first (gait_table.heel_strike_weight)."""
     ankle = np.array([p.ankle_sz(body) for p in placed], dtype=np.float64).reshape(-1, 2)
-    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, np.array([p.pitch for p in placed]))
-    gap = ankle[:, 1] + hz - ground_at(ankle[:, 0] + hx)
     plain = np.array([p.ankle is None and p.seat_lift == 0.0 for p in placed], dtype=bool)
-    return plain & (np.abs(gap) <= 5e-4)
+    return plain & _heel_on_ground(ankle, np.array([p.pitch for p in placed]), ground_at, body)
+
+
+def _heel_on_ground(ankle: np.ndarray, pitch: np.ndarray, ground_at, body: Body) -> np.ndarray:
+    """Whether each foot's heel (ankle (m, 2), pitch (m,)) lies within 0.5 mm of ``ground_at``."""
+    hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, pitch)
+    return np.abs(ankle[:, 1] + hz - ground_at(ankle[:, 0] + hx)) <= 5e-4
 
 
 def _grouped(objects: list, walk_of: np.ndarray, fn, *values: np.ndarray) -> np.ndarray:
@@ -204,6 +208,7 @@ class PlacedFeet:
         self.toe, self.toe_ground, self.walk_of = toe, ground, walk_of
         self.ankle = np.stack([s, ground_z + body.ankle_height_m / np.cos(pitch)], axis=-1)
         self.seat_lift = np.zeros(len(s))
+        self.heel_down = np.zeros(len(s), dtype=bool)     # (set below, once the feet are settled and seated)
         self.moved: dict = {}
         # Settling (a toe in the air) and seating (a foot yawed against the path) are rare: one
         # Placement each, by place_feet's own functions.
@@ -228,9 +233,8 @@ class PlacedFeet:
         for k, q in self.moved.items():
             q.toe, q.toe_ground_z = self.toe[k], float(self.toe_ground[k])
         # Heels on the ground (_heels_down, all at once; a moved foot is tipped or seated: no).
-        hx, hz = rotate_sz(-body.heel_m, -body.ankle_height_m, self.pitch)
-        heel_ground = _grouped(profiles, walk_of, lambda g, x: g.height_max_at(x), self.ankle[:, 0] + hx)
-        self.heel_down = np.abs(self.ankle[:, 1] + hz - heel_ground) <= 5e-4
+        self.heel_down = _heel_on_ground(self.ankle, self.pitch,
+                                         lambda x: _grouped(profiles, walk_of, lambda g, y: g.height_max_at(y), x), body)
         if self.moved:
             self.heel_down[np.array(sorted(self.moved))] = False
 
@@ -238,7 +242,7 @@ class PlacedFeet:
         p = Placement(int(self.side[k]), float(self.s[k]), float(self.ground_z[k]), float(self.pitch[k]), self.xy[k],
                       float(self.yaw[k]))
         p.toe = self.toe[k]
-        p.heel_down = bool(self.heel_down[k]) if hasattr(self, "heel_down") else False
+        p.heel_down = bool(self.heel_down[k])
         return p
 
     def at(self, k: int) -> Placement:

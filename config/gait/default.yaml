@@ -9,6 +9,7 @@ up: {t1: 0.45, t2: 0.32, t3: 0.23, step_time_factor: 1.15}
 down: {t1: 0.49, t2: 0.27, t3: 0.24, step_time_factor: 0.95}
 full_rise_m: 0.17
 turn_threshold_deg: 45.0      # larger heading changes are split over several steps (Fig. 8)
+pelvic_tilt_deg: 7.0          # the pelvis's constant forward tilt (sacroiliac); hip angles are thigh - pelvis
 start_time_s: 0.35
 heel_strike_fraction: 0.5     # pelvis at K2, from the back ankle toward the front one
 toe_off_fraction: 0.65        # ... at K3

@@ -122,11 +122,11 @@ def _ground(ax, profile, lo: float, hi: float) -> None:
 
 def _balls(frames, body) -> np.ndarray:
     """The ball of each foot (n, 2, 3), from the published ankle and angles."""
-    from footfall.core.skeleton import foot_sole_points, quaternion_yaw_rad
+    from footfall.core.skeleton import foot_pitch_rad, foot_sole_points, quaternion_yaw_rad
 
     yaw, a = quaternion_yaw_rad(frames.pelvis_pose[:, 3:7]), frames.angles_rad
     return np.stack([foot_sole_points(frames.positions_m[:, 3 + 5 * leg], yaw + frames.hip_rotation_rad[:, leg],
-                                      a[:, 3 + 3 * leg] + a[:, 1 + 3 * leg] - a[:, 2 + 3 * leg], body=body,
+                                      foot_pitch_rad(a, leg), body=body,
                                       toe_rad=frames.toe_angles_rad[:, leg])[1] for leg in (0, 1)], axis=1)
 
 

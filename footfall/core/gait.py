@@ -54,6 +54,7 @@ class GaitParams:
     down: TimingRow = DOWN
     full_rise_m: float = 0.17
     turn_threshold_rad: float = math.radians(45.0)
+    pelvic_tilt_rad: float = math.radians(7.0)   # constant forward tilt (sacroiliac); hips are measured from it
     start_time_s: float = 0.35               # standing -> first lift-off
     heel_strike_fraction: float = 0.50       # pelvis at K2, from the back ankle toward the front one
     toe_off_fraction: float = 0.65           # ... at K3
@@ -106,6 +107,8 @@ class GaitParams:
                      "land_blend_start", "offset_fade_b", "toe_straight_b", "knee_lift_end"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"gait.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if abs(self.pelvic_tilt_rad) > math.radians(30.0):
+            raise ValueError(f"gait.pelvic_tilt_rad must be within +-30 deg (0.5236 rad), got {self.pelvic_tilt_rad!r}")
         if self.heel_strike_pitch_max_rad < 0:
             raise ValueError(f"gait.heel_strike_pitch_max_rad must be >= 0, got {self.heel_strike_pitch_max_rad!r}")
         if not isinstance(self.lowering_samples, int) or self.lowering_samples < 4:

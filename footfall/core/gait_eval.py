@@ -76,7 +76,7 @@ def _constants(body: Body, params) -> np.ndarray:
         params.offset_fade_b, params.swing_toe_down_rad, body.leg_m - params.reach_margin_m,
         params.swing_clearance_m, params.lift_jump_m, params.fps, reach_t1 - 4.0 * soft, reach_t3 - 4.0 * soft,
         float(np.log(2.0)), w, 0.5 * w, float(np.radians(1.0)), l1**2, l2**2, 2.0 * l1, 2.0 * l2, body.ball_m,
-        body.toe_m - body.ball_m, params.toe_straight_b, params.knee_lift_end],
+        body.toe_m - body.ball_m, params.toe_straight_b, params.knee_lift_end, params.pelvic_tilt_rad],
         dtype=np.float64)
     assert len(kc) == N_CONSTANTS
     kc.setflags(write=False)

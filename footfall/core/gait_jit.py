@@ -18,7 +18,7 @@ from numba import njit
 
 from footfall.core.gait_jit_parts import (
     FIXED, F_MODE, F_SWING, F_TOE_PITCH, F_TOES_DOWN, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH,
-    K_HALF_HIP, K_HEEL, K_LEN2, K_LIFT_JUMP, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0,
+    K_HALF_HIP, K_HEEL, K_LEN2, K_LIFT_JUMP, K_PELVIC_TILT, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0,
     P_LOW1, P_LOW2, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1,
     P_YAW_SAME, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy,
     provisional_pitch, search_right, shank_angle, smooth, sole_lift, sole_lift_at, sole_lift_inside, sole_offsets,
@@ -357,6 +357,7 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
     l1, h = kc[K_THIGH], kc[K_ANKLE_H]
     heel, ball, seg = kc[K_HEEL], kc[K_BALL], kc[K_TOE_SEG]
     clearance = kc[K_CLEARANCE]
+    tilt = kc[K_PELVIC_TILT]            # the sacroiliac: hip angles are measured from the tilted pelvis
     for a in range(frame_lo.shape[0]):
         lo, hi, p_lo, p_hi = row_lo[a], row_hi[a], prof_lo[a], prof_hi[a]
         if frame_hi[a] <= frame_lo[a]:
@@ -436,12 +437,12 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                     positions[i, base + 3 + pt, 1] = ay + along * sf + up * 0.0
                     positions[i, base + 3 + pt, 2] = az + along * 0.0 + up * 1.0
                 toe_out[i, leg] = bend
-                angles[i, 1 + 3 * leg] = hip
+                angles[i, 1 + 3 * leg] = hip + tilt
                 angles[i, 2 + 3 * leg] = knee
                 angles[i, 3 + 3 * leg] = pitch - (hip - knee)
                 rotation[i, leg] = fy - yaw
                 adduction[i, leg] = alpha
-            angles[i, 0] = 0.0
+            angles[i, 0] = tilt
             left, right = W[0, 0, W_PLANTED] == 1.0, W[0, 1, W_PLANTED] == 1.0
             support[i] = 0 if (left and right) else (1 if left else (2 if right else 3))
             half = 0.5 * yaw

@@ -178,7 +178,8 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
     n = len(t)
     positions = np.empty((n, 11, 3))
     positions[:, 0] = pelvis
-    angles = np.zeros((n, 7))
+    angles = np.empty((n, 7))
+    angles[:, 0] = params.pelvic_tilt_rad       # the sacroiliac; hip angles are from the tilted pelvis
     rotation, adduction, toe_angles = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
     for leg in (0, 1):
         fy = foot_yaw[:, leg]
@@ -227,7 +228,7 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
         base = 1 + 5 * leg
         positions[:, base], positions[:, base + 1], positions[:, base + 2] = hips[:, leg], knee, ankle[:, leg]
         positions[:, base + 3], positions[:, base + 4] = heel, toe
-        angles[:, 1 + 3 * leg] = hip_rad
+        angles[:, 1 + 3 * leg] = hip_rad + params.pelvic_tilt_rad
         angles[:, 2 + 3 * leg] = knee_rad
         angles[:, 3 + 3 * leg] = pitch[:, leg] - (hip_rad - knee_rad)
         rotation[:, leg] = fy - pelvis_yaw

@@ -28,7 +28,7 @@ import numpy as np
 from footfall.core.body import Body
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
-from footfall.core.skeleton import foot_sole_points, forward_kinematics, quaternion_yaw_rad
+from footfall.core.skeleton import foot_pitch_rad, foot_sole_points, forward_kinematics, quaternion_yaw_rad
 
 _SHANK_SAMPLES = np.linspace(0.0, 1.0, 5)
 # Toes bent up by more than this (rad) mean the foot rolls about its ball, which must then stay
@@ -116,7 +116,7 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     yaw = quaternion_yaw_rad(np.asarray(frames.pelvis_pose, dtype=np.float64)[:, 3:7])
     rot = np.asarray(frames.hip_rotation_rad, dtype=np.float64)
     ball = np.stack([foot_sole_points(pos[:, base + 2], yaw + rot[:, leg],
-                                      ang[:, 3 + 3 * leg] + ang[:, 1 + 3 * leg] - ang[:, 2 + 3 * leg],
+                                      foot_pitch_rad(ang, leg),
                                       body=body, toe_rad=toe_ang[:, leg])[1]
                      for leg, base in ((0, 1), (1, 6))], axis=1)
 

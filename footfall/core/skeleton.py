@@ -9,8 +9,9 @@ the foot's forward axis, + = ankle toward the body's left).  On a straight path 
 Leg geometry (docs/conventions.md, extended in docs/gait.md): the leg plane has forward axis
 ``f = (cos psi, sin psi, 0)`` (psi = the foot heading) and up axis ``w = -sin(a) l + cos(a) z``
 (``l`` the foot's left axis, a the adduction).  A sagittal point (u forward, v up) of the leg
-is ``hip + u f + v w``; the thigh points at ``hip`` angle from -w, + toward f, the shank at
-``hip - knee``.  The rear foot is rigid and level sideways: heading psi, pitch ``ankle + shank``
+is ``hip + u f + v w``; the thigh points at ``hip - sacroiliac`` from -w, + toward f (the hip
+angle is measured from the pelvis, which the sacroiliac tilts forward), the shank at
+``thigh - knee``.  The rear foot is rigid and level sideways: heading psi, pitch ``ankle + shank``
 (+ toe up); heel and ball are on its sole, ``ankle_height_m`` below the ankle joint.  The toes
 turn about the ball (``body.ball_m`` ahead of the ankle) by the toe joint's angle (+ bent up,
 ``body.TOE_JOINT_NAMES``); the toe tip ends them.
@@ -110,12 +111,24 @@ def hip_positions(pelvis_pose: np.ndarray, *, body: Body) -> tuple[np.ndarray, n
     return p + half * left, p - half * left
 
 
+def thigh_pitch_rad(angles_rad: np.ndarray, leg: int) -> np.ndarray:
+    """The thigh's angle from the downward vertical in its leg plane (..., ) of ``leg`` (0 left,
+    1 right), + forward: the hip angle less the pelvis's forward tilt (the sacroiliac)."""
+    return angles_rad[..., 1 + 3 * leg] - angles_rad[..., 0]
+
+
+def foot_pitch_rad(angles_rad: np.ndarray, leg: int) -> np.ndarray:
+    """The rear foot's pitch (..., ), + toe up: ankle + shank angle (thigh - knee)."""
+    return angles_rad[..., 3 + 3 * leg] + thigh_pitch_rad(angles_rad, leg) - angles_rad[..., 2 + 3 * leg]
+
+
 def forward_kinematics(pelvis_pose: object, angles_rad: object, hip_rotation_rad: object,
                        hip_adduction_rad: object, *, body: Body, toe_angles_rad: object) -> np.ndarray:
     """The 11 points of ``POINTS`` (n, 11, 3), metres, world frame.
 
-    ``pelvis_pose`` (n, 7); ``angles_rad`` (n, 7) in ``JOINT_NAMES`` order (the sacroiliac is
-    kept upright by the gait, so it does not move the hips here); ``hip_rotation_rad``,
+    ``pelvis_pose`` (n, 7); ``angles_rad`` (n, 7) in ``JOINT_NAMES`` order (the sacroiliac tilts
+    the pelvis about the line through the hip joints, so it turns the thighs, not the hips'
+    positions); ``hip_rotation_rad``,
     ``hip_adduction_rad`` and ``toe_angles_rad`` (``TOE_JOINT_NAMES``) (n, 2) left, right.
     """
     toe_ang = np.asarray(toe_angles_rad, dtype=np.float64)
@@ -128,7 +141,7 @@ def forward_kinematics(pelvis_pose: object, angles_rad: object, hip_rotation_rad
     out = np.empty((len(pose), 11, 3))
     out[:, 0] = pose[:, :3]
     for prefix, _, leg in SIDES:
-        hip_rad, knee_rad, ankle_rad = ang[:, 1 + 3 * leg], ang[:, 2 + 3 * leg], ang[:, 3 + 3 * leg]
+        hip_rad, knee_rad, ankle_rad = thigh_pitch_rad(ang, leg), ang[:, 2 + 3 * leg], ang[:, 3 + 3 * leg]
         yaw = pelvis_yaw + rot[:, leg]
         f, w = leg_axes(yaw, add[:, leg])
         shank = hip_rad - knee_rad
@@ -182,8 +195,10 @@ def local_rotations(pelvis_pose: object, angles_rad: object, hip_rotation_rad: o
     """Each joint's rotation relative to its parent, (n, 3, 3), for the exporters.
 
     With the rest pose of ``rest_offsets_m`` (and ``toe_tip_offset_m``) these reproduce
-    ``forward_kinematics``: hip = Rz(rotation) Rx(adduction) Ry(-hip); knee = Ry(knee); ankle =
-    Ry(shank) Rx(-adduction) Ry(-foot pitch) (the foot kept level sideways); toe joint =
+    ``forward_kinematics``: sacroiliac = Ry(tilt); hip = Ry(-tilt) Rz(rotation) Rx(adduction)
+    Ry(tilt) Ry(-hip) (= Ry(-hip) on a straight path; the leg plane is set in the root's frame);
+    knee = Ry(knee); ankle = Ry(shank) Rx(-adduction) Ry(-foot pitch) (the foot kept level
+    sideways); toe joint =
     Ry(-toe angle) (``toe_angles_rad`` (n, 2) left, right; + bent up, as a + pitch is toe up).
     """
     toe = np.asarray(toe_angles_rad, dtype=np.float64)
@@ -191,11 +206,13 @@ def local_rotations(pelvis_pose: object, angles_rad: object, hip_rotation_rad: o
     ang = np.asarray(angles_rad, dtype=np.float64)
     rot = np.asarray(hip_rotation_rad, dtype=np.float64)
     add = np.asarray(hip_adduction_rad, dtype=np.float64)
-    out = {"HumanoidRoot": _rot_z(quaternion_yaw_rad(pose[:, 3:7])), "sacroiliac": _rot_y(ang[:, 0])}
+    tilt = ang[:, 0]
+    out = {"HumanoidRoot": _rot_z(quaternion_yaw_rad(pose[:, 3:7])), "sacroiliac": _rot_y(tilt)}
     for prefix, _, leg in SIDES:
         hip_rad, knee_rad, ankle_rad = ang[:, 1 + 3 * leg], ang[:, 2 + 3 * leg], ang[:, 3 + 3 * leg]
-        shank = hip_rad - knee_rad
-        out[f"{prefix}_hip"] = _rot_z(rot[:, leg]) @ _rot_x(add[:, leg]) @ _rot_y(-hip_rad)
+        shank = thigh_pitch_rad(ang, leg) - knee_rad
+        out[f"{prefix}_hip"] = (_rot_y(-tilt) @ _rot_z(rot[:, leg]) @ _rot_x(add[:, leg]) @ _rot_y(tilt)
+                                @ _rot_y(-hip_rad))
         out[f"{prefix}_knee"] = _rot_y(knee_rad)
         out[f"{prefix}_ankle"] = _rot_y(shank) @ _rot_x(-add[:, leg]) @ _rot_y(-(ankle_rad + shank))
         out[f"{prefix}_metatarsophalangeal"] = _rot_y(-toe[:, leg])

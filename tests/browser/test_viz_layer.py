@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from footfall.core.body import Body
-from footfall.core.skeleton import foot_sole_points, quaternion_yaw_rad
+from footfall.core.skeleton import foot_pitch_rad, foot_sole_points, quaternion_yaw_rad
 from footfall.errors import ConfigError
 from footfall.viz import geometry as geo
 from footfall.viz.panel import parse_goal
@@ -59,7 +59,7 @@ def test_the_ball_of_the_foot_is_placed_where_forward_kinematics_has_it():
         yaw = quaternion_yaw_rad(frames.pelvis_pose[:, 3:7])
         got = geo.ball_points(frames.positions_m)
         for leg, base in ((0, 1), (1, 6)):
-            pitch = a[:, 3 + 3 * leg] + a[:, 1 + 3 * leg] - a[:, 2 + 3 * leg]
+            pitch = foot_pitch_rad(a, leg)
             want = foot_sole_points(frames.positions_m[:, base + 2], yaw + frames.hip_rotation_rad[:, leg],
                                     pitch, body=body, toe_rad=frames.toe_angles_rad[:, leg])[1]
             ok = np.abs(pitch) < np.radians(80.0)

@@ -9,6 +9,7 @@ import pytest
 
 from footfall.core.gait import GaitParams, generate_frames
 from footfall.core.motion_check import check_motion
+from footfall.core.skeleton import foot_pitch_rad
 from footfall.core.timing import TimingTable
 from footfall.core.turning import placement_yaws_rad, yaw_steps_rad, wrap_rad
 from footfall.core.path import Path2D
@@ -121,7 +122,7 @@ def _cycle(frames, plan):
         swing = nxt[(frames.phase[nxt] == 3) | (frames.phase[nxt] == 1)]
         knee_peak = swing[np.argmax(joint(back, 1)[swing])]
         toe = lambda leg: np.degrees(frames.toe_angles_rad[:, leg])
-        foot_pitch = lambda leg: joint(leg, 2) + joint(leg, 0) - joint(leg, 1)      # ankle + shank
+        foot_pitch = lambda leg: np.degrees(foot_pitch_rad(frames.angles_rad, leg))  # ankle + shank
         events.append({
             "knee_heel_strike": joint(front, 1)[k2],
             "knee_loading": joint(front, 1)[np.concatenate([idx[ph == 2], nxt[frames.phase[nxt] == 3]])].max(),
@@ -155,7 +156,7 @@ def test_level_gait_cycle_falls_in_normal_adult_ranges():
     spec, plan, frames = scenario("flat")
     ranges = {"knee_heel_strike": (0.0, 5.0), "knee_loading": (15.0, 20.0), "knee_swing_peak": (60.0, 70.0),
               "knee_peak_after_toe_off_s": (0.05, 0.2), "knee_peak_over_toe_off": (5.0, 30.0),
-              "hip_heel_strike": (18.0, 30.0), "ankle_late_stance": (5.0, 15.0), "ankle_toe_off": (-25.0, -15.0),
+              "hip_heel_strike": (20.0, 30.0), "ankle_late_stance": (5.0, 15.0), "ankle_toe_off": (-25.0, -15.0),
               "toe_heel_strike": (-1e-9, 1e-9), "toe_other_heel_strike": (5.0, 30.0), "toe_toe_off": (40.0, 68.0),
               "toe_mid_swing": (-1e-9, 1e-9), "ankle_heel_strike": (-8.0, 0.0), "ankle_loading": (-10.0, -3.0),
               "front_pitch_heel_strike": (5.0, 25.0), "front_pitch_toe_off": (0.0, 1e-6),
@@ -264,3 +265,29 @@ def test_a_foot_landing_flush_against_a_riser_does_not_jump():
     spike = (np.abs(dz[:-1]) > 0.03) & (np.abs(dz[1:]) > 0.03) & (np.sign(dz[:-1]) != np.sign(dz[1:]))
     assert not spike.any(), np.argwhere(spike)[:3]
     assert kinds(check_motion(frames, profile, path, BODY)) & GEOMETRIC == set()
+
+
+def test_the_pelvic_tilt_moves_the_hip_angles_reference_not_the_body():
+    """The sacroiliac carries a constant forward pelvic tilt and the hip angles are measured from
+    the tilted pelvis (clinical convention): the points, knees, ankles and toes are those of an
+    upright pelvis, the hips read the tilt more, and forward kinematics of the angles still
+    reproduces the points, on a curved path whose legs are turned and rolled."""
+    from footfall.core.skeleton import forward_kinematics, thigh_pitch_rad
+
+    spec, plan, tilted = scenario("curved_180")
+    upright = generate_frames(plan, spec.profile, spec.path, BODY, params=GaitParams(pelvic_tilt_rad=0.0))
+    tilt = GaitParams().pelvic_tilt_rad
+    assert tilt == pytest.approx(math.radians(7.0))
+    assert np.abs(tilted.hip_rotation_rad).max() > 0.1
+    assert np.array_equal(tilted.positions_m, upright.positions_m)
+    assert np.all(tilted.angles_rad[:, 0] == tilt) and np.all(upright.angles_rad[:, 0] == 0.0)
+    for leg in (0, 1):
+        assert np.allclose(tilted.angles_rad[:, 1 + 3 * leg] - upright.angles_rad[:, 1 + 3 * leg], tilt, atol=1e-12)
+        assert np.allclose(thigh_pitch_rad(tilted.angles_rad, leg), upright.angles_rad[:, 1 + 3 * leg], atol=1e-12)
+    assert np.array_equal(tilted.angles_rad[:, [2, 3, 5, 6]], upright.angles_rad[:, [2, 3, 5, 6]])
+    for frames in (tilted, upright):
+        fk = forward_kinematics(frames.pelvis_pose, frames.angles_rad, frames.hip_rotation_rad,
+                                frames.hip_adduction_rad, body=BODY, toe_angles_rad=frames.toe_angles_rad)
+        assert np.abs(fk - frames.positions_m).max() < 1e-9
+    with pytest.raises(ValueError, match="pelvic_tilt_rad"):
+        GaitParams(pelvic_tilt_rad=math.radians(40.0))

@@ -76,7 +76,7 @@ def random_pose(n: int, seed: int, *, body: Body = BODY) -> Frames:
     rng = np.random.default_rng(seed)
     angles = rng.uniform(-0.5, 0.5, (n, 7))
     angles[:, [2, 5]] = rng.uniform(0.0, 1.2, (n, 2))          # knees bend one way
-    angles[:, 0] = 0.0          # the gait keeps the sacroiliac upright (forward kinematics assumes it)
+    angles[:, 0] = rng.uniform(-0.3, 0.3, n)                   # the pelvis tilted either way
     yaw = rng.uniform(-np.pi, np.pi, n)
     pose = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(0.8, 1.0, n), np.cos(yaw / 2),
                             np.zeros((n, 2)), np.sin(yaw / 2)])

@@ -32,7 +32,7 @@ def wire(spec: Spec, default: Any = dataclasses.MISSING) -> Any:
     return dataclasses.field(default=default, metadata={"wire": spec})
 
 
-# ---------------------------------------------------------------- constructors used by msg/types.py
+# ------------------------------------------ constructors used by msg/types.py, gait.py, header.py
 
 def f64(doc: str = "", *, unit: str = "", ge: float | None = None, gt: float | None = None,
         le: float | None = None, nullable: bool = False, default: Any = dataclasses.MISSING) -> Any:

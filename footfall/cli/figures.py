@@ -193,7 +193,7 @@ def joint_angles(out: pathlib.Path) -> pathlib.Path:
     # metatarsophalangeal extension of normal walking, up to about 50-55 deg in pre-swing.
     deg = np.degrees(np.concatenate([frames.angles_rad, frames.toe_angles_rad], axis=1)[a:b + 1])
     fig, axes = plt.subplots(1, 4, figsize=(13, 3.2), dpi=120)
-    panels = (("hip", 1, (-20, 25)), ("knee", 2, (0, 70)), ("ankle", 3, (-25, 10)), ("toe joint", 7, (0, 55)))
+    panels = (("hip", 1, (-20, 30)), ("knee", 2, (0, 70)), ("ankle", 3, (-25, 10)), ("toe joint", 7, (0, 55)))
     for ax, (name, col, band) in zip(axes, panels):
         ax.axhspan(*band, color=GROUND, alpha=0.15, lw=0)
         ax.plot(t, deg[:, col], color=LEFT, lw=2)

@@ -20,7 +20,7 @@ from footfall.core.gait_jit_parts import (
     FIXED, F_MODE, F_SWING, F_TOE_PITCH, F_TOES_DOWN, K_2AB, K_ANKLE_H, K_BALL, K_CLEARANCE, K_DEFICIT_REACH,
     K_HALF_HIP, K_HEEL, K_LEN2, K_LIFT_JUMP, K_PELVIC_TILT, K_THIGH, K_TOE_SEG, N_ROW, P_CH, P_CY, P_DUR, P_EASE, P_LOW0,
     P_LOW1, P_LOW2, P_PHASE, P_PIV_S, P_PIV_Z, P_R0, P_R1, P_SH, P_SY, P_T0, P_TH0, P_TH1, P_YAW0, P_YAW1,
-    P_YAW_SAME, Q_B0, Q_B1, SWING, ease, fixed_foot, leg_base, leg_ik_trig, pack_row, path_xy,
+    P_YAW_SAME, Q_B0, Q_B1, SWING, ease, fixed_foot, height_at, leg_base, leg_ik_trig, pack_row, path_xy,
     provisional_pitch, search_right, shank_angle, smooth, sole_lift, sole_lift_at, sole_lift_inside, sole_offsets,
     swing_bend, swing_pitch, toe_trig)
 from footfall.core.gait_jit_reach import reach_limited
@@ -397,8 +397,15 @@ def evaluate_agents(pv, fx, sw, prof, pth, kc, t, frame_lo, frame_hi, row_lo, ro
                         ct, st = toe_trig(pitch, cp, sp, bend)
                         hx, hz, tx, tz = sole_offsets(cp, sp, ct, st, kc)
                         a_s, a_z = W[0, leg, W_SAG], W[0, leg, W_SAG + 1]
-                        lift = sole_lift_inside(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,
-                                                a_z + tz - clearance)
+                        if bend > 0.0:
+                            # Toes bent up: the ball is the sole's lowest corner (heel-ball, ball-toe).
+                            bs, bz = a_s + (ball * cp + h * sp), a_z + (ball * sp - h * cp) - clearance
+                            lift = max(sole_lift_inside(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, bs, bz),
+                                       sole_lift_inside(prof, p_lo, p_hi, bs, bz, a_s + tx, a_z + tz - clearance),
+                                       height_at(prof, p_lo, p_hi, bs) - bz)
+                        else:
+                            lift = sole_lift_inside(prof, p_lo, p_hi, a_s + hx, a_z + hz - clearance, a_s + tx,
+                                                    a_z + tz - clearance)
                         if not lift > 0.0:
                             break
                         W[0, leg, W_ANKLE + 2] += lift

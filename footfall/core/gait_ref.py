@@ -25,9 +25,9 @@ from footfall.core.skeleton import foot_points, leg_axes, yaw_quaternion_wxyz
 # The swing's and the lift's reference (split out by idea), under the names the tests and the
 # kernels' comments use: gait_ref is the reference's one namespace.
 from footfall.core.gait_ref_lift import (LIFT_B_JUMP_HI, LIFT_B_JUMP_LO, LIFT_EDGE_M, LIFT_NEED_HI_M,  # noqa: F401
-                                         LIFT_NEED_LO_M, LIFT_SIN_HI, LIFT_SIN_LO, _crossings, _lift_ratio,
-                                         _sole_lift_inside_m, _sole_lift_m, _sole_offsets, _swing_bend, _swing_lifts,
-                                         _swing_pitch,
+                                         LIFT_NEED_LO_M, LIFT_SIN_HI, LIFT_SIN_LO, _ball_offset,
+                                         _bent_sole_lift_inside_m, _crossings, _lift_ratio, _sole_lift_inside_m,
+                                         _sole_lift_m, _sole_offsets, _swing_bend, _swing_lifts, _swing_pitch,
                                          _timing_jumps)
 from footfall.core.gait_ref_swing import (REACH_ITERATIONS, REACH_PROBE, REACH_TOL_B, REACH_TOL_M,  # noqa: F401
                                           _ease, _false_position, _reach_beside, _reach_limited, _reach_root,
@@ -210,8 +210,10 @@ def evaluate(table: PhaseTable, frame_index: np.ndarray, *, profile: GroundProfi
                 # Lifted to a clearance of ``swing_clearance_m`` (the ground under a point off a
                 # curved path's tangent line differs a little from the sagittal profile).
                 m = params.swing_clearance_m
-                lift = _sole_lift_inside_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz - m], axis=-1),
-                                           np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz - m], axis=-1))
+                bx, bz = _ball_offset(p, body)
+                lift = _bent_sole_lift_inside_m(profile, np.stack([a_sz[:, 0] + hx, a_sz[:, 1] + hz - m], axis=-1),
+                                                np.stack([a_sz[:, 0] + bx, a_sz[:, 1] + bz - m], axis=-1),
+                                                np.stack([a_sz[:, 0] + tx, a_sz[:, 1] + tz - m], axis=-1), bend[sw])
                 if not (lift > 0).any():
                     break
                 ankle[sw, leg, 2] += lift

@@ -80,6 +80,28 @@ def _swing_bend(table: PhaseTable, r: np.ndarray, leg: int, b: np.ndarray, param
     return (table.toe_pitch[r, leg] - table.pitch_ll[r, leg, 0]) * (1.0 - _smooth(b / params.toe_straight_b))
 
 
+def _bent_sole_lift_inside_m(profile: GroundProfile, heel_sz: np.ndarray, ball_sz: np.ndarray, toe_sz: np.ndarray,
+                             bend: np.ndarray) -> np.ndarray:
+    """``_sole_lift_inside_m`` of a sole whose toes may be bent up by ``bend`` (n,) about the ball:
+    then the ball is the sole's lowest corner, below the heel-toe chord, and the sole is the two
+    segments heel-ball and ball-toe, with the ball itself kept on or above the ground under it
+    (it is a corner of the sole, not an end: no SOLE_END_M there).  Straight or curled-down toes
+    keep the chord (which then lies under the sole, so clearing it clears the sole)."""
+    lift = _sole_lift_inside_m(profile, heel_sz, toe_sz)
+    bent = bend > 0.0
+    if bent.any():
+        ball = ball_sz[bent]
+        lift[bent] = np.maximum.reduce([_sole_lift_inside_m(profile, heel_sz[bent], ball),
+                                        _sole_lift_inside_m(profile, ball, toe_sz[bent]),
+                                        profile.height_at(ball[:, 0]) - ball[:, 1]])
+    return lift
+
+
+def _ball_offset(p: np.ndarray, body: Body):
+    """The ball of the foot relative to the ankle (x, z) at pitch ``p``."""
+    return rotate_sz(body.ball_m, -body.ankle_height_m, p)
+
+
 def _sole_offsets(p: np.ndarray, bend: np.ndarray, body: Body):
     """Heel and toe tip relative to the ankle (x, z) of a foot at pitch ``p`` with its toes bent
     ``bend`` about the ball (skeleton.foot_sole_points; gait_jit_parts.sole_offsets)."""

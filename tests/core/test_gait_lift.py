@@ -100,3 +100,36 @@ def test_lift_jump_scales_the_riser_test():
     base = _prepared("upstairs", GaitParams()).swing_lift.max()
     off = _prepared("upstairs", dataclasses.replace(GaitParams(), lift_jump_m=10.0)).swing_lift.max()
     assert off < base - 0.005
+
+
+def test_a_bent_toed_sole_is_lifted_clear_at_its_ball():
+    """In early swing the toes are still bent up, so the ball of the foot is the sole's lowest
+    corner, below the heel-toe chord: the per-frame lift takes the sole as heel-ball and
+    ball-toe.  A ridge under the ball, below the chord: the chord alone would not lift it."""
+    from footfall.core.gait_ref_lift import _bent_sole_lift_inside_m, _sole_lift_inside_m
+
+    profile = GroundProfile([[-1.0, 0.0], [0.09, 0.0], [0.10, 0.025], [0.11, 0.0], [1.0, 0.0]])
+    heel, ball, toe = np.array([[0.0, 0.03]]), np.array([[0.10, 0.02]]), np.array([[0.18, 0.06]])
+    bent, straight = np.array([0.5]), np.array([0.0])
+    assert _sole_lift_inside_m(profile, heel, toe)[0] == 0.0               # the chord is clear of the ridge
+    assert _bent_sole_lift_inside_m(profile, heel, ball, toe, straight)[0] == 0.0
+    lift = _bent_sole_lift_inside_m(profile, heel, ball, toe, bent)[0]
+    assert lift == pytest.approx(0.025 - 0.02, abs=1e-4)       # the ball raised onto the ridge (its inner 1 mm)
+    # In the walk, reference and kernels: a seeded random terrain whose swing feet, hanging well
+    # toe-down (35 deg), put the ball into the ground in three frames when only the chord was lifted.
+    from footfall.core.motion_check import check_motion
+    from footfall.core.walk import plan_walk
+    from footfall.terrain.pieces import random_terrain
+
+    rng = np.random.default_rng(1)
+    ground = GroundProfile(random_terrain(rng, length_m=6.0))
+    path = Path2D.straight(ground.s_max_m + 1.0)
+    plan = plan_walk(ground, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=ground.s_max_m - 0.5)
+    params = GaitParams(swing_toe_down_rad=np.radians(35.0))
+    frames = generate_frames(plan, ground, path, BODY, params=params)
+    assert [str(v) for v in check_motion(frames, ground, path, BODY) if v.kind == "penetration"] == []
+    table = gait_keys.build_table(plan.steps, profile=ground, path=path, body=BODY, params=params,
+                                  initial_left_s_m=plan.initial_left_s_m, initial_right_s_m=plan.initial_right_s_m,
+                                  initial_z_m=plan.initial_z_m, complete=True)
+    ref = gait_ref.evaluate(table, np.arange(len(frames)), profile=ground, path=path, body=BODY, params=params)
+    assert np.abs(ref.positions_m - frames.positions_m).max() < 1e-9

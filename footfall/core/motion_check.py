@@ -75,18 +75,38 @@ def _sole_clearance_m(profile: GroundProfile, path: Path2D, heel: np.ndarray, to
     at its ends and over every profile vertex between them (exact for the polyline ground)."""
     s_h, s_t = path_s_m(path, heel[:, :2]), path_s_m(path, toe[:, :2])
     gap = np.minimum(heel[:, 2] - profile.height_max_at(s_h), toe[:, 2] - profile.height_max_at(s_t))
-    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
     lo, hi = np.minimum(s_h, s_t), np.maximum(s_h, s_t)
+    return np.minimum(gap, _line_over_vertices_m(profile, s_h, heel[:, 2], s_t, toe[:, 2], lo, hi))
+
+
+def _line_over_vertices_m(profile: GroundProfile, s_a: np.ndarray, z_a: np.ndarray, s_b: np.ndarray,
+                          z_b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Smallest height (n,) of the line through (s_a, z_a) and (s_b, z_b) above the profile's
+    vertices with lo <= s <= hi, metres; inf where there are none."""
+    sv, zv = profile.vertices_sz[:, 0], profile.vertices_sz[:, 1]
+    out = np.full(len(lo), np.inf)
     i0, i1 = np.searchsorted(sv, lo, side="left"), np.searchsorted(sv, hi, side="right")
-    k = int((i1 - i0).max()) if len(lo) else 0
+    k = int(np.maximum(i1 - i0, 0).max()) if len(lo) else 0
     if k > 0:
         idx = i0[:, None] + np.arange(k)
         inside = idx < i1[:, None]
         idx = np.minimum(idx, len(sv) - 1)
-        span = np.where(np.abs(s_t - s_h) > 1e-12, s_t - s_h, 1.0)
-        line = heel[:, 2, None] + (sv[idx] - s_h[:, None]) / span[:, None] * (toe[:, 2] - heel[:, 2])[:, None]
-        gap = np.minimum(gap, np.where(inside, line - zv[idx], np.inf).min(axis=1))
-    return gap
+        span = np.where(np.abs(s_b - s_a) > 1e-12, s_b - s_a, 1.0)
+        line = z_a[:, None] + (sv[idx] - s_a[:, None]) / span[:, None] * (z_b - z_a)[:, None]
+        out = np.where(inside, line - zv[idx], np.inf).min(axis=1)
+    return out
+
+
+def _corner_in_sole_m(profile: GroundProfile, path: Path2D, a: np.ndarray, b: np.ndarray, tol_m: float) -> np.ndarray:
+    """How far (n,) a corner of the ground stands inside the sole segment a -> b ((n, 3)),
+    metres, measured square to the sole; 0 where none does.  Corners within ``tol_m`` of the
+    segment's ends are left to the end points' own check (a sole end touching a riser's face)."""
+    s_a, s_b = path_s_m(path, a[:, :2]), path_s_m(path, b[:, :2])
+    lo, hi = np.minimum(s_a, s_b) + tol_m, np.maximum(s_a, s_b) - tol_m
+    gap = _line_over_vertices_m(profile, s_a, a[:, 2], s_b, b[:, 2], lo, hi)
+    run = np.abs(s_b - s_a)
+    square = run / np.maximum(np.hypot(run, b[:, 2] - a[:, 2]), 1e-12)
+    return np.maximum(-gap * square, 0.0)
 
 
 def _report(out: list, kind: str, bad: np.ndarray, values: np.ndarray, detail: str) -> None:
@@ -130,6 +150,11 @@ def check_motion(frames, profile: GroundProfile, path: Path2D, body: Body, *, to
     s = path_s_m(path, pts[..., :2])
     depth = profile.penetration_m(np.stack([s, pts[..., 2]], axis=-1))
     _report(out, "penetration", depth > tol_m, depth, f"a foot or shank point is more than {tol_m} m inside the ground")
+    # ... and no corner of the ground inside a sole (heel - ball, ball - toe), between its points.
+    corner = np.stack([_corner_in_sole_m(profile, path, p, q, tol_m)
+                       for leg, base in ((0, 1), (1, 6))
+                       for p, q in ((pos[:, base + 3], ball[:, leg]), (ball[:, leg], pos[:, base + 4]))], axis=1)
+    _report(out, "penetration", corner > tol_m, corner, f"a ground corner is more than {tol_m} m inside a sole")
 
     # Segment lengths (point pairs; the balls, not published, are columns 11 and 12 here).
     pts_b = np.concatenate([pos, ball], axis=1)

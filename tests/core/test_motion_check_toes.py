@@ -11,7 +11,7 @@ import pytest
 from footfall.core.motion_check import check_motion
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
-from footfall.core.skeleton import foot_sole_points
+from footfall.core.skeleton import foot_pitch_rad, foot_sole_points
 from toe_frames import BALL_X_M, BODY, HALF_M, PELVIS_Z_M, RIGHT_X_M, ankle_from_ball, build_frames, push_off
 
 PROFILE = GroundProfile([[-2.0, 0.0], [20.0, 0.0]])
@@ -24,9 +24,8 @@ def kinds(violations) -> set[str]:
 
 def _left_sole(frames):
     """Heel, ball, toe tip (n, 3) of the left foot, from the published angles."""
-    a = frames.angles_rad
-    return foot_sole_points(frames.positions_m[:, 3], np.zeros(len(frames)), a[:, 3] + a[:, 1] - a[:, 2], body=BODY,
-                            toe_rad=frames.toe_angles_rad[:, 0])
+    return foot_sole_points(frames.positions_m[:, 3], np.zeros(len(frames)), foot_pitch_rad(frames.angles_rad, 0),
+                            body=BODY, toe_rad=frames.toe_angles_rad[:, 0])
 
 
 def test_a_push_off_rolling_about_the_ball_on_flat_toes_passes():
@@ -170,3 +169,18 @@ def test_a_heel_sliding_as_the_foot_comes_down_is_reported():
     found = [v for v in check_motion(frames, PROFILE, PATH, BODY) if v.kind == "planted_moved"]
     assert len(found) == 1 and found[0].frame == 1 and "left" in found[0].detail
     assert found[0].worst == pytest.approx(0.014 / (n - 1), rel=0.05)
+
+
+def test_a_ground_corner_inside_a_sole_is_reported():
+    """A ridge under the flat right foot, between its heel and ball: no probed point (heel, ball,
+    toe, ankle, shank) is in the ground, but the ground stands inside the sole."""
+    frames = push_off()
+    mid = RIGHT_X_M + 0.5 * (BODY.ball_m - BODY.heel_m)
+    for height_m, reported in ((0.005, True), (0.0005, False)):
+        ridge = GroundProfile([[-2.0, 0.0], [mid - 0.01, 0.0], [mid, height_m], [mid + 0.01, 0.0], [20.0, 0.0]])
+        found = check_motion(frames, ridge, PATH, BODY)
+        corner = [v for v in found if v.kind == "penetration" and "ground corner" in v.detail]
+        assert [v for v in found if v not in corner] == []
+        assert bool(corner) == reported
+        if reported:
+            assert corner[0].count == len(frames) and corner[0].worst == pytest.approx(height_m, abs=1e-9)

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws", "fill_legs", "step_times"]
+__all__ = ["toe_off_mask", "first_fits", "segment_argmin", "placement_yaws", "fill_legs", "scatter_rows", "step_times"]
 
 _MARGIN = 1e-6          # rad: far above the few-ulp differences of numpy's and these angles
 _TAN_PI_12 = 0.2679491924311227
@@ -223,16 +223,25 @@ def placement_yaws(target, side, seg, threshold, out):
 
 
 @njit(cache=True)
-def _copy_leg(out, rows, left, src, mover):
-    # rows (n,): each step's row; the moving leg (``mover``) is leg 0 where left, else leg 1
-    one = src.shape[0] == 1
-    size = src.shape[1]
+def _copy_pair(out, rows, left, mover, other):
+    # rows (n,): each step's row; the moving leg's values (``mover``) go to leg 0 where left,
+    # else leg 1, the other leg's to the other; a (1, P) source is a default shared by all rows
+    one_m, one_o = mover.shape[0] == 1, other.shape[0] == 1
+    size = mover.shape[1]
     for j in range(len(rows)):
-        leg = (0 if left[j] else 1) if mover else (1 if left[j] else 0)
-        jj = 0 if one else j
         row = rows[j]
-        for p in range(size):
-            out[row, leg, p] = src[jj, p]
+        jm = 0 if one_m else j
+        jo = 0 if one_o else j
+        if left[j]:
+            for p in range(size):
+                out[row, 0, p] = mover[jm, p]
+            for p in range(size):
+                out[row, 1, p] = other[jo, p]
+        else:
+            for p in range(size):
+                out[row, 0, p] = other[jo, p]
+            for p in range(size):
+                out[row, 1, p] = mover[jm, p]
 
 
 @njit(cache=True)
@@ -240,13 +249,22 @@ def fill_legs(out, dst, left, m0, o0, m1, o1, m2, o2):
     """A leg column of the rows of steps (gait_table_steps.middle_columns): row ``dst[j, r]``
     (r = T3, T1, T2 of step j) gets the moving leg's values ``m_r[j]`` on the step's side (leg 0
     where ``left[j]``) and ``o_r[j]`` on the other leg.  Sources are (n, P), or (1, P) for a
-    default shared by every step; ``out`` is (rows, 2, P).  Values are copied as they are."""
-    _copy_leg(out, dst[:, 0], left, m0, True)
-    _copy_leg(out, dst[:, 0], left, o0, False)
-    _copy_leg(out, dst[:, 1], left, m1, True)
-    _copy_leg(out, dst[:, 1], left, o1, False)
-    _copy_leg(out, dst[:, 2], left, m2, True)
-    _copy_leg(out, dst[:, 2], left, o2, False)
+    default shared by every step; ``out`` is (rows, 2, P).  Values are copied as they are.
+    (Both legs of a row at once: a pass per source wrote every row's cache lines twice.)"""
+    _copy_pair(out, dst[:, 0], left, m0, o0)
+    _copy_pair(out, dst[:, 1], left, m1, o1)
+    _copy_pair(out, dst[:, 2], left, m2, o2)
+
+
+@njit(cache=True)
+def scatter_rows(out, dst, src):
+    """out[dst[i]] = src[i] for the rows of 2-D arrays, as numpy's fancy-index assignment copies
+    them (a third of its time: no per-element iterator).  ``dst`` must lie in ``out``'s rows
+    (not checked here: gait_table_steps._placed checks it)."""
+    for i in range(dst.shape[0]):
+        row = dst[i]
+        for p in range(src.shape[1]):
+            out[row, p] = src[i, p]
 
 
 @njit(cache=True)

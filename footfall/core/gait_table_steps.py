@@ -317,7 +317,12 @@ def _placed(block: np.ndarray, rows_at) -> np.ndarray:
         return block.reshape((-1,) + block.shape[2:])
     dst, total = rows_at
     out = np.empty((total,) + block.shape[2:])              # (rows that are no step's: the caller's)
-    out[dst.reshape(-1)] = block.reshape((-1,) + block.shape[2:])
+    rows = np.ascontiguousarray(dst, dtype=np.int64).reshape(-1)
+    if len(rows) != len(block) * 3 or (len(rows) and not 0 <= rows.min() <= rows.max() < total):
+        raise IndexError(f"_placed: {len(rows)} destination rows for {len(block)} steps in {total} rows")
+    width = int(np.prod(block.shape[2:], dtype=np.int64))
+    # (the blocks are float64 and contiguous already: no copy)
+    jit.scatter_rows(out.reshape(total, width), rows, np.ascontiguousarray(block, dtype=np.float64).reshape(-1, width))
     return out
 
 

@@ -24,6 +24,7 @@ which gives the same table (tested).
 
 from __future__ import annotations
 
+import itertools
 import operator
 from collections.abc import Sequence
 
@@ -86,9 +87,13 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     local = np.arange(n) - starts[walk_of]                      # the step's index in its walk
     # Every step's fields in one pass (the values build_table reads, as float64).
     flat_steps = [x for st in steps for x in st]
-    fields = np.array([_FIELDS(x) for x in flat_steps], dtype=np.float64).reshape(-1, 4)   # s, z, pitch, rise
-    ctrl = np.array([x.swing_control_points_sz for x in flat_steps], dtype=np.float64).reshape(-1, 4, 2)
-    side = np.where(np.array([x.foot for x in flat_steps]) == "left", 1, -1).astype(np.int64)
+    # (fromiter and concatenate: np.array of 20,000 tuples or (4, 2) arrays inspects each one
+    # for its shape first, 1.5 times as long)
+    fields = np.fromiter(itertools.chain.from_iterable(map(_FIELDS, flat_steps)), dtype=np.float64,
+                         count=4 * n).reshape(-1, 4)                                        # s, z, pitch, rise
+    ctrl = np.concatenate([x.swing_control_points_sz for x in flat_steps], dtype=np.float64,
+                          casting="same_kind").reshape(-1, 4, 2)
+    side = np.fromiter((1 if x.foot == "left" else -1 for x in flat_steps), dtype=np.int64, count=n)
     seg = np.concatenate([[0], np.cumsum(n_steps + 2)])         # each walk's placements
     initial = np.zeros(int(seg[-1]), dtype=bool)
     initial[seg[:-1]] = initial[seg[:-1] + 1] = True

@@ -14,8 +14,8 @@ lag and planning-time figures. Every process it started is stopped before it exi
     .venv/bin/python examples/screenshot_viewer.py --scenario upstairs --at-s 3 --out /tmp/v.png
 
 Needs /usr/bin/chromium and the [viz] extra; takes 15-40 s on a shared 2-core machine
-(software WebGL fades the scene in slowly). Exit 0 and one line naming the file written; otherwise one line on stderr and exit 1
-(2 for bad arguments).
+(software WebGL fades the scene in slowly). Exit 0 and one line naming the file written;
+otherwise one line on stderr and exit 1 (2 for bad arguments).
 """
 
 from __future__ import annotations

@@ -2,10 +2,10 @@
 
 All go through the broker (``--broker-pub/--broker-sub``, else FOOTFALL_BROKER, else loopback).
 ``list`` reads the broker's counters (broker/stats, answered at once) and the nodes' heartbeats
-for publishers; ``echo`` decodes and prints; ``hz`` times raw arrivals without decoding, so it
-keeps up at 1 kHz and never slows a publisher (PUB sockets do not block); ``pub`` validates the
-JSON as a receiver would, publishes, and waits until its own message has come back through the
-broker before exiting, so nothing is lost to a fast exit.
+for publishers; ``echo`` decodes and prints; ``hz`` times raw arrivals (the transport's receive
+stamps) without decoding, so it keeps up at 1 kHz and never slows a publisher (PUB sockets do
+not block); ``pub`` validates the JSON as a receiver would, publishes, and waits until its own
+message has come back through the broker before exiting, so nothing is lost to a fast exit.
 """
 
 from __future__ import annotations
@@ -40,7 +40,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                    help="give up after S seconds without a message (exit 1); 0 = wait forever")
     p = sub.add_parser("hz", parents=[common], help="measure the rate of a topic")
     p.add_argument("topic")
-    p.add_argument("--window", type=int, default=1000, metavar="N", help="intervals averaged")
+    p.add_argument("--window", type=int, default=1000, metavar="N",
+                   help="receive intervals averaged (default 1000)")
     p.add_argument("--count", type=int, default=0, metavar="N", help="stop after N reports")
     p.add_argument("--period", type=float, default=1.0, metavar="S", help="seconds between reports")
     p = sub.add_parser("pub", parents=[common], help="publish one message given as JSON")
@@ -186,8 +187,11 @@ def _hz(args: argparse.Namespace, bus) -> int:
     while args.count <= 0 or reports < args.count:
         raw = bus.recv_raw(max(0.0, next_report - time.monotonic()))
         if raw is not None:
+            # The transport's receive stamp, not the time this loop got to it: messages that
+            # came in while wait_ready was still probing are queued and read back to back, and
+            # timing them on reading made a false burst (the first report 4% high at 1 kHz).
             if not raw.replay:
-                stamps.append(time.monotonic_ns())
+                stamps.append(raw.receive_wall_ns)
             continue
         next_report += args.period
         reports += 1
@@ -195,14 +199,55 @@ def _hz(args: argparse.Namespace, bus) -> int:
     return 0
 
 
+LATE_FRONT_SPREAD = 4.0
+"""The window's front counts as late when it lags the line through the back half by more than
+this many times the back half's own spread about that line (see hz_report)."""
+
+
+def _on_time_start(t_s: list[float]) -> int:
+    """Index of the first on-time receipt in the window's front half; 0 unless the front is late.
+
+    Receive times can only be late, never early, so a stall (a publisher on a deadline schedule
+    catching up, or this receiver or the broker draining a backlog) shows as front receipts above
+    the line fitted (least squares, index -> time) through the back half.  The least-late front
+    receipt is where the stream is on time again.  Trimmed only when the lag is far beyond the
+    back half's own spread, so a steady or an irregular stream keeps its whole window."""
+    n = len(t_s) - 1
+    half = n // 2
+    if half < 2:
+        return 0
+    back = range(half, n + 1)
+    x_mean = (half + n) / 2
+    t_mean = sum(t_s[half:]) / len(back)
+    slope = (sum((x - x_mean) * (t_s[x] - t_mean) for x in back)
+             / sum((x - x_mean) ** 2 for x in back))
+    offset = t_mean - slope * x_mean
+    residuals = [t_s[x] - offset - slope * x for x in back]
+    spread = max(residuals) - min(residuals)
+    lag = [t_s[i] - offset - slope * i for i in range(half + 1)]
+    first = min(range(half + 1), key=lag.__getitem__)
+    return first if lag[0] - lag[first] > LATE_FRONT_SPREAD * spread else 0
+
+
 def hz_report(stamps_ns: list[int]) -> str:
-    """Average rate and interval statistics over the given receive times (ns)."""
+    """Average rate and interval statistics over the given receive times (ns, oldest first).
+
+    The rate is 1 / the mean interval (as ``rostopic hz``), made tolerant of a late front: a
+    window that opens inside a stall's aftermath (the catch-up burst of a publisher on a deadline
+    schedule, or a backlog drained by this receiver or the broker) counts from the first on-time
+    receipt instead (``_on_time_start``); otherwise it would report the catch-up (1064 Hz for a
+    1 kHz stream after a 70 ms stall) instead of the stream's rate.  Bursts inside the window cost
+    nothing (the rate depends only on its two ends).  min, max, std dev and window are over the
+    whole window."""
     if len(stamps_ns) < 2:
         return "no new messages"
-    dts = [(b - a) / 1e9 for a, b in zip(stamps_ns, stamps_ns[1:])]
-    mean = sum(dts) / len(dts)
+    t_s = [(x - stamps_ns[0]) / 1e9 for x in stamps_ns]
+    dts = [b - a for a, b in zip(t_s, t_s[1:])]
+    mean = t_s[-1] / len(dts)
+    first = _on_time_start(t_s)
+    span = t_s[-1] - t_s[first]
+    rate = (len(dts) - first) / span if span > 0 else float("inf")
     std = math.sqrt(sum((d - mean) ** 2 for d in dts) / len(dts))
-    rate = 1.0 / mean if mean > 0 else float("inf")
     return (f"average rate: {rate:.3f} Hz  min: {min(dts) * 1e3:.3f} ms  max: {max(dts) * 1e3:.3f} ms"
             f"  std dev: {std * 1e3:.3f} ms  window: {len(dts)}")
 

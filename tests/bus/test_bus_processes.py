@@ -15,7 +15,7 @@ from footfall.bus import Bus
 from footfall.msg import ClockMsg, GroundProfileMsg, Header
 from footfall.msg.samples import sample
 
-from bus_helpers import free_tcp_endpoints
+from bus_helpers import HzTool, free_tcp_endpoints
 
 
 def _footfall(*args: str, timeout_s: float = 30.0, **env: str) -> subprocess.CompletedProcess:
@@ -109,38 +109,74 @@ def test_topic_pub_echo_list_hz(broker_proc, spawn):
     assert text.returncode == 0 and "(cached)" in text.stdout and "vertices_sz: float64[4, 2]" in text.stdout
 
 
-def test_topic_hz_measures_a_paced_publisher(broker_proc):
-    a = broker_proc.addrs
-    hz = subprocess.Popen([sys.executable, "-m", "footfall.cli.main", "topic", *a, "hz", "x/rate",
-                           "--count", "2", "--period", "1.0"], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True)
-    pub = _footfall("topic", *a, "pub", "x/rate", "Clock", '{"stamp_ns": 1}', "--rate", "200",
-                    "--count", "600")
-    assert pub.returncode == 0, pub.stderr
-    out, err = hz.communicate(timeout=30)
-    assert hz.returncode == 0, err
-    rates = [float(line.split()[2]) for line in out.splitlines() if line.startswith("average rate")]
-    assert rates and 150 < rates[-1] < 250
+@pytest.fixture
+def hz_tool(broker_proc):
+    made: list[HzTool] = []
+
+    def start(topic: str, **kwargs) -> HzTool:
+        tool = HzTool(broker_proc.addrs, topic, **kwargs)
+        made.append(tool)
+        return tool
+    yield start
+    for tool in made:
+        tool.close()
 
 
-def test_topic_hz_is_accurate_at_1khz(broker_proc):
-    hz = subprocess.Popen([sys.executable, "-m", "footfall.cli.main", "topic", *broker_proc.addrs, "hz",
-                           "x/khz", "--count", "3", "--period", "0.5"], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True)
+# Both hz tests compare hz's final report with the true rate of the very messages in its window
+# (their send times), not with the publisher's nominal rate: on a loaded machine a deadline
+# schedule (the publishers here) falls behind and catches up in bursts, so the true rate of a
+# given second of messages is not the nominal one.  hz listens before the first message and its
+# window holds the whole stream, which has ended before that report: the window is known exactly.
+# (tests/bus/test_topic_hz.py checks hz's burst tolerance on synthetic receive times.)
+
+def test_topic_hz_measures_a_paced_publisher(broker_proc, hz_tool):
+    hz = hz_tool("x/rate", period_s=0.25)
+    assert hz.next_line() is not None                   # a first report: hz is subscribed
+    n = 300
+    with Bus(pub_addr=broker_proc.pub, sub_addr=broker_proc.sub) as bus:
+        bus.subscribe("x/rate", ClockMsg)
+        bus.wait_ready()
+        pub = _footfall("topic", *broker_proc.addrs, "pub", "x/rate", "Clock", '{"stamp_ns": 1}',
+                        "--rate", "200", "--count", str(n))
+        assert pub.returncode == 0, pub.stderr
+        sent_ns = []
+        for _ in range(n):
+            got = bus.recv(10.0)
+            assert got is not None, f"only {len(sent_ns)} of {n} messages came back"
+            sent_ns.append(got.msg.header.stamp_ns)           # the publisher's send time
+    rate_hz, window = hz.settled_report()
+    assert window == n - 1                               # hz counted every message, once
+    true_hz = window / ((sent_ns[-1] - sent_ns[0]) / 1e9)
+    assert 100.0 < true_hz < 400.0                       # paced near 200 Hz (bursts after stalls)
+    assert abs(rate_hz - true_hz) < 0.03 * true_hz, (rate_hz, true_hz)
+
+
+def test_topic_hz_is_accurate_at_1khz(broker_proc, hz_tool):
+    hz = hz_tool("x/khz", period_s=0.25, window=1000)
+    assert hz.next_line() is not None                   # a first report: hz is subscribed
+    n = 1001                                            # one second at 1 kHz: the window's 1000
+    sent_s: list[float] = []
     with Bus(pub_addr=broker_proc.pub, sub_addr=broker_proc.sub) as bus:
         bus.subscribe("x/khz")
         bus.wait_ready()
         msg = ClockMsg(stamp_ns=1)
-        start = time.perf_counter()
-        k = 0
-        while hz.poll() is None and k < 20_000:          # 1 kHz on a deadline schedule (spun, not slept)
-            if time.perf_counter() >= start + k * 1e-3:
-                bus.publish("x/khz", msg, header=Header(seq=k))
-                k += 1
-    out, err = hz.communicate(timeout=30)
-    assert hz.returncode == 0, err
-    rates = [float(line.split()[2]) for line in out.splitlines() if line.startswith("average rate")]
-    assert len(rates) == 3 and abs(rates[-1] - 1000.0) < 30.0, out
+        start = None                                     # the schedule starts with the first send
+        while len(sent_s) < n:                           # 1 kHz on a deadline schedule (spun, not slept)
+            now = time.perf_counter()
+            start = now if start is None else start
+            if now >= start + len(sent_s) * 1e-3:
+                bus.publish("x/khz", msg, header=Header(seq=len(sent_s)))
+                sent_s.append(now)
+        seq = -1
+        while seq != n - 1:                              # our copy of the last one is back: the
+            got = bus.recv(10.0)                         # broker has forwarded every message
+            assert got is not None, f"the broker did not return message {n - 1}"
+            seq = got.msg.header.seq
+    rate_hz, window = hz.settled_report()
+    assert window == n - 1                               # hz counted every message, once
+    true_hz = window / (sent_s[-1] - sent_s[0])
+    assert 500.0 < true_hz < 1000.5                      # paced at 1 kHz (later after a stall)
+    assert abs(rate_hz - true_hz) < 0.03 * true_hz, (rate_hz, true_hz)
 
 
 @pytest.mark.parametrize("args, text", [

@@ -155,17 +155,17 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = _start_row(rows, current, side_all, steps, body,
                                                                          params, stand, d_stand)
 
-    block = None
+    block, last_keys = None, None
     if vectorised and params.heel_rise_t1 >= 1.0 and params.level_push_off.heel_rise_t1 >= 1.0:
         # Every step's rows at once (footfall/core/gait_table_steps.py) but the last step's stance
         # foot in T1 and its end, below: the rows a stream has evaluated are never rebuilt
         # another way (the last step's T3 and T1 rows come from the same code as the others').
-        block, start_i, t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = middle_rows(
+        block, start_i, t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle, last_keys = middle_rows(
             steps, start_i, current, side_all, places, durations, rows, snapshots, lift_off_s, k1_s, final_start_s,
             t, k3, yaw_prev, (roll_pitch, roll_ankle, roll_angle), prefix_rows, body, params)
     t = _last_steps(steps, start_i, current, side_all, places, durations, rows, lift_off_s, k1_s, final_start_s,
                     snapshots, t, k3, yaw_prev, (roll_pitch, roll_ankle, roll_angle), block,
-                    None if block is None else len(block["t0"]) - 1, prefix_rows, complete, body, params)
+                    None if block is None else len(block["t0"]) - 1, prefix_rows, complete, body, params, last_keys)
     horizon = t if complete else k1_s[-1]
     table = PhaseTable(rows, horizon_s=horizon, end_s=t, lift_off_s=lift_off_s, final_start_s=final_start_s,
                        k1_s=k1_s, prefix=prefix, prefix_rows=prefix_rows, snapshots=snapshots)

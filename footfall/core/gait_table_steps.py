@@ -26,7 +26,8 @@ from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
 from footfall.core import gait_table_jit as jit
 from footfall.core.gait_table_jit import fill_legs
 
-__all__ = ["Places", "StepKeys", "step_keys", "middle_columns", "middle_rows", "set_leg", "levels_of", "step_times"]
+__all__ = ["Places", "StepKeys", "step_keys", "last_step_keys", "middle_columns", "middle_rows", "set_leg", "levels_of",
+           "step_times"]
 
 
 
@@ -171,6 +172,16 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     k.angle3 = np.where(t, angle3, back_pitch - (hip3 - knee3))
     k.pitch2 = np.where(t, pitch2, back_pitch)
     return k
+
+
+def last_step_keys(k: StepKeys, q: int) -> tuple:
+    """``gait_keys._keys_ahead``'s result for step ``q`` of ``k`` when it is its walk's last (no
+    step follows: no K3, no push-off): its K2 (the Table-1 one, and the level one where found),
+    and the landing foot at heel strike, taken from the keys made with the other steps' (the
+    same operations on the same inputs, element by element, so the same bits)."""
+    i = int(k.i[q])
+    levels = {i: (k.k2[q], float(k.pitch2[q]), k.pivot[q], float(k.lam[q]))} if k.level[q] else {}
+    return [k.k2_time[q]], [None], {}, levels, [(float(k.p_hs[q]), k.a_hs[q])]
 
 
 def _bezier(ctrl: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -383,7 +394,8 @@ def middle_rows(steps, start_i: int, current: dict, side_all: list, places: list
     """The rows of steps ``start_i`` .. as one column block appended to ``rows`` (all but the last
     step's T2, which the walk's end replaces), their times and snapshots; ``current`` is moved on
     to the placements before the last step.  Returns the block and the state the last step
-    starts from: (block, its index, t after its T1, K3, pelvis yaw, roll pitch, ankle, angle)."""
+    starts from: (block, its index, t after its T1, K3, pelvis yaw, roll pitch, ankle, angle, the
+    last step's keys (``last_step_keys``))."""
     at = {id(p): k for k, p in enumerate(places)}
     cur = {1: at[id(current[1])], -1: at[id(current[-1])]}
     end_i = len(steps)
@@ -421,7 +433,8 @@ def middle_rows(steps, start_i: int, current: dict, side_all: list, places: list
         state = (keys.k3[q], float(out["yaw_k2"][q]), float(keys.pitch3[q]), keys.ankle3[q], float(keys.angle3[q]))
     else:
         state = (np.asarray(k3, dtype=np.float64), yaw_prev) + tuple(roll)
-    return (cols, end_i - 1, float(out["final_s"][m - 1]), state[0], state[1], state[2], state[3], state[4])
+    return (cols, end_i - 1, float(out["final_s"][m - 1]), state[0], state[1], state[2], state[3], state[4],
+            last_step_keys(keys, m - 1))
 
 
 def set_leg(block: dict, row: int, leg: int, values: dict) -> None:

@@ -11,7 +11,8 @@ a hundred times.  Here the array work is done once over all walks' steps concate
 * every step's key poses and push-offs in one ``step_keys`` and every row's columns in one
   ``middle_columns`` (each walk's first step continues from its own start row and time);
 * per walk, only what is per walk in ``build_table`` too: its start row, its last step's stance
-  foot and its end (gait_keys._start_row, _last_steps, the same code);
+  foot and its end (gait_keys._start_row, _last_steps, the same code; the last step's keys are
+  step_keys', gait_table_steps.last_step_keys, as in build_table);
 * the columns of all tables in one array each (start rows, the steps' block, end rows put in
   place by index); each table's columns are views of them (``PhaseTable.from_columns``).
 
@@ -31,11 +32,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from footfall.core.body import Body
-from footfall.core.gait_keys import _keys_ahead, _last_steps, _standing, _start_row, build_table
-from footfall.core.gait_keys_pushoff import _level_keys
+from footfall.core.gait_keys import _last_steps, _standing, _start_row, build_table
 from footfall.core.gait_keys_place import PlacedFeet
 from footfall.core.gait_table import PhaseTable, _gather, reach_m
-from footfall.core.gait_table_steps import Places, levels_of, middle_columns, step_keys
+from footfall.core.gait_table_steps import Places, last_step_keys, levels_of, middle_columns, step_keys
 from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
 
@@ -138,20 +138,6 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         yaw_first=np.array([f[2] for f in first], dtype=np.float64), body=body, params=params, starts=starts,
         rows_at=(dst, int(3 * n + 2 * len(walks))))
     last = starts + n_steps - 1
-    # The last steps' keys (gait_keys._keys_ahead), their level K2 searches in one call.
-    d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
-    ahead, level = [], []
-    for w, (st, walk_sides, rows, start) in enumerate(walks):
-        q = int(last[w])
-        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
-        places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
-        found = _keys_ahead(st, len(st) - 1, current, walk_sides, places, body, params, d_hs, d_load,
-                            body.leg_m - params.reach_margin_m, level_keys=False)
-        ahead.append((current, places, found))
-        level += [((w, i), *rest) for i, *rest in found[3]]
-    levels: list[dict] = [{} for _ in walks]
-    for (w, i), value in _level_keys(level, body, params.level_push_off).items():
-        levels[w][i] = value
     tables_times = []
     for w, (st, walk_sides, rows, start) in enumerate(walks):   # each walk's last step and end
         q = int(last[w])
@@ -161,13 +147,13 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
                      (float(keys.pitch3[q - 1]), keys.ankle3[q - 1], float(keys.angle3[q - 1])))
         else:
             state = (np.asarray(start[1], dtype=np.float64), start[2], tuple(start[3:]))
-        current, places, found = ahead[w]
-        found = found[:3] + (levels[w], found[4])
+        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
+        places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
         end = _last_steps(st, len(st) - 1, current, walk_sides, places, durations[lo:hi], rows, lift_off_s, k1_s,
                           final_start_s, [], float(times["final_s"][q]), state[0], state[1], state[2], cols,
-                          int(dst[q, 1]), 0, True, body, params, found)
+                          int(dst[q, 1]), 0, True, body, params, last_step_keys(keys, q))
         tables_times.append((end, lift_off_s, k1_s, final_start_s))
     return _assemble(walks, cols, row_lo, 3 * n_steps, tables_times)
 

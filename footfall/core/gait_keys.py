@@ -31,8 +31,9 @@ import numpy as np
 from footfall.core.body import Body
 from footfall.core.gait_keys_place import place_feet
 from footfall.core.gait_keys_pushoff import (LEVEL, LevelPushOff, _heel_rise_start, _heel_strike_roll, _level_keys,
-                                             _push_offs, level_heel_rise_start, level_rise_law, level_weight)
-from footfall.core.gait_table_steps import middle_rows, set_leg
+                                             _heel_strike_rolls, _push_offs, level_heel_rise_start, level_rise_law,
+                                             level_weight)
+from footfall.core.gait_table_steps import _height_for as _heights_for, middle_rows, set_leg
 from footfall.core.gait_table import (EASE_LINEAR, EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, Placement,
                                       _fixed_leg, _height_for, _row, _swing_leg, knee_for_reach_rad, reach_m,
                                       heel_strike_pose, heel_strike_weight, rotate_sz, swing_knee_lift_m)
@@ -176,11 +177,12 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
 def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list, durations: np.ndarray, rows: list,
                 lift_off_s: list, k1_s: list, final_start_s: list, snapshots: list, t: float, k3: np.ndarray,
                 yaw_prev: float, roll: tuple, block: dict | None, block_row: int | None, prefix_rows: int,
-                complete: bool, body: Body, params, keys: tuple | None = None) -> float:
+                complete: bool, body: Body, params, keys: tuple | None = None, end: tuple | None = None) -> float:
     """The rows of steps ``start_i``.. one at a time (all of them for the reference, else only
     the last step's stance foot, into row ``block_row`` of the column ``block``, and the walk's
     end), appended to ``rows``, their times and snapshots; returns the time at the end.
-    ``keys``: _keys_ahead's result, when the caller made it."""
+    ``keys``: _keys_ahead's result, when the caller made it; ``end``: the last step's
+    ``_end_pose``, when the caller made it (``_end_poses`` of many walks)."""
     roll_pitch, roll_ankle, roll_angle = roll
     d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
     d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
@@ -246,7 +248,7 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
             toe = stance.toe_sz(body)
             hip2, knee2, _ = leg_ik(k2, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
             flat_ankle = stance.pitch - (float(hip2) - float(knee2))
-            end_pose, final_pitch = _end_pose(land, stance, body, params, d_stand)
+            end_pose, final_pitch = end if end is not None else _end_pose(land, stance, body, params, d_stand)
             if pitch2_level is not None:
                 # Level ground: the heel is up at K2 as if the walk went on (the K2 pose is the
                 # same), or as far as it stays up standing, if that is further (a split stance).
@@ -349,14 +351,29 @@ def _arc_point(pivot: np.ndarray, k0: np.ndarray, k1: np.ndarray, ue: float, bod
 def _end_pose(land: Placement, stance: Placement, body: Body, params, d_stand: float) -> tuple[np.ndarray, float]:
     """The standing pose that ends the walk and the back foot's pitch in it: standing in a split
     stance across a rise, the flat back ankle may be out of range; that heel then stays as far
-    up as it needs."""
-    end_pose = _standing(land, stance, body, d_stand)
-    final_pitch = stance.pitch
-    hip_e, knee_e, _ = leg_ik(end_pose, stance.ankle_sz(body), thigh_m=body.thigh_m, shank_m=body.shank_m)
-    if stance.pitch - (float(hip_e) - float(knee_e)) > body.ankle_max_rad - math.radians(3.0):
-        toe = stance.toe_sz(body)
-        if toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
-            final_pitch = _heel_strike_roll(end_pose, stance, body, params, stance.pitch)
+    up as it needs (``_end_poses`` of one walk)."""
+    poses, pitches = _end_poses([land], [stance], body, params, d_stand)
+    return poses[0], pitches[0]
+
+
+def _end_poses(lands: list, stances: list, body: Body, params, d_stand: float) -> tuple[np.ndarray, list]:
+    """``_end_pose`` of many walks' last steps (their landing and stance Placements) at once: the
+    poses (m, 2) and the back feet's pitches (m floats), elementwise the same operations."""
+    sa = np.array([p.ankle_sz(body) for p in lands], dtype=np.float64).reshape(-1, 2)
+    sb = np.array([p.ankle_sz(body) for p in stances], dtype=np.float64).reshape(-1, 2)
+    end_pose = np.empty((len(lands), 2))
+    end_pose[:, 0] = 0.5 * (sa[:, 0] + sb[:, 0])                  # (_standing)
+    end_pose[:, 1] = np.minimum(_heights_for(sa, end_pose[:, 0], d_stand), _heights_for(sb, end_pose[:, 0], d_stand))
+    final_pitch = [p.pitch for p in stances]
+    hip_e, knee_e, _ = leg_ik(end_pose, sb, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    pitch = np.array(final_pitch, dtype=np.float64)
+    toe_z = np.array([p.toe_sz(body)[1] for p in stances], dtype=np.float64)
+    touch = toe_z - np.array([p.toe_ground_z for p in stances]) - np.array([p.seat_lift for p in stances]) <= 5e-4
+    rolls = np.nonzero((pitch - (hip_e - knee_e) > body.ankle_max_rad - math.radians(3.0)) & touch)[0]
+    if len(rolls):
+        rolled = _heel_strike_rolls(end_pose[rolls], [stances[k] for k in rolls.tolist()], body, params, pitch[rolls])
+        for k, value in zip(rolls.tolist(), rolled.tolist()):
+            final_pitch[k] = value
     return end_pose, final_pitch
 
 

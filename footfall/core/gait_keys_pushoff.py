@@ -243,8 +243,21 @@ def level_heel_rise_start(pivot, k1, k2, stance: Placement, body: Body, params, 
 def _heel_strike_roll(pelvis: np.ndarray, back: Placement, body: Body, params, pitch3: float) -> float:
     """Back-foot pitch at K2: a share of the push-off roll, more if the ankle would pass its
     dorsiflexion limit (long strides lift the heel sooner; reconstruction §9)."""
-    nominal = back.pitch + params.heel_strike_roll_share * (pitch3 - back.pitch)
-    pitch, ankle = back.rolled(body)
-    hip, knee, ok = leg_ik(np.broadcast_to(pelvis, ankle.shape), ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD) & (pitch <= nominal + 1e-12)
-    return float(pitch[int(np.argmax(fine))]) if fine.any() else nominal
+    return float(_heel_strike_rolls(np.asarray(pelvis, dtype=np.float64)[None], [back], body, params,
+                                    np.array([pitch3], dtype=np.float64))[0])
+
+
+def _heel_strike_rolls(pelvis: np.ndarray, backs: list, body: Body, params, pitch3: np.ndarray) -> np.ndarray:
+    """``_heel_strike_roll`` of many back feet at once (pelvis (m, 2), ``backs`` m Placements,
+    ``pitch3`` (m,)): their pitches at K2 (m,), elementwise the same operations (many walks'
+    ends, footfall/core/gait_tables_many.py, and one walk's share this code)."""
+    back_pitch = np.array([b.pitch for b in backs], dtype=np.float64)
+    nominal = back_pitch + params.heel_strike_roll_share * (pitch3 - back_pitch)
+    rolled = [b.rolled(body) for b in backs]
+    pitch = np.stack([q[0] for q in rolled])                        # (m, g)
+    ankle = np.stack([q[1] for q in rolled])                        # (m, g, 2)
+    hip, knee, ok = leg_ik(np.broadcast_to(pelvis[:, None, :], ankle.shape), ankle, thigh_m=body.thigh_m,
+                           shank_m=body.shank_m)
+    fine = ok & (pitch - (hip - knee) <= body.ankle_max_rad - K2_ANKLE_MARGIN_RAD) & (pitch <= nominal[:, None] + 1e-12)
+    first = pitch[np.arange(len(backs)), np.argmax(fine, axis=1)]
+    return np.where(fine.any(axis=1), first, nominal)

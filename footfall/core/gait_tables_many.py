@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from footfall.core.body import Body
-from footfall.core.gait_keys import _last_steps, _standing, _start_row, build_table
+from footfall.core.gait_keys import _end_poses, _last_steps, _standing, _start_row, build_table
 from footfall.core.gait_keys_place import PlacedFeet
 from footfall.core.gait_table import PhaseTable, _gather, reach_m
 from footfall.core.gait_table_steps import Places, last_step_keys, levels_of, middle_columns, step_keys
@@ -138,6 +138,15 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         yaw_first=np.array([f[2] for f in first], dtype=np.float64), body=body, params=params, starts=starts,
         rows_at=(dst, int(3 * n + 2 * len(walks))))
     last = starts + n_steps - 1
+    # Each walk's feet before its last step and where it lands; the standing poses that end the
+    # walks in one call (gait_keys._end_poses).
+    ends = []
+    for w, (st, walk_sides, rows, start) in enumerate(walks):
+        q = int(last[w])
+        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
+        ends.append((current, feet.at(int(land[q]))))
+    end_poses, final_pitch = _end_poses([e[1] for e in ends], [e[0][-int(side[q])] for e, q in zip(ends, last.tolist())],
+                                        body, params, d_stand)
     tables_times = []
     for w, (st, walk_sides, rows, start) in enumerate(walks):   # each walk's last step and end
         q = int(last[w])
@@ -147,13 +156,13 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
                      (float(keys.pitch3[q - 1]), keys.ankle3[q - 1], float(keys.angle3[q - 1])))
         else:
             state = (np.asarray(start[1], dtype=np.float64), start[2], tuple(start[3:]))
-        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
-        places = {len(st) + 1: feet.at(int(land[q]))}          # (the last step's landing)
+        current, landing = ends[w]
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
-        end = _last_steps(st, len(st) - 1, current, walk_sides, places, durations[lo:hi], rows, lift_off_s, k1_s,
-                          final_start_s, [], float(times["final_s"][q]), state[0], state[1], state[2], cols,
-                          int(dst[q, 1]), 0, True, body, params, last_step_keys(keys, q))
+        end = _last_steps(st, len(st) - 1, current, walk_sides, {len(st) + 1: landing}, durations[lo:hi], rows,
+                          lift_off_s, k1_s, final_start_s, [], float(times["final_s"][q]), state[0], state[1],
+                          state[2], cols, int(dst[q, 1]), 0, True, body, params, last_step_keys(keys, q),
+                          (end_poses[w], final_pitch[w]))
         tables_times.append((end, lift_off_s, k1_s, final_start_s))
     return _assemble(walks, cols, row_lo, 3 * n_steps, tables_times)
 

@@ -126,13 +126,13 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
     durations = params.timing.phase_durations_s([float(st.rise_m) for st in steps]) if steps else np.zeros((0, 3))
     d_stand = reach_m(params.knee_standing_rad, body)
     current = {1: places[0], -1: places[1]}
-    stand = _standing(places[0], places[1], body, d_stand)
     rows: list[dict] = []
     lift_off_s: list[float] = []
     final_start_s: list[float] = []
     k1_s: list[float] = []
     t = 0.0
     if not steps:
+        stand = _standing(places[0], places[1], body, d_stand)
         legs = {1: _fixed_leg(places[0], body), -1: _fixed_leg(places[1], body)}
         yaw = 0.5 * (places[0].yaw + places[1].yaw)
         rows.append(_row(0.0, params.step_time_s, EASE_LINEAR, 2, 0, places[0].ankle_sz(body), stand, stand,
@@ -154,7 +154,7 @@ def build_table(steps, *, profile: GroundProfile, path: Path2D, body: Body, para
         snapshots = list(prefix.snapshots[:start_i])
     else:
         t, k3, yaw_prev, roll_pitch, roll_ankle, roll_angle = _start_row(rows, current, side_all, steps, body,
-                                                                         params, stand, d_stand)
+                                                                         params, d_stand)
 
     block, last_keys = None, None
     if vectorised and params.heel_rise_t1 >= 1.0 and params.level_push_off.heel_rise_t1 >= 1.0:
@@ -184,11 +184,11 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
     ``keys``: _keys_ahead's result, when the caller made it; ``end``: the last step's
     ``_end_pose``, when the caller made it (``_end_poses`` of many walks)."""
     roll_pitch, roll_ankle, roll_angle = roll
-    d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
-    d_mid, d_stand = reach_m(params.knee_midstance_rad, body), reach_m(params.knee_standing_rad, body)
-    d_max = body.leg_m - params.reach_margin_m
-    k2_all, k3_all, push_offs, levels, strikes = keys if keys is not None else _keys_ahead(
-        steps, start_i, current, side_all, places, body, params, d_hs, d_load, d_max)
+    d_mid, d_max = reach_m(params.knee_midstance_rad, body), body.leg_m - params.reach_margin_m
+    if keys is None:
+        d_hs, d_load = reach_m(params.knee_heel_strike_rad, body), reach_m(params.knee_loading_rad, body)
+        keys = _keys_ahead(steps, start_i, current, side_all, places, body, params, d_hs, d_load, d_max)
+    k2_all, k3_all, push_offs, levels, strikes = keys
     for i in range(start_i, len(steps)):
         step = steps[i]
         side = side_all[2 + i]
@@ -235,7 +235,8 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
                 # so the double support moves the pelvis only a quarter as far.
                 ankle3 = a_st
                 k3_next[0] = k2[0] + 0.25 * (k3_next[0] - k2[0])
-                k3_next[1] = min(_height_for(b_land, k3_next[0], d_load), _height_for(a_st, k3_next[0], d_max))
+                k3_next[1] = min(_height_for(b_land, k3_next[0], reach_m(params.knee_loading_rad, body)),
+                                 _height_for(a_st, k3_next[0], d_max))
                 pitch3 = stance.pitch
                 hip3, knee3, _ = leg_ik(k3_next, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
                 angle3 = float(pitch3 - (hip3 - knee3))
@@ -245,22 +246,25 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
             # flat ankle would pass its range by heel strike, and comes down again as the walk
             # ends standing (K1, which T3 uses, does not depend on this: a stream stays exact).
             stance_t1, end_pitch = _fixed_leg(stance, body), stance.pitch
-            toe = stance.toe_sz(body)
-            hip2, knee2, _ = leg_ik(k2, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
-            flat_ankle = stance.pitch - (float(hip2) - float(knee2))
-            end_pose, final_pitch = end if end is not None else _end_pose(land, stance, body, params, d_stand)
+            end_pose, final_pitch = end if end is not None else _end_pose(
+                land, stance, body, params, reach_m(params.knee_standing_rad, body))
             if pitch2_level is not None:
                 # Level ground: the heel is up at K2 as if the walk went on (the K2 pose is the
                 # same), or as far as it stays up standing, if that is further (a split stance).
                 end_pitch = min(pitch2_level, final_pitch)
                 stance_t1 = _level_rise(stance, t1_pivot, k1, k2, end_pitch, float(step.rise_m), lam, float(t1),
                                         body, params)
-            elif (flat_ankle > body.ankle_max_rad - math.radians(0.5)
-                    and toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4):
-                end_pitch = _heel_strike_roll(k2, stance, body, params, stance.pitch)
-                if end_pitch != stance.pitch:
-                    u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), end_pitch)
-                    stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch, roll_u0=u0, roll_exp=exp_)
+            else:
+                toe = stance.toe_sz(body)
+                hip2, knee2, _ = leg_ik(k2, a_st, thigh_m=body.thigh_m, shank_m=body.shank_m)
+                flat_ankle = stance.pitch - (float(hip2) - float(knee2))
+                if (flat_ankle > body.ankle_max_rad - math.radians(0.5)
+                        and toe[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4):
+                    end_pitch = _heel_strike_roll(k2, stance, body, params, stance.pitch)
+                    if end_pitch != stance.pitch:
+                        u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m),
+                                                    end_pitch)
+                        stance_t1 = _fixed_leg(stance, body, pitch1=end_pitch, roll_u0=u0, roll_exp=exp_)
         if block is not None:
             # (the last step's T3 and T1 rows are the block's last two: its stance foot goes in)
             set_leg(block, block_row, 0 if side == -1 else 1, stance_t1)
@@ -359,11 +363,8 @@ def _end_pose(land: Placement, stance: Placement, body: Body, params, d_stand: f
 def _end_poses(lands: list, stances: list, body: Body, params, d_stand: float) -> tuple[np.ndarray, list]:
     """``_end_pose`` of many walks' last steps (their landing and stance Placements) at once: the
     poses (m, 2) and the back feet's pitches (m floats), elementwise the same operations."""
-    sa = np.array([p.ankle_sz(body) for p in lands], dtype=np.float64).reshape(-1, 2)
     sb = np.array([p.ankle_sz(body) for p in stances], dtype=np.float64).reshape(-1, 2)
-    end_pose = np.empty((len(lands), 2))
-    end_pose[:, 0] = 0.5 * (sa[:, 0] + sb[:, 0])                  # (_standing)
-    end_pose[:, 1] = np.minimum(_heights_for(sa, end_pose[:, 0], d_stand), _heights_for(sb, end_pose[:, 0], d_stand))
+    end_pose = _standings(np.array([p.ankle_sz(body) for p in lands], dtype=np.float64).reshape(-1, 2), sb, d_stand)
     final_pitch = [p.pitch for p in stances]
     hip_e, knee_e, _ = leg_ik(end_pose, sb, thigh_m=body.thigh_m, shank_m=body.shank_m)
     pitch = np.array(final_pitch, dtype=np.float64)
@@ -377,28 +378,54 @@ def _end_poses(lands: list, stances: list, body: Body, params, d_stand: float) -
     return end_pose, final_pitch
 
 
-def _start_row(rows: list, current: dict, side_all: list, steps, body: Body, params, stand: np.ndarray,
-               d_stand: float):
+def _start_row(rows: list, current: dict, side_all: list, steps, body: Body, params, d_stand: float):
     """S: standing -> the first lift-off (the lifted foot leaves flat: there is no push-off yet).
 
     Appends the row; returns the time, K3 pose, pelvis yaw and the lifted foot's pitch, ankle
-    and ankle angle at lift-off."""
-    first_side = side_all[2]
-    c0, a0 = current[-first_side], current[first_side]
-    k3 = np.array([c0.s + 0.12 * (float(steps[0].s_m) - c0.s), 0.0])
-    k3[1] = min(_height_for(c0.ankle_sz(body), k3[0], d_stand), _height_for(a0.ankle_sz(body), k3[0], d_stand))
-    yaw = 0.5 * (a0.yaw + c0.yaw)
-    rows.append(_row(0.0, params.start_time_s, EASE_SMOOTH, 2, 0, c0.ankle_sz(body), stand, k3, (yaw, yaw),
-                     {first_side: _fixed_leg(a0, body), -first_side: _fixed_leg(c0, body)}, body=body))
-    ankle = a0.ankle_sz(body)
-    hip0, knee0, _ = leg_ik(k3, ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
-    return params.start_time_s, k3, yaw, a0.pitch, ankle, float(a0.pitch - (hip0 - knee0))
+    and ankle angle at lift-off (``_start_rows`` of one walk)."""
+    start_rows, states = _start_rows([current], [side_all[2]], np.array([float(steps[0].s_m)]), body, params, d_stand)
+    rows += start_rows
+    return states[0]
+
+
+def _start_rows(currents: list, first_sides: list, first_s: np.ndarray, body: Body, params,
+                d_stand: float) -> tuple[list, list]:
+    """``_start_row`` of many walks at once, each standing on ``currents[w]`` ({1: left, -1:
+    right} Placements), its first step of side ``first_sides[w]`` to ``first_s[w]`` (m,):
+    their rows and states, elementwise the same operations."""
+    c0 = [cur[-sd] for cur, sd in zip(currents, first_sides)]             # the standing foot
+    a0 = [cur[sd] for cur, sd in zip(currents, first_sides)]              # the lifted one
+    stand = _standings(np.array([cur[1].ankle_sz(body) for cur in currents], dtype=np.float64).reshape(-1, 2),
+                       np.array([cur[-1].ankle_sz(body) for cur in currents], dtype=np.float64).reshape(-1, 2),
+                       d_stand)
+    c_ankle = np.array([p.ankle_sz(body) for p in c0], dtype=np.float64).reshape(-1, 2)
+    a_ankle = np.array([p.ankle_sz(body) for p in a0], dtype=np.float64).reshape(-1, 2)
+    c_s = np.array([p.s for p in c0], dtype=np.float64)
+    k3 = np.empty((len(currents), 2))
+    k3[:, 0] = c_s + 0.12 * (first_s - c_s)
+    k3[:, 1] = np.minimum(_heights_for(c_ankle, k3[:, 0], d_stand), _heights_for(a_ankle, k3[:, 0], d_stand))
+    hip0, knee0, _ = leg_ik(k3, a_ankle, thigh_m=body.thigh_m, shank_m=body.shank_m)
+    angle = (np.array([p.pitch for p in a0], dtype=np.float64) - (hip0 - knee0)).tolist()
+    rows, states = [], []
+    for w, (c, a, sd) in enumerate(zip(c0, a0, first_sides)):
+        yaw = 0.5 * (a.yaw + c.yaw)
+        rows.append(_row(0.0, params.start_time_s, EASE_SMOOTH, 2, 0, c_ankle[w], stand[w], k3[w], (yaw, yaw),
+                         {sd: _fixed_leg(a, body), -sd: _fixed_leg(c, body)}, body=body))
+        states.append((params.start_time_s, k3[w], yaw, a.pitch, a_ankle[w], angle[w]))
+    return rows, states
 
 
 def _standing(a: Placement, b: Placement, body: Body, radius: float) -> np.ndarray:
-    sa, sb = a.ankle_sz(body), b.ankle_sz(body)
-    s = 0.5 * (sa[0] + sb[0])
-    return np.array([s, min(_height_for(sa, s, radius), _height_for(sb, s, radius))])
+    return _standings(a.ankle_sz(body)[None], b.ankle_sz(body)[None], radius)[0]
+
+
+def _standings(sa: np.ndarray, sb: np.ndarray, radius: float) -> np.ndarray:
+    """Standing pelvis poses (m, 2) over ankles ``sa``, ``sb`` (m, 2): midway, as high as both
+    legs reach with the hip-ankle distance ``radius``."""
+    out = np.empty((len(sa), 2))
+    out[:, 0] = 0.5 * (sa[:, 0] + sb[:, 0])
+    out[:, 1] = np.minimum(_heights_for(sa, out[:, 0], radius), _heights_for(sb, out[:, 0], radius))
+    return out
 
 
 def _landed_leg(land: Placement, p_hs: float, body: Body, params) -> dict:

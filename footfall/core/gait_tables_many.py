@@ -11,7 +11,7 @@ a hundred times.  Here the array work is done once over all walks' steps concate
 * every step's key poses and push-offs in one ``step_keys`` and every row's columns in one
   ``middle_columns`` (each walk's first step continues from its own start row and time);
 * per walk, only what is per walk in ``build_table`` too: its start row, its last step's stance
-  foot and its end (gait_keys._start_row, _last_steps, the same code; the last step's keys are
+  foot and its end (gait_keys._start_rows, _last_steps, the same code; the last step's keys are
   step_keys', gait_table_steps.last_step_keys, as in build_table);
 * the columns of all tables in one array each (start rows, the steps' block, end rows put in
   place by index); each table's columns are views of them (``PhaseTable.from_columns``).
@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from footfall.core.body import Body
-from footfall.core.gait_keys import _end_poses, _last_steps, _standing, _start_row, build_table
+from footfall.core.gait_keys import _end_poses, _last_steps, _start_rows, build_table
 from footfall.core.gait_keys_place import PlacedFeet
 from footfall.core.gait_table import PhaseTable, _gather, reach_m
 from footfall.core.gait_table_steps import Places, last_step_keys, levels_of, middle_columns, step_keys
@@ -113,20 +113,17 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         before.append(np.maximum(np.concatenate([[-1], latest[:-1]]), base + own))
     lift = np.where(side == 1, before[0], before[1])
     stance = np.where(side == 1, before[1], before[0])
-    walks = []
-    for w, st in enumerate(steps):                              # each walk's start row (S)
-        pair = (feet.at(int(seg[w])), feet.at(int(seg[w]) + 1))
-        rows: list = []
-        start = _start_row(rows, {1: pair[0], -1: pair[1]}, sides[w], st, body, params,
-                           _standing(pair[0], pair[1], body, d_stand), d_stand)
-        walks.append((st, sides[w], rows, start))
+    # Each walk's start row (S), all in one call.
+    start_rows, first = _start_rows([{1: feet.at(k), -1: feet.at(k + 1)} for k in seg[:-1].tolist()],
+                                    [sd[2] for sd in sides], fields[starts, 0], body, params, d_stand)
+    walks = [(st, sides[w], [start_rows[w]], first[w]) for w, st in enumerate(steps)]
     durations = params.timing.phase_durations_s(fields[:, 3])
     pl = Places.from_arrays(feet.s, feet.pitch, feet.xy, feet.yaw, feet.ankle, feet.toe, feet.toe_ground,
                             feet.seat_lift, feet.heel_down)
     keys = step_keys(flat_steps, np.arange(n), lift, stance, land, side, pl, durations, body, params,
                      levels_of(pl, params), ctrl=ctrl, rise=fields[:, 3])
     keys.i = local
-    first = [w[3] for w in walks]                               # (t, K3, yaw, roll pitch, ankle, angle)
+    # (first: per walk t, K3, yaw, roll pitch, ankle, angle)
     # All tables in one set of columns: per walk its start row, its steps' T3, T1, T2 rows (the
     # last step's T2 is where its end rows go: they overwrite it) and room for two end rows.
     row_lo = 3 * starts + 2 * np.arange(len(walks))

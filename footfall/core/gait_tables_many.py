@@ -11,7 +11,7 @@ a hundred times.  Here the array work is done once over all walks' steps concate
 * every step's key poses and push-offs in one ``step_keys`` and every row's columns in one
   ``middle_columns`` (each walk's first step continues from its own start row and time);
 * per walk, only what is per walk in ``build_table`` too: its start row, its last step's stance
-  foot and its end (gait_keys._start_rows, _last_steps, the same code; the last step's keys are
+  foot and its end (gait_keys_ends._start_rows, _end_poses and gait_keys._last_steps, the same code; the last step's keys are
   step_keys', gait_table_steps.last_step_keys, as in build_table);
 * the columns of all tables in one array each (start rows, the steps' block, end rows put in
   place by index); each table's columns are views of them (``PhaseTable.from_columns``).
@@ -32,7 +32,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from footfall.core.body import Body
-from footfall.core.gait_keys import _end_poses, _last_steps, _start_rows, build_table
+from footfall.core.gait_keys import _last_steps, build_table
+from footfall.core.gait_keys_ends import _end_poses, _start_rows
 from footfall.core.gait_keys_place import PlacedFeet
 from footfall.core.gait_table import PhaseTable, _gather, reach_m
 from footfall.core.gait_table_steps import Places, last_step_keys, levels_of, middle_columns, step_keys
@@ -113,7 +114,8 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
         before.append(np.maximum(np.concatenate([[-1], latest[:-1]]), base + own))
     lift = np.where(side == 1, before[0], before[1])
     stance = np.where(side == 1, before[1], before[0])
-    # Each walk's start row (S), all in one call.
+    # Each walk's start row (S), all in one call; ``first``: per walk the state its first step
+    # starts from (t, K3, yaw, roll pitch, ankle, angle).
     start_rows, first = _start_rows([{1: feet.at(k), -1: feet.at(k + 1)} for k in seg[:-1].tolist()],
                                     [sd[2] for sd in sides], fields[starts, 0], body, params, d_stand)
     walks = [(st, sides[w], [start_rows[w]], first[w]) for w, st in enumerate(steps)]
@@ -123,7 +125,6 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     keys = step_keys(flat_steps, np.arange(n), lift, stance, land, side, pl, durations, body, params,
                      levels_of(pl, params), ctrl=ctrl, rise=fields[:, 3])
     keys.i = local
-    # (first: per walk t, K3, yaw, roll pitch, ankle, angle)
     # All tables in one set of columns: per walk its start row, its steps' T3, T1, T2 rows (the
     # last step's T2 is where its end rows go: they overwrite it) and room for two end rows.
     row_lo = 3 * starts + 2 * np.arange(len(walks))
@@ -137,13 +138,10 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
     last = starts + n_steps - 1
     # Each walk's feet before its last step and where it lands; the standing poses that end the
     # walks in one call (gait_keys._end_poses).
-    ends = []
-    for w, (st, walk_sides, rows, start) in enumerate(walks):
-        q = int(last[w])
-        current = {1: feet.at(int(before[0][q])), -1: feet.at(int(before[1][q]))}
-        ends.append((current, feet.at(int(land[q]))))
-    end_poses, final_pitch = _end_poses([e[1] for e in ends], [e[0][-int(side[q])] for e, q in zip(ends, last.tolist())],
-                                        body, params, d_stand)
+    ends = [({1: feet.at(b0), -1: feet.at(b1)}, feet.at(k), sd)
+            for b0, b1, k, sd in zip(before[0][last].tolist(), before[1][last].tolist(), land[last].tolist(),
+                                     side[last].tolist())]
+    end_poses, final_pitch = _end_poses([e[1] for e in ends], [e[0][-e[2]] for e in ends], body, params, d_stand)
     tables_times = []
     for w, (st, walk_sides, rows, start) in enumerate(walks):   # each walk's last step and end
         q = int(last[w])
@@ -153,7 +151,7 @@ def _many(steps: list, profiles: list, paths: list, left: list, right: list, z0:
                      (float(keys.pitch3[q - 1]), keys.ankle3[q - 1], float(keys.angle3[q - 1])))
         else:
             state = (np.asarray(start[1], dtype=np.float64), start[2], tuple(start[3:]))
-        current, landing = ends[w]
+        current, landing, _ = ends[w]
         lift_off_s, k1_s = times["start"][lo:hi].tolist(), times["k1_s"][lo:hi].tolist()
         final_start_s = times["final_s"][lo:hi].tolist()
         end = _last_steps(st, len(st) - 1, current, walk_sides, {len(st) + 1: landing}, durations[lo:hi], rows,

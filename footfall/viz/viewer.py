@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from footfall.viz.follow import FOLLOW_OFFSET_M, CameraFollow, follow_target  # noqa: F401 (re-exported)
 from footfall.viz.scene import SceneLayer
 from footfall.viz.server import start_server, stop_server
 from footfall.viz.timeline import Playback, Pose, Track
@@ -31,7 +32,6 @@ from footfall.viz.walk import StepsView
 
 log = logging.getLogger(__name__)
 
-FOLLOW_OFFSET_M = np.array([-2.0, -3.2, 1.6])      # camera from the walker: behind-left, above
 STEPS_MIN_INTERVAL_S = 0.5   # a planner sends a plan in pieces (~4 per agent per walk start)
 MAX_REBUILDS_PER_TICK = 2    # footstep-marker / path node rebuilds per tick (a crowd's burst)
 MAX_SWINGS_PER_TICK = 6      # swing-curve redraws per tick (20 agents step ~40 times a second)
@@ -96,7 +96,7 @@ class Viewer:
         self._terrain: tuple[np.ndarray, np.ndarray] | None = None
         self._terrain_dirty = False
         self._stop = threading.Event()
-        self._framed: set[int] = set()
+        self.camera_follow = CameraFollow(self.server)
         self._thread: threading.Thread | None = None
         self.panel = None
         if gui:
@@ -259,12 +259,15 @@ class Viewer:
             terrain = self._terrain if self._terrain_dirty else None
             self._terrain_dirty = False
             poses: dict[str, Pose] = {}
+            focus = None           # the selected agent's pose on screen (the camera's walker)
             rebuilds = []          # (agent, state, steps or None, path or None)
             for agent, state in self.agents.items():
                 idx = state.track.index_at(view_ns)
                 if idx is not None and state.track.stamp(idx) != state.shown_stamp_ns:
                     pose = poses[agent] = state.track.pose(idx)
                     state.shown_stamp_ns, state.pose_step = pose.stamp_ns, pose.step_index
+                if agent == self.selected and self.follow and idx is not None:
+                    focus = poses[agent] if agent in poses else state.track.pose(idx)
             # The capped work starts at a different agent each tick, so none waits for ever.
             order = list(self.agents.items())
             if order:
@@ -309,34 +312,14 @@ class Viewer:
             for agent, state, steps, step in swings:
                 self.layer.set_swings(agent, steps, step)
                 state.shown_step = step
-            pose = poses.get(self.selected) if self.selected is not None else None
-            if pose is not None and self.follow:
-                self._follow(pose)
+            if focus is not None:
+                # A browser not framed yet is placed even while the view is paused; the others
+                # move only when the walker's frame on screen changed (a pan while paused stays).
+                self.camera_follow.update(follow_target(focus.positions_m[0]),
+                                          moved=self.selected in poses)
         self.ticks += 1
         if self.panel is not None:
             self.panel.refresh(view_ns)
-
-    def _follow(self, pose: Pose) -> None:
-        """Move each browser's camera with the selected pelvis. A browser seen for the first
-        time is placed behind-left of the walker (FOLLOW_OFFSET_M); after that viser's
-        ``position`` setter translates the camera and its look-at point together, so the
-        user's orbit and zoom are kept and only the target travels with the walker."""
-        target = pose.positions_m[0] - (0.0, 0.0, 0.45)
-        for client_id, client in self.server.get_clients().items():
-            cam = client.camera
-            try:
-                look_at = np.asarray(cam.look_at)
-            except AssertionError:   # viser asserts until the browser reported its camera once
-                continue
-            if client_id not in self._framed:
-                self._framed.add(client_id)
-                with client.atomic():
-                    cam.position = target + FOLLOW_OFFSET_M
-                    cam.look_at = target
-                continue
-            delta = target - look_at
-            if np.linalg.norm(delta) > 1e-4:
-                cam.position = np.asarray(cam.position) + delta
 
     def notify(self, title: str, body: str) -> None:
         """A short message in every connected browser."""

@@ -89,7 +89,7 @@ class Browser:
     def open(self, url: str, *, width: int = 1024, height: int = 640) -> "Page":
         target = self.send("Target.createTarget", {"url": "about:blank"})["targetId"]
         session = self.send("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
-        page = Page(self, session)
+        page = Page(self, session, target)
         page.send("Emulation.setDeviceMetricsOverride",
                   {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False})
         page.send("Page.enable")
@@ -110,9 +110,14 @@ class Browser:
 
 
 class Page:
-    def __init__(self, browser: Browser, session: str) -> None:
+    def __init__(self, browser: Browser, session: str, target_id: str = "") -> None:
         self.browser = browser
         self.session = session
+        self.target_id = target_id
+
+    def close(self) -> None:
+        """Close the tab (its websockets close with it)."""
+        self.browser.send("Target.closeTarget", {"targetId": self.target_id})
 
     def send(self, method: str, params: dict | None = None, **kw) -> dict:
         return self.browser.send(method, params, session=self.session, **kw)

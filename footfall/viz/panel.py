@@ -54,7 +54,9 @@ class Panel:
                     **({} if side == "L" else {"dash": [8, 5]})}
                    for side in ("L", "R") for joint, color in zip(JOINTS, JOINT_RGB))),
                 title="Leg angles (deg) over walk time (s): left solid, right dashed", aspect=1.4,
-                scales={"x": {"time": False}})
+                scales={"x": {"time": False}},
+                # labels only: with the live values (and "t (s)") the legend wrapped to 4 rows
+                legend={"live": False})
             self.energy = gui.add_uplot(
                 (np.zeros(2), np.zeros(2), np.zeros(2)),
                 ({"label": "step"},

@@ -77,6 +77,10 @@ class Viewer:
         self.server = start_server(host=host, port=port)
         self.layer = SceneLayer(self.server)
         self.layer.on_terrain_click = self._terrain_clicked
+        # An initial camera from the start: viser 1.1.1 resets a connected browser's camera to
+        # the first initial camera it receives, so one set only when the terrain came would
+        # throw every browser that connected before it off the walker it follows.
+        self.layer.frame_view(np.zeros(3))
         self.display_hz = float(display_hz)
         self.track_capacity = int(track_capacity)
         self.on_path_request = on_path_request

@@ -129,7 +129,7 @@ def live(browser):
     v = Viewer(port=0, gui=True, track_capacity=len(walk.poses) + 100)
     reports = CameraReports(v.server)
     v.set_terrain(walk.terrain_vertices_m, walk.terrain_faces)
-    pages = []
+    pages: list = []
     try:
         yield v, reports, walk.poses, pages
     finally:
@@ -221,3 +221,20 @@ def test_a_browser_that_connects_while_paused_is_framed_on_the_walker(live, brow
         assert time.monotonic() < deadline, (
             f"the browser that connected while paused was not placed on the walker (reports: "
             f"{reports.reports[-1:]})")
+
+
+def test_a_terrain_that_arrives_after_the_browser_does_not_throw_the_camera_off(live, browser):
+    """viser resets a browser's camera to the first initial camera it gets; the viewer sets one
+    from the start, so the terrain's framing (sent when the terrain comes) moves no camera."""
+    v, reports, poses, pages = live
+    terrain = v._terrain
+    v._terrain, v._terrain_dirty = None, False          # as if no terrain had come yet
+    v.add_pose("a0", poses[0])
+    v.start()
+    _open(browser, v, pages)
+    reports.wait(_placed_on(poses[0]), "placing the camera")
+    v.set_terrain(*terrain)
+    feed_in_bursts(v, poses[1:60], np.random.default_rng(43))
+    last = follow_target(poses[59].positions_m[0])
+    _, p, la = reports.wait(lambda c, p, la: np.abs(la - last).max() < TOL_M, "on the walker's frame 59")
+    assert np.abs(p - la - FOLLOW_OFFSET_M).max() < TOL_M, f"the camera's offset is now {p - la}"

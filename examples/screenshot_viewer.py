@@ -161,10 +161,10 @@ def step_to(page, target_s: float, fps: float, timeout_s: float) -> float:
 
 
 def reopen(page, timeout_s: float) -> None:
-    """Reload the page, so the viewer frames it afresh. A camera that followed the walk from its
-    start ends up framed differently from run to run (its distance and angle drift while it
-    follows); a browser the viewer has not seen is placed at ``viewer.FOLLOW_OFFSET_M`` from the
-    walker on the next frame change, from nothing but the pose on screen."""
+    """Reload the page, so the viewer frames it afresh: a browser the viewer has not seen is
+    placed at ``viewer.FOLLOW_OFFSET_M`` from the walker, from nothing but the pose on screen.
+    (Since cf3a8d4 a camera that followed the whole walk ends framed the same way; the reload
+    keeps the picture independent of how the live stream arrived.)"""
     page.eval("window.__ffShotOld = true")
     page.send("Page.reload", {"ignoreCache": True})
     deadline = time.monotonic() + timeout_s

@@ -133,10 +133,10 @@ class NodeHarness:
         return self
 
     def feed(self, topic: str, msg: Any, *, agent: str = "", stamp_ns: int | None = None,
-             latched: bool = False, seq: int = 0) -> None:
+             latched: bool = False, seq: int = 0, frame_id: str = "") -> None:
         """Encode ``msg`` as a publisher would and dispatch it (``topic`` = wire name)."""
         header = Header(seq=seq, stamp_ns=self.clock.wall_ns if stamp_ns is None else stamp_ns,
-                        wall_ns=self.clock.wall_ns, agent=agent, latched=latched)
+                        wall_ns=self.clock.wall_ns, agent=agent, frame_id=frame_id, latched=latched)
         self.feed_raw(topic, encode(msg, header=header))
 
     def feed_raw(self, topic: str, payload: bytes) -> None:

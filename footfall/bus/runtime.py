@@ -68,8 +68,7 @@ class Runner:
         self._causes: dict[tuple[str, str, str], int] = {}
         self.counters = {"received": 0, "published": 0, "dropped": 0, "handler_errors": 0}
         self.time_resets = 0
-        self.timers: list[Timer] = []
-        self._timers_unstarted = False      # sim-time timers wait for the first clock
+        self.timers: list[Timer] = []       # sim time: schedules start at the first clock
         self._in: dict[str, tuple[str, type, Callable]] = {}
         self._out: dict[str, tuple[str, type, bool]] = {}
         self.node = node_cls(name=name, params=self.params, runner=self)
@@ -109,8 +108,7 @@ class Runner:
     def add_timer(self, period_s: float, callback: Callable[[], Any], *, name: str) -> Timer:
         t = Timer(name, int(period_s * 1e9) if period_s > 0 else 0, callback)
         now = self._timer_now()
-        t.next_ns = (now if now is not None else 0) + t.period_ns
-        self._timers_unstarted = self._timers_unstarted or now is None
+        t.next_ns = (now if now is not None else 0) + t.period_ns   # re-anchored at the first clock
         self.timers.append(t)
         self.node.timers[name] = t
         return t
@@ -167,21 +165,31 @@ class Runner:
     # ------------------------------------------------------------------ inputs
 
     def _on_clock(self, msg: ClockMsg, topic: str) -> None:
-        self._set_sim_time(msg.stamp_ns)
+        """The runner's own ``clock`` handler (the node does not subscribe to ``clock``)."""
 
-    def _set_sim_time(self, stamp_ns: int) -> None:
-        """Follow the ``clock`` topic.  Time going backwards (a replay's loop or restart, marked
-        ``frame_id == "reset"`` by ``footfall replay``) is handled explicitly: timer schedules
-        are re-anchored at the new time, otherwise they would stay silent for a whole pass,
-        and the node is told so it can drop stale state."""
+    def _set_sim_time(self, stamp_ns: int, *, reset: bool = False) -> None:
+        """Follow the ``clock`` topic.
+
+        The first clock starts every timer's schedule (``next = now + period``).  A reset, i.e.
+        time going backwards (a replay's loop or restart) or a clock ``footfall replay`` marks
+        ``frame_id == "reset"`` (a loop back to the very same stamp), re-anchors every schedule
+        the same way (rcl's timer jump callback does so for a jump back past the last tick)
+        instead of leaving the deadlines where the last pass ended (silent for a whole pass);
+        then the node hears of it through ``on_time_reset``.  Due timers fire here, at this
+        clock's time, so a burst of clocks drained in one go still ticks at each one's time
+        instead of merging the ticks."""
         old = self._sim_ns
         self._sim_ns = stamp_ns
-        if old is not None and stamp_ns < old:
-            self._timers_unstarted = True
+        is_reset = old is not None and (stamp_ns < old or reset)
+        if old is None or is_reset:
+            for t in self.timers:
+                t.next_ns = stamp_ns + t.period_ns
+        if is_reset:
             self.time_resets += 1
-            log.info("%s: sim time went back from %d to %d ns: timers re-anchored",
-                     self.name, old, stamp_ns)
+            log.info("%s: sim time reset from %d to %d ns%s: timers re-anchored", self.name, old,
+                     stamp_ns, " (flagged)" if reset else "")
             self.node.on_time_reset(old, stamp_ns)
+        self._fire_due(stamp_ns)
 
     def dispatch(self, raw: RawMessage) -> None:
         """Decode, validate and hand one message to its handler; a bad one is counted, reported
@@ -199,8 +207,8 @@ class Runner:
             if self.strict:
                 raise
             return
-        if declared == "clock" and handler != self._on_clock and self.runtime.use_sim_time:
-            self._set_sim_time(msg.stamp_ns)
+        if declared == "clock" and self.runtime.use_sim_time:
+            self._set_sim_time(msg.stamp_ns, reset=msg.header.frame_id == "reset")
         try:
             handler(msg, declared)
         except Exception as exc:   # a handler bug must not kill the node (strict: raise)
@@ -216,12 +224,14 @@ class Runner:
 
     def fire_timers(self) -> None:
         now = self._timer_now()
-        if now is None:
-            return
-        if self._timers_unstarted:   # sim time just began: start the schedules from it
-            for t in self.timers:
-                t.next_ns = now + t.period_ns
-            self._timers_unstarted = False
+        if now is not None:
+            self._fire_due(now)
+        mono = self._mono()
+        if self._heartbeat.due(mono):
+            self._heartbeat.advance(mono)
+            self._beat()
+
+    def _fire_due(self, now: int) -> None:
         for t in self.timers:
             if t.due(now):
                 skipped = t.skipped
@@ -231,10 +241,6 @@ class Runner:
                                 f"tick(s) (period {t.period_ns / 1e9:g} s)", level="warning",
                                 cause=f"timer:{t.name}")
                 t.callback()
-        mono = self._mono()
-        if self._heartbeat.due(mono):
-            self._heartbeat.advance(mono)
-            self._beat()
 
     def _next_wait_s(self) -> float:
         wait = MAX_POLL_S

@@ -9,11 +9,12 @@ from footfall.msg import ClockMsg, GroundProfileMsg, JointFrameMsg
 
 
 class EchoNode(Node):
-    """Echoes every valid ClockMsg on echo/in to echo/out (times `factor`), counts profiles."""
+    """Echoes every valid ClockMsg on echo/in to echo/out (times `factor`), counts profiles, ticks
+    on echo/ticks every `tick_period_s`, says on echo/resets when sim time was reset."""
 
     subscribes = {"echo/in": ClockMsg, "terrain/profile": GroundProfileMsg,
                   "gait/frames": JointFrameMsg}
-    publishes = {"echo/out": ClockMsg, "echo/ticks": ClockMsg}
+    publishes = {"echo/out": ClockMsg, "echo/ticks": ClockMsg, "echo/resets": ClockMsg}
 
     @dataclass(frozen=True, slots=True, kw_only=True)
     class Params:
@@ -41,6 +42,10 @@ class EchoNode(Node):
     @timer("tick_period_s")
     def tick(self) -> None:
         self.publish("echo/ticks", ClockMsg(stamp_ns=self.timers["tick"].ticks))
+
+    def on_time_reset(self, old_ns: int, new_ns: int) -> None:
+        # the message carries the old time; its header stamp is the new one (now_ns())
+        self.publish("echo/resets", ClockMsg(stamp_ns=old_ns))
 
 
 NODE = EchoNode

@@ -14,8 +14,9 @@ from footfall.bus import Node, on, resolve_topic, timer
 from footfall.bus.codec import encode
 from footfall.bus.fake import FakeBus, NodeHarness
 from footfall.bus.params import parse_assignments, parse_params
+from footfall.bus.transport import RawMessage
 from footfall.errors import ConfigError, MessageError
-from footfall.msg import ClockMsg, GroundProfileMsg, JointFrameMsg
+from footfall.msg import ClockMsg, GroundProfileMsg, Header, JointFrameMsg
 from footfall.msg.samples import sample
 
 from echo_node import EchoNode
@@ -148,7 +149,37 @@ def test_sim_time_going_back_reanchors_timers_and_tells_the_node():
         h.feed("clock", ClockMsg(stamp_ns=t_ns))
     assert h.node.resets == [(22 * 10**8, 10**9)]
     assert h.runner.time_resets == 1
-    assert h.node.seen[-1] == 16 * 10**8, "timers stayed silent after the clock went back"
+    assert h.node.seen == [16 * 10**8, 22 * 10**8, 16 * 10**8], \
+        "timers stayed silent after the clock went back"
+    # footfall replay flags a loop back to the very same stamp: still a reset
+    h.feed("clock", ClockMsg(stamp_ns=16 * 10**8), frame_id="reset")
+    assert h.node.resets[-1] == (16 * 10**8, 16 * 10**8) and h.runner.time_resets == 2
+    h.feed("clock", ClockMsg(stamp_ns=21 * 10**8))
+    assert h.node.seen[-1] == 21 * 10**8
+
+
+def test_a_burst_of_clocks_drained_at_once_ticks_at_each_clock():
+    """Clocks that arrive together (a replay ahead of a busy node) are one drain of the loop: the
+    schedule starts at the first of them and each due tick fires at its own clock's time."""
+    class BurstNode(Node):
+        publishes = {"out": ClockMsg}
+
+        def setup(self):
+            self.seen = []
+
+        @timer(0.1)
+        def tick(self):
+            self.seen.append(self.now_ns())
+
+    h = NodeHarness(BurstNode, params={"use_sim_time": "true"}).start()
+    stamps = [10**9 + k * 10**8 for k in range(6)]
+    burst = [(t, "") for t in stamps] + [(10**9, "reset")] + [(t, "") for t in stamps[1:3]]
+    for t_ns, frame_id in burst:                         # a pass, a loop back, a new pass
+        h.bus.inject(RawMessage("clock", encode(ClockMsg(stamp_ns=t_ns), header=Header(
+            stamp_ns=t_ns, frame_id=frame_id)), 0))
+    h.runner.spin_once(0.0)
+    assert h.node.seen == stamps[1:] + stamps[1:3]
+    assert h.runner.time_resets == 1 and not h.diagnostics()
 
 
 def test_params_convert_from_strings_and_json_with_clear_errors():

@@ -188,7 +188,7 @@ class Runner:
             self.time_resets += 1
             log.info("%s: sim time reset from %d to %d ns%s: timers re-anchored", self.name, old,
                      stamp_ns, " (flagged)" if reset else "")
-            self.node.on_time_reset(old, stamp_ns)
+            self._guarded(lambda: self.node.on_time_reset(old, stamp_ns), "on_time_reset")
         self._fire_due(stamp_ns)
 
     def dispatch(self, raw: RawMessage) -> None:
@@ -240,7 +240,20 @@ class Runner:
                     self.report(f"timer {t.name} fell behind and skipped {t.skipped - skipped} "
                                 f"tick(s) (period {t.period_ns / 1e9:g} s)", level="warning",
                                 cause=f"timer:{t.name}")
-                t.callback()
+                self._guarded(t.callback, f"timer {t.name}")
+
+    def _guarded(self, callback, what: str) -> None:
+        """Run a timer or reset callback of the node: a bug in it, like one in a message handler,
+        is counted and reported once per cause and does not kill the node (strict: raised)."""
+        try:
+            callback()
+        except Exception as exc:
+            self.counters["handler_errors"] += 1
+            if self.report(f"{what} raised {type(exc).__name__}: {exc}", level="error",
+                           cause=f"{what}:{type(exc).__name__}"):
+                log.exception("%s: %s failed", self.name, what)
+            if self.strict:
+                raise
 
     def _next_wait_s(self) -> float:
         wait = MAX_POLL_S

@@ -20,6 +20,7 @@ class EchoNode(Node):
     class Params:
         factor: int = 1
         tick_period_s: float = 0.0
+        tick_fail_at: int = 0          # the tick that raises (0: none), for timer-error reporting
 
     def setup(self) -> None:
         self.profiles = 0
@@ -41,6 +42,8 @@ class EchoNode(Node):
 
     @timer("tick_period_s")
     def tick(self) -> None:
+        if self.timers["tick"].ticks == self.params.tick_fail_at:
+            raise RuntimeError(f"tick {self.params.tick_fail_at} is cursed")
         self.publish("echo/ticks", ClockMsg(stamp_ns=self.timers["tick"].ticks))
 
     def on_time_reset(self, old_ns: int, new_ns: int) -> None:

@@ -66,6 +66,18 @@ def test_handler_exception_is_caught_counted_and_reported_once():
     assert len(errors) == 1 and "cursed" in errors[0].reason
 
 
+def test_a_timer_that_raises_is_caught_counted_and_reported_once_and_keeps_ticking():
+    h = NodeHarness(EchoNode, params={"tick_period_s": 0.1, "tick_fail_at": 3}, strict=False).start()
+    h.advance(1.0, step_s=0.1)
+    assert [m.stamp_ns for m in h.published("echo/ticks")] == [1, 2, 4, 5, 6, 7, 8, 9, 10]
+    assert h.runner.counters["handler_errors"] == 1
+    (error,) = [d for d in h.diagnostics() if d.level == "error"]
+    assert "timer tick raised RuntimeError: tick 3 is cursed" in error.reason
+    strict = NodeHarness(EchoNode, params={"tick_period_s": 0.1, "tick_fail_at": 1}, strict=True).start()
+    with pytest.raises(RuntimeError, match="cursed"):
+        strict.advance(0.2, step_s=0.1)
+
+
 def test_timers_keep_a_deadline_schedule_and_count_lateness():
     h = NodeHarness(EchoNode, params={"tick_period_s": 0.1}).start()
     h.advance(1.0, step_s=0.03)                        # ticks fire up to 0.02 s late, never drift

@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from footfall.core import gait_eval, gait_jit, gait_keys, gait_ref
+from footfall.core import gait_eval, gait_jit_lift, gait_keys, gait_ref
 from footfall.core.gait import GaitParams, generate_frames
 from footfall.core.gait_keys import SWING
 from footfall.core.path import Path2D
@@ -91,7 +91,7 @@ def test_a_riser_in_the_way_is_lifted_smoothly_a_level_graze_is_not():
 def test_the_kernels_take_the_references_rule_constants():
     names = [n for n in vars(gait_ref) if n.startswith("LIFT_")]
     assert len(names) >= 5
-    assert {n: getattr(gait_jit, n) for n in names} == {n: getattr(gait_ref, n) for n in names}
+    assert {n: getattr(gait_jit_lift, n) for n in names} == {n: getattr(gait_ref, n) for n in names}
 
 
 def test_lift_jump_scales_the_riser_test():

@@ -260,7 +260,7 @@ def fill_legs(out, dst, left, m0, o0, m1, o1, m2, o2):
 def scatter_rows(out, dst, src):
     """out[dst[i]] = src[i] for the rows of 2-D arrays, as numpy's fancy-index assignment copies
     them (a third of its time: no per-element iterator).  ``dst`` must lie in ``out``'s rows
-    (not checked here: gait_table_steps._placed checks it)."""
+    (not checked here: gait_table_store._placed checks it)."""
     for i in range(dst.shape[0]):
         row = dst[i]
         for p in range(src.shape[1]):

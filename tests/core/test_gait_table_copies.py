@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from footfall.core.gait_table_jit import fill_legs, scatter_rows
-from footfall.core.gait_table_steps import _placed
+from footfall.core.gait_table_store import _placed
 
 
 def _fill_legs_numpy(out, dst, left, *sources):

@@ -255,7 +255,7 @@ def test_warm_kernels_reaches_every_roll_filter():
 
 
 def test_a_batch_reuses_the_leg_block_only_once_no_table_holds_it():
-    """gait_table_steps._leg_store: a batch's leg columns may take the previous batch's block,
+    """gait_table_store._leg_store: a batch's leg columns may take the previous batch's block,
     but never while a table of that batch is alive (its columns would change under it)."""
     from footfall.core.profile import GroundProfile
 

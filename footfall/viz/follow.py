@@ -16,8 +16,10 @@ walker's last step to the offset again, and the framing drifted by a different a
 Reports from the browser still matter: they carry the user's orbit and zoom. A report is taken
 as the user's when its position is none of the positions the follow sent recently and the
 browser has already shown (in an earlier report) that it applied its placement; then its
-``position - look_at`` is the new offset. Reports made before the placement (the browser's
-initial camera, arriving late) are ignored.
+``position - look_at`` is the new offset. A report of the server's initial camera is not the
+user's: viser resets a browser to it on its own schedule, which on a loaded machine can come
+after the placement (and even after the browser applied it); such a report, like any report
+made before the browser applied its placement, has the browser placed again at the next update.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class _Browser:
     offset_m: np.ndarray | None = None       # camera - target, None until placed on a walker
     acked: bool = False                      # a report since the placement showed it applied
     user_offset_m: np.ndarray | None = None  # the user's orbit/zoom, not yet taken over
+    replace: bool = False                    # not where the follow put it: place it again
     sent_m: collections.deque = dataclasses.field(
         default_factory=lambda: collections.deque(maxlen=SENT_KEPT))
 
@@ -64,6 +67,7 @@ class CameraFollow:
     the report callbacks run on viser's event loop."""
 
     def __init__(self, server: viser.ViserServer) -> None:
+        self._server = server
         self._lock = threading.Lock()
         self._browsers: dict[int, _Browser] = {}
         server.on_client_connect(self._connected)
@@ -90,12 +94,20 @@ class CameraFollow:
             if browser is None or browser.offset_m is None:
                 return                  # not placed yet: the placement overrides it
             if browser.is_own(position):
-                browser.acked = True    # where the follow put it (maybe a while ago)
-            elif browser.acked:
+                browser.acked, browser.replace = True, False   # where the follow put it
+            elif browser.acked and not self._is_initial(position, look_at):
                 # Made after the browser applied the placement, and not a position the
                 # follow sent: the user moved the camera.
                 browser.user_offset_m = position - look_at
-            # else: made before the browser applied the placement (its initial camera)
+            else:
+                # Made before the browser applied the placement, or viser reset it to the
+                # initial camera: place it again.
+                browser.replace = True
+
+    def _is_initial(self, position_m: np.ndarray, look_at_m: np.ndarray) -> bool:
+        initial = self._server.initial_camera
+        return bool(np.abs(position_m - np.asarray(initial.position)).max() <= SAME_POSITION_M
+                    and np.abs(look_at_m - np.asarray(initial.look_at)).max() <= SAME_POSITION_M)
 
     # render thread ----------------------------------------------------------------------------
     def offsets_m(self) -> dict[int, np.ndarray]:
@@ -115,6 +127,8 @@ class CameraFollow:
             for browser in self._browsers.values():
                 if browser.offset_m is None:
                     browser.offset_m, browser.acked = FOLLOW_OFFSET_M.copy(), False
+                elif browser.replace:
+                    browser.replace = False
                 elif browser.user_offset_m is not None:
                     browser.offset_m, browser.user_offset_m = browser.user_offset_m, None
                     log.debug("browser %d: camera offset now %s", browser.client.client_id,

@@ -238,3 +238,32 @@ def test_a_terrain_that_arrives_after_the_browser_does_not_throw_the_camera_off(
     last = follow_target(poses[59].positions_m[0])
     _, p, la = reports.wait(lambda c, p, la: np.abs(la - last).max() < TOL_M, "on the walker's frame 59")
     assert np.abs(p - la - FOLLOW_OFFSET_M).max() < TOL_M, f"the camera's offset is now {p - la}"
+
+
+def test_a_late_reset_to_the_initial_camera_is_not_taken_for_the_users_orbit(live, browser):
+    """viser resets a browser's camera to the server's initial camera on its own schedule; on a
+    loaded machine that lands after the follow placed it (the bursty test failed 3 of 3 runs at
+    load 5 that way: offsets 0.15 m off, or never placed). Sent here on purpose, after the
+    placement, with the walker standing still: the follow must put the camera back, at its own
+    offset, not adopt the initial camera as the user's orbit."""
+    v, reports, poses, pages = live
+    v.add_pose("a0", poses[0])
+    v.start()
+    _open(browser, v, pages)
+    placed = _placed_on(poses[0])
+    cid, _, _ = reports.wait(placed, "placing the camera")
+    init_p, init_la = np.asarray(v.server.initial_camera.position), np.asarray(v.server.initial_camera.look_at)
+    assert np.abs(init_p - init_la - FOLLOW_OFFSET_M).max() > 0.01          # (a reset is visible)
+    client = v.server.get_clients()[cid]
+    with client.atomic():
+        client.camera.position = tuple(init_p)
+        client.camera.look_at = tuple(init_la)
+    state = {"reset": False}
+
+    def back_after_reset(c, p, la):
+        if c == cid and np.abs(p - init_p).max() < TOL_M and np.abs(la - init_la).max() < TOL_M:
+            state["reset"] = True
+            return False
+        return state["reset"] and placed(c, p, la)
+    reports.wait(back_after_reset, "back on the walker after the reset to the initial camera")
+    assert np.abs(v.camera_follow.offsets_m()[cid] - FOLLOW_OFFSET_M).max() < TOL_M

@@ -211,8 +211,7 @@ def local_rotations(pelvis_pose: object, angles_rad: object, hip_rotation_rad: o
     for prefix, _, leg in SIDES:
         hip_rad, knee_rad, ankle_rad = ang[:, 1 + 3 * leg], ang[:, 2 + 3 * leg], ang[:, 3 + 3 * leg]
         shank = thigh_pitch_rad(ang, leg) - knee_rad
-        out[f"{prefix}_hip"] = (_rot_y(-tilt) @ _rot_z(rot[:, leg]) @ _rot_x(add[:, leg]) @ _rot_y(tilt)
-                                @ _rot_y(-hip_rad))
+        out[f"{prefix}_hip"] = _rot_y(-tilt) @ _rot_z(rot[:, leg]) @ _rot_x(add[:, leg]) @ _rot_y(tilt - hip_rad)
         out[f"{prefix}_knee"] = _rot_y(knee_rad)
         out[f"{prefix}_ankle"] = _rot_y(shank) @ _rot_x(-add[:, leg]) @ _rot_y(-(ankle_rad + shank))
         out[f"{prefix}_metatarsophalangeal"] = _rot_y(-toe[:, leg])

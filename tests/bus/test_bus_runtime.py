@@ -99,18 +99,23 @@ def test_heartbeat_every_period_with_counters():
     assert len(beats) == 1 + 3 and beats[-1].received == 1 and beats[-1].published >= 1
 
 
-def test_sim_time_follows_the_clock_topic():
-    class SimNode(Node):
+def _clock_node(period_s: float) -> type[Node]:
+    """A node whose timer of ``period_s`` records the node's time (sim time here) at each tick."""
+    class ClockedNode(Node):
         publishes = {"out": ClockMsg}
 
         def setup(self):
             self.seen = []
 
-        @timer(0.5)
+        @timer(period_s)
         def tick(self):
             self.seen.append(self.now_ns())
 
-    h = NodeHarness(SimNode, params={"use_sim_time": "true"}).start()
+    return ClockedNode
+
+
+def test_sim_time_follows_the_clock_topic():
+    h = NodeHarness(_clock_node(0.5), params={"use_sim_time": "true"}).start()
     assert h.node.now_ns() == 0
     for t_ns in (10**9, 10**9 + 4 * 10**8, 10**9 + 6 * 10**8, 2 * 10**9 + 2 * 10**8):
         h.feed("clock", ClockMsg(stamp_ns=t_ns))
@@ -173,17 +178,7 @@ def test_sim_time_going_back_reanchors_timers_and_tells_the_node():
 def test_a_burst_of_clocks_drained_at_once_ticks_at_each_clock():
     """Clocks that arrive together (a replay ahead of a busy node) are one drain of the loop: the
     schedule starts at the first of them and each due tick fires at its own clock's time."""
-    class BurstNode(Node):
-        publishes = {"out": ClockMsg}
-
-        def setup(self):
-            self.seen = []
-
-        @timer(0.1)
-        def tick(self):
-            self.seen.append(self.now_ns())
-
-    h = NodeHarness(BurstNode, params={"use_sim_time": "true"}).start()
+    h = NodeHarness(_clock_node(0.1), params={"use_sim_time": "true"}).start()
     stamps = [10**9 + k * 10**8 for k in range(6)]
     burst = [(t, "") for t in stamps] + [(10**9, "reset")] + [(t, "") for t in stamps[1:3]]
     for t_ns, frame_id in burst:                         # a pass, a loop back, a new pass

@@ -13,6 +13,14 @@ between and reported its camera *torn*: the new position with the old look-at. T
 added ``target - reported look-at`` to the reported position, so a torn report added the
 walker's last step to the offset again, and the framing drifted by a different amount each run.
 
+The cameras are placed on viser's event loop, the thread that takes in the browsers' reports,
+never on the render thread. viser keeps one camera state per browser: a report replaces it, and
+the position and look-at setters write into it (the position setter also moves the look-at).
+Run from another thread, a setter could write between a report's arrival and its callbacks'
+reads, and the callbacks would see a pair the browser never reported (the new position with the
+reported look-at: off by the walker's last steps, 0.16 m once in CI). On the event loop the
+setters and the report callbacks take turns.
+
 Reports from the browser still matter: they carry the user's orbit and zoom. A report is taken
 as the user's when its position is none of the positions the follow sent recently and the
 browser has already shown (in an earlier report) that it applied its placement; then its
@@ -119,8 +127,8 @@ class CameraFollow:
     def update(self, target_m: np.ndarray, *, moved: bool) -> int:
         """Put the cameras on ``target_m`` (3,) metres: a browser not placed yet always (at
         FOLLOW_OFFSET_M, whether the view plays or is paused), the others when ``moved`` (the
-        walker's frame on screen changed), keeping the offset the user gave them. Returns the
-        number of cameras moved."""
+        walker's frame on screen changed), keeping the offset the user gave them. The moves run on
+        viser's event loop, soon after this returns. Returns the number of cameras moved."""
         target = np.asarray(target_m, dtype=np.float64)
         sends = []
         with self._lock:
@@ -140,9 +148,17 @@ class CameraFollow:
                 position = target + browser.offset_m
                 browser.sent_m.append(position)
                 sends.append((browser.client, position))
-        for client, position in sends:
-            _place(client, position, target)
+        if sends:
+            try:
+                self._server.get_event_loop().call_soon_threadsafe(_place_all, sends, target)
+            except RuntimeError:            # the server's event loop is closed: it is stopping
+                return 0
         return len(sends)
+
+
+def _place_all(sends: list, target_m: np.ndarray) -> None:
+    for client, position in sends:
+        _place(client, position, target_m)
 
 
 def _place(client: viser.ClientHandle, position_m: np.ndarray, look_at_m: np.ndarray) -> None:

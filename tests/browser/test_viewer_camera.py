@@ -255,9 +255,12 @@ def test_a_late_reset_to_the_initial_camera_is_not_taken_for_the_users_orbit(liv
     init_p, init_la = np.asarray(v.server.initial_camera.position), np.asarray(v.server.initial_camera.look_at)
     assert np.abs(init_p - init_la - FOLLOW_OFFSET_M).max() > 0.01          # (a reset is visible)
     client = v.server.get_clients()[cid]
-    with client.atomic():
-        client.camera.position = tuple(init_p)
-        client.camera.look_at = tuple(init_la)
+
+    def reset() -> None:        # on the event loop, as viser's own reset and the follow's moves
+        with client.atomic():
+            client.camera.position = tuple(init_p)
+            client.camera.look_at = tuple(init_la)
+    v.server.get_event_loop().call_soon_threadsafe(reset)
     state = {"reset": False}
 
     def back_after_reset(c, p, la):
@@ -267,3 +270,34 @@ def test_a_late_reset_to_the_initial_camera_is_not_taken_for_the_users_orbit(liv
         return state["reset"] and placed(c, p, la)
     reports.wait(back_after_reset, "back on the walker after the reset to the initial camera")
     assert np.abs(v.camera_follow.offsets_m()[cid] - FOLLOW_OFFSET_M).max() < TOL_M
+
+
+def test_the_follow_moves_the_camera_on_the_event_loop_where_reports_are_read(live, browser):
+    """viser's camera setters write the state a report's callbacks read; run on the render
+    thread, one landed between a report's arrival and its reads once in CI (a report read as
+    the new position with the old look-at, 0.16 m off). Here the event loop is held while the
+    follow moves the camera: nothing may be written until the loop runs again."""
+    v, reports, poses, pages = live
+    v.add_pose("a0", poses[0])
+    v.start()
+    _open(browser, v, pages)
+    cid, _, _ = reports.wait(_placed_on(poses[0]), "placing the camera")
+    v.playback.pause()                   # the render thread moves no camera of its own now
+    camera = v.server.get_clients()[cid].camera
+    held, release = threading.Event(), threading.Event()
+
+    def hold() -> None:
+        held.set()
+        release.wait(timeout=30)
+    v.server.get_event_loop().call_soon_threadsafe(hold)
+    try:
+        assert held.wait(timeout=30), "viser's event loop did not run"
+        before = camera.position.copy(), camera.look_at.copy()
+        target = follow_target(poses[60].positions_m[0])
+        assert v.camera_follow.update(target, moved=True) == 1
+        assert np.array_equal(camera.position, before[0]) and np.array_equal(camera.look_at, before[1]), (
+            "the camera state was written off the event loop")
+    finally:
+        release.set()
+    reports.wait(lambda c, p, la: c == cid and np.abs(la - target).max() < TOL_M
+                 and np.abs(p - la - FOLLOW_OFFSET_M).max() < TOL_M, "on the new target")

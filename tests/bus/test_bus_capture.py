@@ -18,6 +18,7 @@ def test_a_full_capture_queue_drops_and_counts_but_forwarding_goes_on():
         buses += [sub, pub]
         sub.subscribe("clock", ClockMsg)
         sub.wait_ready(10.0)
+        pub.wait_ready(10.0)        # its path to the broker is up too: nothing is lost before it
         n = 3000
         for k in range(n):
             pub.publish("clock", ClockMsg(stamp_ns=k), header=Header(seq=k))

@@ -104,10 +104,11 @@ def test_a_node_that_dies_before_ready_fails_the_launch(tmp_path):
 
 def test_ready_timeout_fails_the_launch(tmp_path):
     log = tmp_path / "log"
-    f = launch_file(tmp_path, node("mute", log, "--no-ready", ready_timeout_s=0.5))
+    # 2 s: long enough for the interpreter to start and take SIGTERM on a loaded machine
+    f = launch_file(tmp_path, node("mute", log, "--no-ready", ready_timeout_s=2.0))
     with LaunchRun(f) as run:
         assert run.wait() == 1
-        assert "mute was not ready within 0.5 s" in run.output()
+        assert "mute was not ready within 2 s" in run.output()
     assert events(log)[-1] == "mute term"
 
 

@@ -32,7 +32,8 @@ def test_a_full_capture_queue_drops_and_counts_but_forwarding_goes_on():
         # Every message is two frames; at most 8 messages (plus the probes before) were kept.
         assert 2 * n - 2 * 8 <= broker.capture_dropped <= broker._sockets.captured_frames + 2 * n
         assert broker.stats().capture_dropped == broker.capture_dropped
-        assert broker._topics[b"clock\0"].messages < n
+        clock = broker._topics.get(b"clock\0")     # none kept at all when probes filled the queue
+        assert (clock.messages if clock else 0) < n
     finally:
         for b in buses:
             b.close()

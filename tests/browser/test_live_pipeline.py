@@ -13,6 +13,7 @@ import select
 import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -75,13 +76,11 @@ def pipeline(tmp_path):
 
 
 def _repo():
-    import pathlib
     return pathlib.Path(__file__).resolve().parents[2]
 
 
 def _frames(bus: Bus, count: int, timeout_s: float) -> list:
     """Wait for ``count`` gait/frames on the bus (other topics are skipped)."""
-    import time
     got, deadline = [], time.monotonic() + timeout_s
     while len(got) < count:
         left = deadline - time.monotonic()
@@ -126,14 +125,21 @@ def test_live_page_shows_the_walk_and_a_click_sends_nav_path(pipeline, browser):
     _frames(bus, 60, timeout_s=30)            # the walk is streaming through the visualiser
     shot_a = canvas_shot(page, min_leg_px=40, timeout_s=30)
     _frames(bus, 45, timeout_s=10)            # later in the walk (0.75 s at 60 fps)
-    dismiss_notifications(page)
-    shot_b = page.screenshot()
+    legs_a = leg_mask(canvas_region(page, shot_a))
+    # The node runs under SCHED_IDLE, so on a busy machine its screen lags the bus: screenshots
+    # until the skeleton has moved on (each one is itself the wait), up to 30 s.
+    deadline = time.monotonic() + 30
+    while True:
+        dismiss_notifications(page)
+        shot_b = page.screenshot()
+        legs_b = leg_mask(canvas_region(page, shot_b))
+        moved = (legs_a ^ legs_b).sum()
+        if moved > 0.3 * min(legs_a.sum(), legs_b.sum()) or time.monotonic() > deadline:
+            break
     save(shot_a, "live_a.png")
     save(shot_b, "live_b.png")
-    legs_a, legs_b = leg_mask(canvas_region(page, shot_a)), leg_mask(canvas_region(page, shot_b))
     assert legs_a.sum() >= 40 and legs_b.sum() >= 40, "no skeleton on the live page"
-    moved = (legs_a ^ legs_b).sum()
-    assert moved > 0.3 * min(legs_a.sum(), legs_b.sum()), "the skeleton did not move"
+    assert moved > 0.3 * min(legs_a.sum(), legs_b.sum()), "the skeleton did not move within 30 s"
 
     # Click on the ground: a terrain-coloured pixel of the view (sand, saturated enough).
     region_top = int(0.2 * shot_b.shape[0])
@@ -144,7 +150,6 @@ def test_live_page_shows_the_walk_and_a_click_sends_nav_path(pipeline, browser):
     assert len(ys) > 100, "no terrain pixels to click on"
     k = int(np.argmin((ys - np.median(ys)) ** 2 + (xs - np.median(xs)) ** 2))
     page.click(float(xs[k]), float(ys[k] + region_top))
-    import time
     deadline = time.monotonic() + 15
     request = None
     while request is None and time.monotonic() < deadline:

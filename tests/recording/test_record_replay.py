@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import signal
+import time
 
 import numpy as np
 
@@ -131,3 +132,45 @@ def test_clock_sim_time_and_reset_on_loop(tmp_path, procs, broker):
     assert (forward == 5_000_000).all()
     assert all(stamps[i] == recorded[0].log_time_ns for i in resets)
     assert all(c.header.stamp_ns == c.stamp_ns for c in clocks)
+
+
+def test_a_looping_replay_drives_a_sim_time_node_through_every_pass(tmp_path, procs, broker):
+    """`footfall replay --loop --clock` into a `footfall run` node with use_sim_time and a 50 ms
+    timer, all real processes: the node ticks on the recording's time in every pass, and hears
+    of each loop's reset (its timer re-anchored, not left due at the end of the pass before)."""
+    first = tmp_path / "first.mcap"
+    rec = procs(footfall("record", "-o", str(first), "gait/frames", *bus_args(broker)))
+    rec.wait_ready()
+    pub = procs(publisher(broker, topic="gait/frames", count=300, rate_hz=1000), ready=False)
+    assert read_line(pub.popen.stdout, 60.0) == "done 300\n"
+    assert rec.stop()[0] == 0
+    recorded = list(iter_messages(first))
+    t0_ns, t_end_ns = recorded[0].log_time_ns, recorded[-1].log_time_ns
+    node = procs(footfall("run", "tests.bus.echo_node:EchoNode", *bus_args(broker), "--name", "simmer",
+                          "--param", "use_sim_time=true", "--param", "tick_period_s=0.05"))
+    node.wait_ready()
+    passes: list[list[int]] = [[]]            # tick stamps (sim time), pass by pass
+    with Bus(pub_addr=broker[0], sub_addr=broker[1]) as bus:
+        bus.subscribe("echo/ticks", ClockMsg)
+        bus.subscribe("echo/resets", ClockMsg)
+        bus.wait_ready(20.0)
+        replay = procs(footfall("replay", str(first), "--loop", "--clock", "200", "--rate", "3",
+                                *bus_args(broker)))
+        replay.wait_ready()
+        deadline = time.monotonic() + 60.0
+        while len(passes) < 4 or not passes[-1]:
+            counts = [len(p) for p in passes]
+            assert time.monotonic() < deadline, f"not 3 loop passes with ticks in 60 s (ticks per pass: {counts})"
+            got = bus.recv(20.0)
+            assert got is not None, f"nothing from the node within 20 s (ticks per pass: {counts})"
+            if got.topic == "echo/resets":
+                assert got.msg.header.stamp_ns == t0_ns, "a loop's reset is not back at the start"
+                passes.append([])
+            else:
+                passes[-1].append(got.msg.header.stamp_ns)
+    assert replay.stop(signal.SIGINT)[0] == 0
+    assert node.stop(signal.SIGTERM)[0] == 0
+    for k, stamps in enumerate(passes[1:], 1):
+        assert stamps, f"pass {k} had no tick: {passes}"
+        assert all(t0_ns < t <= t_end_ns + 50_000_000 for t in stamps), (k, stamps, t0_ns, t_end_ns)
+        assert all(b > a for a, b in zip(stamps, stamps[1:])), f"pass {k} ticks out of order: {stamps}"

@@ -38,6 +38,11 @@ level_push_off:
   heel_rise_t1: 1.0         # the heel rises over at most this last share of T1 (0..1)
   roll_exponent: 2.0        # terminal-stance roll ~ u**this: a late heel rise that starts slowly
   t2_exponent: 1.3          # double-support roll ~ u**this: starts slower than it ends
+  # ... a back heel well up at K2 goes on at an even pace (the knee about 40 deg at toe-off):
+  k3_fraction: 0.78         # pelvis at K3 this share from the back ankle toward the front one (0..1)
+  k3_t2_exponent: 1.0       # ... and the double-support roll ~ u**this
+  k3_roll_from_deg: 8.0     # ... from this back-foot roll at K2 (deg; below it: the two above)
+  k3_roll_full_deg: 14.0    # ... fully from this one (smoothly between)
   margin_deg: 2.0           # stance ankle kept this far inside its dorsiflexion limit (deg)
   knee_speed_share: 0.8     # stance knee kept below this share of the joint speed limit (0..1)
   rise_m: 0.03              # level weight 0 from this height difference of the two ankles (m)

@@ -31,7 +31,8 @@ import numpy as np
 from footfall.core.body import Body
 from footfall.core.gait_keys_place import place_feet
 from footfall.core.gait_keys_pushoff import (LEVEL, LevelPushOff, _heel_rise_start, _heel_strike_roll, _level_keys,
-                                             _push_offs, level_heel_rise_start, level_rise_law, level_weight)
+                                             _push_offs, heel_up_weight, level_heel_rise_start, level_k3_share,
+                                             level_rise_law, level_t2_exponent, level_weight)
 from footfall.core.gait_keys_ends import _end_pose, _standing, _start_row
 from footfall.core.gait_table_steps import middle_rows, set_leg
 from footfall.core.gait_table import (EASE_LINEAR, EASE_OUT, EASE_SMOOTH, FIXED, SWING, PhaseTable, Placement,
@@ -54,7 +55,7 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
     K3 list (None for the last step), {step index: (K3, pitch3, ankle3, angle3, pitch2)}, the
     level keys, and per step the landing foot at heel strike: (pitch, ankle (2,)))."""
     cur = dict(current)
-    k2_all, k3_all, pending, level, strikes = [], [], [], [], []
+    k2_all, k3_all, pending, level, strikes, ahead = [], [], [], [], [], []
     for i in range(start_i, len(steps)):
         side = side_all[2 + i]
         stance, land = cur[-side], places[2 + i]
@@ -90,6 +91,7 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
             # (A foot seated higher by _seat touches the ground its yawed toe meets.)
             if stance.toe_sz(body)[1] - stance.toe_ground_z - stance.seat_lift <= 5e-4:
                 pending.append((i, stance, k3, k2))
+                ahead.append((i, stance, k3, k2, a_st, length, b_land))
         k3_all.append(k3)
         if lam > 0.0 and touch:
             # Level ground: the pelvis further ahead at heel strike, as high as the front leg
@@ -100,6 +102,14 @@ def _keys_ahead(steps, start_i: int, current: dict, side_all: list, places: list
             level.append((i, stance, np.array([s, front - (1.0 - lam) * max(0.0, front - back)]), lam))
         cur[side] = land
     levels = _level_keys(level, body, params.level_push_off)
+    for i, stance, k3, k2, a_st, length, b_land in ahead:
+        if i in levels:
+            # Level ground, the back heel up at K2: the pelvis goes on at an even pace to a K3
+            # further ahead (the back knee about 40 degrees at toe-off; docs/gait.md "Key poses").
+            up = float(heel_up_weight(levels[i][1] - stance.pitch, params.level_push_off))
+            share = float(level_k3_share(params.toe_off_fraction, levels[i][3], up, params.level_push_off))
+            k3[0] = a_st[0] + max(share * length, k2[0] - a_st[0])
+            k3[1] = _height_for(b_land, k3[0], d_load)
     return k2_all, k3_all, _push_offs(pending, body, params, d_max), levels, strikes
 
 
@@ -211,6 +221,7 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
         t1_pivot, lam, pitch2_level = a_st, 0.0, None
         if i in levels:
             k2, pitch2_level, t1_pivot, lam = levels[i]
+        up2 = 0.0 if pitch2_level is None else float(heel_up_weight(pitch2_level - stance.pitch, params.level_push_off))
         if more:
             # K3: toe-off of the back (stance) foot, which swings next.  Its push-off roll starts
             # in the last ``heel_rise_t1`` of T1 (terminal stance: the heel rises before the
@@ -226,7 +237,7 @@ def _last_steps(steps, start_i: int, current: dict, side_all: list, places: list
                     u0, exp_ = _heel_rise_start(a_st, k1, k2, stance, body, params, float(step.rise_m), pitch2)
                     stance_t1 = _fixed_leg(stance, body, pitch1=pitch2, roll_u0=u0, roll_exp=exp_)
                 stance_t2 = _fixed_leg(stance, body, pitch0=pitch2, pitch1=pitch3,
-                                       roll_exp=1.0 + lam * (params.level_push_off.t2_exponent - 1.0))
+                                       roll_exp=float(level_t2_exponent(lam, up2, params.level_push_off)))
             else:
                 # The toe does not touch (the foot rests on a convex break of the ground): no
                 # push-off roll about it; the foot leaves flat, the back leg within reach.

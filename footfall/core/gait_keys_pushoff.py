@@ -35,6 +35,12 @@ class LevelPushOff:
     heel_rise_t1: float = 1.0                  # the heel rises over this last share of T1 (see _level_rise)
     roll_exponent: float = 2.0
     t2_exponent: float = 1.3                   # the double-support roll starts slower than it ends
+    # A back heel well up at K2 (terminal stance) goes on at an even pace: K3 further ahead, the
+    # double-support roll even; a heel barely up (long steps, the walk's first) keeps the above.
+    k3_fraction: float = 0.78                  # pelvis at K3 (toe-off), from the back ankle forward
+    k3_t2_exponent: float = 1.0                # ... and the double-support roll ~ u**this
+    k3_roll_from_rad: float = math.radians(8.0)    # from this back-foot roll at K2 ...
+    k3_roll_full_rad: float = math.radians(14.0)   # ... fully from this one (smoothly between)
     margin_rad: float = math.radians(2.0)      # ankle kept this far inside its dorsiflexion limit
     knee_speed_share: float = 0.8              # ... and the knee below this share of the speed limit
     rise_m: float = 0.03                       # weight 0 from this height difference of the two ankles
@@ -49,14 +55,17 @@ class LevelPushOff:
             value = getattr(self, field.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"level_push_off.{field.name} must be a finite number, got {value!r}")
-        for name in ("k2_fraction", "heel_rise_t1", "knee_speed_share", "end_split"):
+        for name in ("k2_fraction", "k3_fraction", "heel_rise_t1", "knee_speed_share", "end_split"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"level_push_off.{name} must be in [0, 1], got {getattr(self, name)!r}")
-        for name in ("roll_exponent", "t2_exponent", "end_exponent", "end_heel_t2", "rise_m", "pitch_rad", "yaw_rad"):
+        for name in ("roll_exponent", "t2_exponent", "k3_t2_exponent", "k3_roll_full_rad", "end_exponent", "end_heel_t2", "rise_m", "pitch_rad", "yaw_rad"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"level_push_off.{name} must be > 0, got {getattr(self, name)!r}")
         if self.margin_rad < 0:
             raise ValueError(f"level_push_off.margin_rad must be >= 0, got {self.margin_rad!r}")
+        if not 0.0 <= self.k3_roll_from_rad < self.k3_roll_full_rad:
+            raise ValueError("level_push_off.k3_roll_from must be >= 0 and below k3_roll_full, got "
+                             f"{math.degrees(self.k3_roll_from_rad):g} and {math.degrees(self.k3_roll_full_rad):g} deg")
 
 
 LEVEL = LevelPushOff()   # the defaults (GaitParams.level_push_off); readers take it from params
@@ -120,6 +129,26 @@ def _push_offs(pending: list, body: Body, params, reach: float) -> dict:
     pitch2 = np.where(fine.any(axis=1), pitch[m, np.argmax(fine, axis=1)], nominal)
     return {p[0]: (np.array([pelvis[q, 0], z[q, j[q]]]), float(pitch3[q]), ankle[q, j[q]], float(angle[q, j[q]]),
                    float(pitch2[q])) for q, p in enumerate(pending)}
+
+
+def heel_up_weight(roll_rad, push: LevelPushOff):
+    """0..1, smoothly: how far the back foot's roll at K2 (|pitch at K2 - flat pitch|, rad; a
+    number or an array) is from ``k3_roll_from_rad`` to ``k3_roll_full_rad``."""
+    x = np.clip((np.abs(roll_rad) - push.k3_roll_from_rad) / (push.k3_roll_full_rad - push.k3_roll_from_rad),
+                0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def level_k3_share(toe_off_fraction: float, lam, up, push: LevelPushOff):
+    """The K3 pelvis's share of the step from the back ankle: ``toe_off_fraction``, moved toward
+    ``k3_fraction`` by the level weight ``lam`` times the heel-up weight ``up``."""
+    return toe_off_fraction + lam * up * (push.k3_fraction - toe_off_fraction)
+
+
+def level_t2_exponent(lam, up, push: LevelPushOff):
+    """The double-support roll's exponent: 1 off level ground, ``t2_exponent`` for a heel barely
+    up at K2, ``k3_t2_exponent`` for one well up."""
+    return 1.0 + lam * (push.t2_exponent + up * (push.k3_t2_exponent - push.t2_exponent) - 1.0)
 
 
 def _level_keys(level: list, body: Body, push: LevelPushOff = LEVEL) -> dict:

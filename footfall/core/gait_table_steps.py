@@ -19,6 +19,7 @@ from footfall.core.body import Body
 from footfall.core.gait_table import (_LEG_DEFAULTS, EASE_LINEAR, FIXED, SWING, Placement, heel_strike_pose,
                                       heel_strike_weight, swing_knee_lift_m)
 from footfall.core.ik import leg_ik
+from footfall.core.gait_keys_pushoff import heel_up_weight, level_k3_share, level_t2_exponent
 from footfall.core.gait_table_grid import RollRows, first_fit, toe_off_choice
 from footfall.core import gait_table_jit as jit
 from footfall.core.gait_table_jit import fill_legs
@@ -85,7 +86,8 @@ class StepKeys:
     """Key poses and push-offs of steps ``i`` (m,), all with another step after them."""
 
     __slots__ = ("i", "side", "lift", "stance", "land", "ctrl", "dur", "rise", "a_st", "b_land", "k2_time",
-                 "k2", "k3", "touch", "pitch2", "pitch3", "ankle3", "angle3", "pivot", "lam", "level", "p_hs", "a_hs")
+                 "k2", "k3", "touch", "pitch2", "pitch3", "ankle3", "angle3", "pivot", "lam", "level", "p_hs", "a_hs",
+                 "up")
 
 
 def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land: np.ndarray, side: np.ndarray,
@@ -125,9 +127,6 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
                                       np.broadcast_to(d_hs_i, (len(idx),)).astype(np.float64), weight, body, params)
     k2[:, 1] = np.minimum(_height_for(k.a_hs, k2[:, 0], d_hs_i), _height_for(a_st, k2[:, 0], d_hs))
     k.k2_time = k2                                   # the K2 that K1 is timed from
-    k3 = np.empty((len(idx), 2))
-    k3[:, 0] = a_st[:, 0] + np.maximum(params.toe_off_fraction * length, k2[:, 0] - a_st[:, 0])
-    k3[:, 1] = _height_for(b_land, k3[:, 0], d_load)
     front, back = _height_for(k.a_hs, s, d_hs_i), _height_for(a_st, s, d_hs)
     k2_level = np.stack([s, front - (1.0 - lam) * np.maximum(0.0, front - back)], axis=-1)
     # Each back foot rolled about its ball over the roll grid (Placement.rolled): K3 and the
@@ -136,17 +135,23 @@ def step_keys(steps, idx: np.ndarray, lift: np.ndarray, stance: np.ndarray, land
     rolls = RollRows(pl.pitch[stance], body)
     toe = pl.toe[stance]
     m = np.arange(len(idx))
-    j, z3, angle3 = toe_off_choice(rolls, toe, k3, d_max, body, params)
-    pitch3 = rolls.pitch[rolls.row_of, j]
     back_pitch = pl.pitch[stance]
-    nominal = back_pitch + params.heel_strike_roll_share * (pitch3 - back_pitch)
-    # The level K2 first: where it is found, the Table-1 heel-strike pitch is not needed: the
-    # least roll that fits (the first in grid order).
+    # The level K2 first (it does not depend on K3): where it is found, the Table-1 heel-strike
+    # pitch is not needed: the least roll that fits (the first in grid order).
     k.level = np.zeros(len(idx), dtype=bool)
     jl = np.zeros(len(idx), dtype=np.int64)
     lv = np.nonzero(lam > 0.0)[0]
     k.level[lv], jl[lv] = first_fit(rolls, lv, toe[lv], k2_level[lv], level=True, nominal=None, body=body,
                                     params=params)
+    # K3, further ahead on level ground where the back heel is up at K2 (gait_keys._keys_ahead).
+    k.up = np.where(k.level, heel_up_weight(rolls.pitch[rolls.row_of, jl] - back_pitch, params.level_push_off), 0.0)
+    share = level_k3_share(params.toe_off_fraction, np.where(k.level, lam, 0.0), k.up, params.level_push_off)
+    k3 = np.empty((len(idx), 2))
+    k3[:, 0] = a_st[:, 0] + np.maximum(share * length, k2[:, 0] - a_st[:, 0])
+    k3[:, 1] = _height_for(b_land, k3[:, 0], d_load)
+    j, z3, angle3 = toe_off_choice(rolls, toe, k3, d_max, body, params)
+    pitch3 = rolls.pitch[rolls.row_of, j]
+    nominal = back_pitch + params.heel_strike_roll_share * (pitch3 - back_pitch)
     rest = np.nonzero(~k.level)[0]
     fits, jr = first_fit(rolls, rest, toe[rest], k2[rest], level=False, nominal=nominal[rest], body=body,
                          params=params)
@@ -268,7 +273,7 @@ def middle_columns(k: StepKeys, pl: Places, *, t0, k3_first: np.ndarray, roll_fi
     later = t & np.where(lam > 0.0, lstart > 0.0, old_start > 0.0)
     st_t2["pitch0"] = np.where(t, k.pitch2, st_t2["pitch0"])
     st_t2["pitch1"] = np.where(t, k.pitch3, st_t2["pitch1"])
-    st_t2["roll_exp"] = np.where(t, 1.0 + lam * (params.level_push_off.t2_exponent - 1.0), 1.0)
+    st_t2["roll_exp"] = np.where(t, level_t2_exponent(lam, k.up, params.level_push_off), 1.0)
     reach_start = np.hypot(k3[:, 0] - roll_ankle[:, 0], k3[:, 1] - roll_ankle[:, 1])
     t3_swing = {**swing[0], "reach_start": reach_start, "reach_shift": (k.i == 0).astype(np.float64)}
     # The landed foot in T2: down about its heel from its heel-strike pitch (gait_keys._landed_leg).

@@ -125,6 +125,7 @@ def _cycle(frames, plan):
         foot_pitch = lambda leg: np.degrees(foot_pitch_rad(frames.angles_rad, leg))  # ankle + shank
         events.append({
             "knee_heel_strike": joint(front, 1)[k2],
+            "knee_toe_off": joint(back, 1)[k3],
             "knee_loading": joint(front, 1)[np.concatenate([idx[ph == 2], nxt[frames.phase[nxt] == 3]])].max(),
             "knee_swing_peak": joint(front, 1)[idx[(ph == 3) | (ph == 1)]].max(),
             "hip_heel_strike": joint(front, 0)[k2],
@@ -156,6 +157,8 @@ def test_level_gait_cycle_falls_in_normal_adult_ranges():
     spec, plan, frames = scenario("flat")
     ranges = {"knee_heel_strike": (0.0, 5.0), "knee_loading": (15.0, 20.0), "knee_swing_peak": (60.0, 70.0),
               "knee_peak_after_toe_off_s": (0.05, 0.2), "knee_peak_over_toe_off": (5.0, 30.0),
+              # about 40 degrees at toe-off in adult gait (54 with the Table-1 K3 at 0.65 of the way)
+              "knee_toe_off": (30.0, 45.0),
               "hip_heel_strike": (20.0, 30.0), "ankle_late_stance": (5.0, 15.0), "ankle_toe_off": (-25.0, -15.0),
               "toe_heel_strike": (-1e-9, 1e-9), "toe_other_heel_strike": (5.0, 30.0), "toe_toe_off": (40.0, 68.0),
               "toe_mid_swing": (-1e-9, 1e-9), "ankle_heel_strike": (-8.0, 0.0), "ankle_loading": (-10.0, -3.0),
@@ -168,6 +171,31 @@ def test_level_gait_cycle_falls_in_normal_adult_ranges():
     for event in events:
         for key, (lo, hi) in ranges.items():
             assert lo <= event[key] <= hi, (key, event[key])
+
+
+def test_level_walking_keeps_the_pelvis_at_an_even_pace():
+    """An adult's body moves forward at a fairly even pace (about +-15 % over a stride): the pelvis
+    does not stall in double support. With K3 at the Table-1 0.65 of the way it went at 0.33 of
+    its mean speed there and 1.35 of it in single support."""
+    spec, plan, frames = scenario("flat")
+    mid = np.isin(frames.step_index, range(2, len(plan.steps) - 2))
+    speed = np.linalg.norm(np.diff(frames.positions_m[:, 0, :2], axis=0), axis=1) / np.diff(frames.t_s)
+    speed = speed[mid[1:] & mid[:-1]]
+    ratio = speed / speed.mean()
+    assert 0.6 <= ratio.min() and ratio.max() <= 1.25, (ratio.min(), ratio.max())
+
+
+def test_a_heel_barely_up_at_heel_strike_keeps_the_table_1_toe_off():
+    """K3 moves ahead (and the double-support roll evens) only where the back heel is well up at
+    K2: on gap_wide's long strides it is up 4 degrees, so those knobs change nothing there (an
+    even roll from a flat foot snapped the back knee past the joint speed limit); on flat they do."""
+    from footfall.core.gait_keys_pushoff import LevelPushOff
+
+    for name, same in (("gap_wide", True), ("flat", False)):
+        spec, plan, frames = scenario(name)
+        other = GaitParams(level_push_off=LevelPushOff(k3_fraction=0.9, k3_t2_exponent=1.3))
+        moved = generate_frames(plan, spec.profile, spec.path, BODY, params=other)
+        assert np.array_equal(moved.positions_m, frames.positions_m) == same, name
 
 
 def test_the_front_foot_comes_down_about_its_fixed_heel_after_heel_strike():
@@ -235,6 +263,11 @@ def test_seeded_random_terrains_keep_the_invariants():
 def test_params_are_validated():
     with pytest.raises(ValueError, match="gait.fps"):
         GaitParams(fps=0.0)
+    from footfall.core.gait_keys_pushoff import LevelPushOff
+    with pytest.raises(ValueError, match="k3_roll_from must be >= 0 and below k3_roll_full"):
+        LevelPushOff(k3_roll_from_rad=0.3, k3_roll_full_rad=0.2)
+    with pytest.raises(ValueError, match="level_push_off.k3_fraction must be in"):
+        LevelPushOff(k3_fraction=1.2)
     with pytest.raises(ValueError, match="toe_off_fraction"):
         GaitParams(toe_off_fraction=1.5)
     with pytest.raises(ValueError, match="sum to 1"):

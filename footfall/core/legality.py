@@ -167,7 +167,11 @@ class StepModel:
         The sole spans ``s - heel_m .. s + toe_m``.  It must not straddle a riser (a riser at the
         very heel or toe only touches its face: fine), and the ground under it must lie within
         ``flatness_tolerance_m`` below the sole line, which rests on the ground's highest points
-        (chord heel-to-toe, lifted over any bump).  ``z_m`` is the sole line's height under the
+        (chord heel-to-toe, lifted over any bump).  The foot then stands pitched along that line
+        about its ankle (the ankle ``ankle_height_m`` above the sole, square to it), which moves its
+        sole ends by ``ankle_height_m * sin(pitch)`` and more: the pitched sole must not straddle a
+        riser either (up a slope that ends at a riser, a toe planned flush with it went 6.5 mm
+        into the step above).  ``z_m`` is the sole line's height under the
         ankle, ``pitch_rad`` its slope (+ toe up); both NaN where not ok.  With ``compiled`` the
         loop runs in footfall/core/swing_jit.py (``support_rows``), bit for bit the numpy below.
         """
@@ -179,8 +183,9 @@ class StepModel:
             flat = np.ascontiguousarray(s.reshape(-1))
             ok, z, slope = np.empty(flat.size, dtype=bool), np.empty(flat.size), np.empty(flat.size)
             sp = self.step
-            support_rows(flat, float(self.body.heel_m), float(self.body.toe_m), float(sp.riser_touch_m),
-                         self._risers_s, self._sv, self._zv, float(sp.flatness_tolerance_m), ok, z, slope)
+            support_rows(flat, float(self.body.heel_m), float(self.body.toe_m), float(self.body.ankle_height_m),
+                         float(sp.riser_touch_m), self._risers_s, self._sv, self._zv, float(sp.flatness_tolerance_m),
+                         ok, z, slope)
             pitch = np.arctan(slope)
             ok &= np.abs(pitch) <= sp.max_sole_pitch_rad
             return (ok.reshape(s.shape), np.where(ok, z, np.nan).reshape(s.shape),
@@ -213,6 +218,13 @@ class StepModel:
             lift = np.maximum(np.where(inside, excess, -np.inf).max(axis=1), 0.0)
             dip = np.maximum(-np.where(inside, excess, np.inf).min(axis=1), 0.0)
         deviation = lift + dip           # the lifted line over the ends, and over any dip below the chord
+        # The pitched sole's ends (cos and sin of the pitch from the slope, as support_rows does).
+        norm = np.sqrt(1.0 + slope * slope)
+        cos_p, sin_p = 1.0 / norm, slope / norm
+        h = self.body.ankle_height_m
+        heel_p = flat - self.body.heel_m * cos_p + h * sin_p
+        toe_p = flat + self.body.toe_m * cos_p + h * sin_p
+        straddle |= (np.searchsorted(r, toe_p - eps, side="left") - np.searchsorted(r, heel_p + eps, side="right")) > 0
         pitch = np.arctan(slope)
         ok = (finite & ~straddle & (deviation <= self.step.flatness_tolerance_m + 1e-12)
               & (np.abs(pitch) <= self.step.max_sole_pitch_rad))

@@ -361,10 +361,11 @@ def _height_side(sv, zv, s, right):
 
 
 @njit(cache=True)
-def support_rows(s, heel_m, toe_m, eps, risers_s, sv, zv, tolerance_m, ok, z, slope_out):
+def support_rows(s, heel_m, toe_m, ankle_h, eps, risers_s, sv, zv, tolerance_m, ok, z, slope_out):
     """legality.StepModel.support for positions s (n,), the same arithmetic in the same order:
     the sole s - heel .. s + toe on one riser-free stretch, the ground under it within
-    ``tolerance_m`` of the chord lifted over any bump.  Fills ok (bool, before the pitch test),
+    ``tolerance_m`` of the chord lifted over any bump, and the sole pitched along the chord about
+    the ankle (``ankle_h`` above it) on one riser-free stretch too.  Fills ok (bool, before the pitch test),
     z (the sole line under the ankle) and the chord's slope; the caller takes the pitch with
     numpy's arctan, so that the results are the reference's bit for bit."""
     for r in range(s.shape[0]):
@@ -390,6 +391,12 @@ def support_rows(s, heel_m, toe_m, eps, risers_s, sv, zv, tolerance_m, ok, z, sl
                 lo = min(lo, excess)
             lift = max(hi, 0.0)
             dip = max(-lo, 0.0)
+        norm = math.sqrt(1.0 + slope * slope)
+        cos_p, sin_p = 1.0 / norm, slope / norm
+        heel_p = x - heel_m * cos_p + ankle_h * sin_p
+        toe_p = x + toe_m * cos_p + ankle_h * sin_p
+        if _search(risers_s, toe_p - eps, False) - _search(risers_s, heel_p + eps, True) > 0:
+            straddle = True
         ok[r] = finite and not straddle and lift + dip <= tolerance_m + 1e-12
         z[r] = z_heel + (x - heel - eps) * slope + lift
         slope_out[r] = slope

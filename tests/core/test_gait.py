@@ -260,6 +260,27 @@ def test_seeded_random_terrains_keep_the_invariants():
     assert checked >= 3 and clean >= 2
 
 
+def test_a_step_at_the_top_of_a_slope_keeps_its_toe_out_of_the_riser_ahead():
+    """Seeded random terrain 35/1: a slope up to a flight of stairs. The planner put a foot with
+    its flat footprint flush with the first riser; standing pitched along the slope, its toe went
+    6.5 mm into the step for 42 frames and the last swing frame jumped 19 cm (71 rad/s)."""
+    from footfall.core.plan import PlannerConfig
+    from footfall.core.profile import GroundProfile
+    from footfall.core.walk import plan_walk
+    from footfall.terrain.pieces import random_terrain
+
+    rng = np.random.default_rng(35)
+    for _ in range(2):
+        profile = GroundProfile(random_terrain(rng, length_m=6.0))
+    path = Path2D.straight(profile.s_max_m + 1.0)
+    plan = plan_walk(profile, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=profile.s_max_m - 0.5)
+    assert plan.status == "complete" and len(plan.steps) > 10
+    frames = generate_frames(plan, profile, path, BODY)
+    found = check_motion(frames, profile, path, BODY)
+    assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
+    assert max((v.worst for v in found if v.kind == "joint_speed"), default=0.0) < 1.35 * BODY.joint_speed_max_rad_s
+
+
 def test_params_are_validated():
     with pytest.raises(ValueError, match="gait.fps"):
         GaitParams(fps=0.0)

@@ -71,6 +71,28 @@ def test_straddling_a_riser_is_unsupported_touching_its_face_is_fine():
     assert ok.all() and z == pytest.approx([0.0, 0.17])
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_foot_pitched_along_a_slope_keeps_its_sole_off_the_riser(compiled):
+    """The foot stands pitched along the ground about its ankle, which stands ankle_height_m above
+    the sole square to it: up a slope the whole sole moves forward by about ankle_height * sin(pitch).
+    A foot whose flat footprint is flush with the riser at the top of a slope would push its toe
+    into the step above (6.5 mm on a seeded random terrain); one a little further back does not.
+    Down a slope from a riser the heel moves back into the riser behind the same way."""
+    grade = 0.1                                                    # 5.7 degrees
+    up = StepModel(GroundProfile([[-3, 0], [0, 0], [2.0, 2 * grade], [2.0, 0.4], [4, 0.4]]), BODY, compiled=compiled)
+    p = math.atan(grade)
+    forward = BODY.toe_m * math.cos(p) + BODY.ankle_height_m * math.sin(p)      # ankle to pitched toe tip
+    flush, back = 2.0 - BODY.toe_m, 2.0 - forward - 1e-3
+    ok, z, pitch = up.support(np.array([flush, back]))
+    np.testing.assert_array_equal(ok, [False, True])
+    assert pitch[1] == pytest.approx(p) and z[1] == pytest.approx(back * grade)
+    down = StepModel(GroundProfile([[-3, 0.6], [1.0, 0.6], [1.0, 0.3], [4, 0.3 - 3 * grade]]), BODY, compiled=compiled)
+    behind = BODY.heel_m * math.cos(p) + BODY.ankle_height_m * math.sin(p)      # pitched heel behind the ankle
+    ok, _, pitch = down.support(np.array([1.0 + BODY.heel_m, 1.0 + behind + 1e-3]))
+    np.testing.assert_array_equal(ok, [False, True])
+    assert pitch[1] == pytest.approx(-p)
+
+
 def test_flatness_tolerance_one_centimetre():
     def bump(height_m):
         return GroundProfile([[-3, 0], [0.0, 0], [0.05, height_m], [0.10, 0], [3, 0]])

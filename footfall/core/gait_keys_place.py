@@ -17,12 +17,26 @@ from footfall.core.path import Path2D
 from footfall.core.profile import GroundProfile
 
 
+# The ground under a toe tip is read this far behind it (m; gait_jit_ground.SOLE_END_M): a toe that
+# ends less than that past a riser's top edge touches the edge and pushes off there, it is not in
+# the air over the step below. (A float hair past the edge had a foot planned flush with a nosing
+# taken for one over a convex break: no push-off, the flat back ankle at 54 degrees of
+# dorsiflexion, seeded random terrain 42/1.)
+TOE_GROUND_INSIDE_M = 1e-3
+
+
+def _toe_ground(profile: GroundProfile, toe_s) -> np.ndarray:
+    """The ground height (the higher side at a riser) ``TOE_GROUND_INSIDE_M`` behind toe tips at
+    ``toe_s`` (any shape)."""
+    return profile.height_max_at(np.asarray(toe_s, dtype=np.float64) - TOE_GROUND_INSIDE_M)
+
+
 def _settle(place: Placement, profile: GroundProfile, body: Body, toe_ground_z: float | None = None) -> Placement:
     """A foot laid over a convex break of the ground rests on that vertex with its toe in the
     air; tip it forward about the vertex until the toe touches too, so that the push-off can
     pivot on the toe (the heel then clears the ground a little)."""
     toe = place.toe_sz(body)
-    ground = float(profile.height_max_at(toe[0])) if toe_ground_z is None else toe_ground_z
+    ground = float(_toe_ground(profile, toe[0])) if toe_ground_z is None else toe_ground_z
     if toe[1] - ground <= 5e-4:
         return place
     ankle = place.ankle_sz(body)
@@ -112,7 +126,7 @@ def place_feet(steps, s_all: list, side_all: list, known: list, *, profile: Grou
     dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
     toes = np.stack([np.array([p.s for p in new]) + dx,
                      np.array([p.ground_z for p in new]) + body.ankle_height_m / np.cos(pitch) + dz], axis=-1)
-    ground = profile.height_max_at(toes[:, 0])
+    ground = _toe_ground(profile, toes[:, 0])
     for p, toe in zip(new, toes):
         p.toe = toe                       # (a tipped or seated copy computes its own)
     placed = [_settle(p, profile, body, float(g)) for p, g in zip(new, ground)]
@@ -126,7 +140,7 @@ def place_feet(steps, s_all: list, side_all: list, known: list, *, profile: Grou
         for k, (q, m) in enumerate(zip(placed, moved)):
             if m:
                 toes[k] = q.toe_sz(body)
-        ground = profile.height_max_at(toes[:, 0])
+        ground = _toe_ground(profile, toes[:, 0])
     for p, toe, g in zip(placed, toes, ground.tolist()):
         p.toe, p.toe_ground_z = toe, g
     for p, down in zip(placed, _heels_down(placed, lambda x: profile.height_max_at(x), body).tolist()):
@@ -203,7 +217,7 @@ class PlacedFeet:
                       side.astype(np.float64) * (0.5 * body.hip_width_m))
         dx, dz = rotate_sz(body.toe_m, -body.ankle_height_m, pitch)
         toe = np.stack([s + dx, ground_z + body.ankle_height_m / np.cos(pitch) + dz], axis=-1)
-        ground = _grouped(profiles, walk_of, lambda g, x: g.height_max_at(x), toe[:, 0])
+        ground = _grouped(profiles, walk_of, _toe_ground, toe[:, 0])
         self.side, self.s, self.ground_z, self.pitch, self.xy, self.yaw = side, s, ground_z, pitch, xy, yaw
         self.toe, self.toe_ground, self.walk_of = toe, ground, walk_of
         self.ankle = np.stack([s, ground_z + body.ankle_height_m / np.cos(pitch)], axis=-1)
@@ -229,7 +243,7 @@ class PlacedFeet:
             ks = np.array(sorted(self.moved))
             self.toe[ks] = [self.moved[k].toe_sz(body) for k in ks.tolist()]
             self.toe_ground[ks] = _grouped([profiles[w] for w in walk_of[ks].tolist()], np.arange(len(ks)),
-                                           lambda g, x: g.height_max_at(x), self.toe[ks, 0])
+                                           _toe_ground, self.toe[ks, 0])
         for k, q in self.moved.items():
             q.toe, q.toe_ground_z = self.toe[k], float(self.toe_ground[k])
         # Heels on the ground (_heels_down, all at once; a moved foot is tipped or seated: no).

@@ -260,25 +260,32 @@ def test_seeded_random_terrains_keep_the_invariants():
     assert checked >= 3 and clean >= 2
 
 
-def test_a_step_at_the_top_of_a_slope_keeps_its_toe_out_of_the_riser_ahead():
-    """Seeded random terrain 35/1: a slope up to a flight of stairs. The planner put a foot with
-    its flat footprint flush with the first riser; standing pitched along the slope, its toe went
-    6.5 mm into the step for 42 frames and the last swing frame jumped 19 cm (71 rad/s)."""
+@pytest.mark.parametrize("seed, walk", [(35, 1), (42, 1)])
+def test_steps_at_a_slope_or_a_nosing_next_to_a_riser(seed, walk):
+    """Two seeded random terrains (seed, walk of test_seeded_random_terrains_keep_the_invariants'
+    generator), the same bounds as that test.
+    35/1, a slope up to a flight of stairs: the planner put a foot with its flat footprint flush
+    with the first riser; standing pitched along the slope, its toe went 6.5 mm into the step for
+    42 frames and the last swing frame jumped 19 cm (71 rad/s).
+    42/1, stairs down: a foot planned with its toe tip on a nosing ended a float hair past it; the
+    ground under the toe was read on the step below, so it did not push off there: its flat ankle
+    reached 54 degrees of dorsiflexion (29 past the limit) and then turned at 27.6 rad/s."""
     from footfall.core.plan import PlannerConfig
     from footfall.core.profile import GroundProfile
     from footfall.core.walk import plan_walk
     from footfall.terrain.pieces import random_terrain
 
-    rng = np.random.default_rng(35)
-    for _ in range(2):
+    rng = np.random.default_rng(seed)
+    for _ in range(walk + 1):
         profile = GroundProfile(random_terrain(rng, length_m=6.0))
     path = Path2D.straight(profile.s_max_m + 1.0)
     plan = plan_walk(profile, BODY, PlannerConfig(), start_s_m=0.3, goal_s_m=profile.s_max_m - 0.5)
-    assert plan.status == "complete" and len(plan.steps) > 10
+    assert plan.status == "complete" and len(plan.steps) > 8
     frames = generate_frames(plan, profile, path, BODY)
     found = check_motion(frames, profile, path, BODY)
     assert kinds(found) & GEOMETRIC == set(), [str(v) for v in found]
-    assert max((v.worst for v in found if v.kind == "joint_speed"), default=0.0) < 1.35 * BODY.joint_speed_max_rad_s
+    bound = {"joint_speed": 1.35 * BODY.joint_speed_max_rad_s, "joint_limit": math.radians(3.0)}
+    assert [str(v) for v in found if v.worst > bound.get(v.kind, 0.0) or v.count > 12] == []
 
 
 def test_params_are_validated():

@@ -101,14 +101,19 @@ def test_scheduled_replay_with_window_topics_and_remap(tmp_path, procs, broker):
     assert 0.3 < rep_span / rec_span < 0.8
 
 
-def test_clock_sim_time_and_reset_on_loop(tmp_path, procs, broker):
+def _record_300_frames(tmp_path, procs, broker):
+    """`footfall record` of 300 gait/frames published at 1 kHz: (the file, its messages)."""
     first = tmp_path / "first.mcap"
-    rec1 = procs(footfall("record", "-o", str(first), "gait/frames", *bus_args(broker)))
-    rec1.wait_ready()
+    rec = procs(footfall("record", "-o", str(first), "gait/frames", *bus_args(broker)))
+    rec.wait_ready()
     pub = procs(publisher(broker, topic="gait/frames", count=300, rate_hz=1000), ready=False)
     assert read_line(pub.popen.stdout, 60.0) == "done 300\n"
-    assert rec1.stop()[0] == 0
-    recorded = list(iter_messages(first))
+    assert rec.stop()[0] == 0
+    return first, list(iter_messages(first))
+
+
+def test_clock_sim_time_and_reset_on_loop(tmp_path, procs, broker):
+    first, recorded = _record_300_frames(tmp_path, procs, broker)
     with Bus(pub_addr=broker[0], sub_addr=broker[1]) as bus:
         bus.subscribe("clock", ClockMsg)
         bus.wait_ready(20.0)
@@ -138,13 +143,7 @@ def test_a_looping_replay_drives_a_sim_time_node_through_every_pass(tmp_path, pr
     """`footfall replay --loop --clock` into a `footfall run` node with use_sim_time and a 50 ms
     timer, all real processes: the node ticks on the recording's time in every pass, and hears
     of each loop's reset (its timer re-anchored, not left due at the end of the pass before)."""
-    first = tmp_path / "first.mcap"
-    rec = procs(footfall("record", "-o", str(first), "gait/frames", *bus_args(broker)))
-    rec.wait_ready()
-    pub = procs(publisher(broker, topic="gait/frames", count=300, rate_hz=1000), ready=False)
-    assert read_line(pub.popen.stdout, 60.0) == "done 300\n"
-    assert rec.stop()[0] == 0
-    recorded = list(iter_messages(first))
+    first, recorded = _record_300_frames(tmp_path, procs, broker)
     t0_ns, t_end_ns = recorded[0].log_time_ns, recorded[-1].log_time_ns
     node = procs(footfall("run", "tests.bus.echo_node:EchoNode", *bus_args(broker), "--name", "simmer",
                           "--param", "use_sim_time=true", "--param", "tick_period_s=0.05"))
